@@ -1,0 +1,69 @@
+# cpmp: set-up, scenarios and tests. `make demo` and `make test` work on a fresh machine.
+#
+#   make demo                 set up, then run the phone scenario end to end and summarise it
+#   make test                 set up, then run the test suite
+#   make phone                every stage of the phone scene for TASK into build/phone/
+#   make phone JOINTS=7       the same with a generated 7-joint arm, into build/phone-7/
+#   make phone TASK=call_b    another task of kb/phone.tasks.yaml (merge onward only)
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+CPMP := $(BIN)/cpmp
+INSTALLED := $(VENV)/.installed
+
+TASK ?= call_all
+BUDGET ?= 60000
+SEED ?= 1
+
+ifdef JOINTS
+PHONE_OUT := build/phone-$(JOINTS)
+PHONE_SCENE := $(PHONE_OUT)/scene
+else
+PHONE_OUT := build/phone
+PHONE_SCENE := scenes/phone
+endif
+# One exploration serves every task: merge, plan and decode go into a folder per task.
+PHONE_TASK := $(PHONE_OUT)/$(TASK)
+
+.PHONY: all demo test phone setup clean
+.DELETE_ON_ERROR:
+
+all: demo
+
+setup: $(INSTALLED)
+
+$(INSTALLED): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	touch $@
+
+test: $(INSTALLED)
+	$(BIN)/python -m pytest -q
+
+demo: phone
+	@$(BIN)/python -m cpmp_cli.summary $(PHONE_OUT) $(PHONE_TASK)
+
+phone: $(PHONE_TASK)/replay.json
+
+build/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
+	$(BIN)/python scenes/phone/generate.py --joints $* --out $(@D)
+
+$(PHONE_OUT)/tree.npz: $(PHONE_SCENE)/scene.yaml $(wildcard $(PHONE_SCENE)/scene.xml) | $(INSTALLED)
+	$(CPMP) explore $(PHONE_SCENE) --out $(PHONE_OUT) --budget $(BUDGET) --seed $(SEED)
+
+$(PHONE_OUT)/kb_m.json: $(PHONE_OUT)/tree.npz
+	$(CPMP) extract $< --out $(PHONE_OUT)
+
+$(PHONE_TASK)/domain.pddl: $(PHONE_OUT)/kb_m.json kb/phone.yaml kb/phone.tasks.yaml
+	$(CPMP) merge $< --kb kb/phone.yaml --task $(TASK) --out $(PHONE_TASK)
+
+$(PHONE_TASK)/plan.txt: $(PHONE_TASK)/domain.pddl
+	$(CPMP) plan $< --out $(PHONE_TASK)
+
+$(PHONE_TASK)/replay.json: $(PHONE_TASK)/plan.txt
+	$(CPMP) decode $< --scene $(PHONE_SCENE) --kb-m $(PHONE_OUT)/kb_m.json --out $(PHONE_TASK)
+
+clean:
+	rm -rf build

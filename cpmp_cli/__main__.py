@@ -1,0 +1,3 @@
+from cpmp_cli.cli import main
+
+main()

@@ -1,0 +1,188 @@
+"""The ``cpmp`` command line: parses options, calls one stage, prints a summary line.
+
+Every stage lives in its own module; this one only maps options to calls and
+exceptions to exit codes (``errors.ExitCode``). Nothing below it exits.
+"""
+
+from __future__ import annotations
+
+import functools
+import traceback
+from pathlib import Path
+from typing import Callable, Optional
+
+import typer
+
+from cpmp_cli.errors import CpmpError, ExitCode
+
+EXIT_CODES_HELP = (
+    "Exit codes: 0 ok; 2 bad command line; 3 input error (a file is malformed, "
+    "inconsistent or names something unknown); 4 unsolvable (proven); 5 no plan "
+    "within the limits; 6 replay failed; 7 an external planner failed or gave an "
+    "invalid plan; 70 internal error (rerun with --debug)."
+)
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help=(
+        "Combining Planning and Motion Planning: extract PDDL actions from an OMPL "
+        "tree in a MuJoCo scene, merge them with a knowledge base, plan, and replay.\n\n"
+        + EXIT_CODES_HELP
+    ),
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+_state = {"debug": False}
+
+
+@app.callback()
+def _options(
+    debug: bool = typer.Option(False, "--debug", help="Show the traceback of an error."),
+) -> None:
+    _state["debug"] = debug
+
+
+def _say(text: str) -> None:
+    typer.echo(text, err=True)
+
+
+def _stage(command: Callable) -> Callable:
+    """Run a stage command, turning cpmp's exceptions into one line and an exit code."""
+
+    @functools.wraps(command)
+    def guarded(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except CpmpError as error:
+            if _state["debug"]:
+                traceback.print_exc()
+            _say(f"cpmp {command.__name__}: error: {error}")
+            raise typer.Exit(int(error.exit_code)) from None
+        except (typer.Exit, typer.Abort, typer.TyperException):
+            raise
+        except Exception as error:  # noqa: BLE001 - the one place a bug becomes a line
+            if _state["debug"]:
+                traceback.print_exc()
+            _say(
+                f"cpmp {command.__name__}: internal error: {type(error).__name__}: {error} "
+                "(rerun with --debug for the traceback)"
+            )
+            raise typer.Exit(int(ExitCode.INTERNAL_ERROR)) from None
+
+    return guarded
+
+
+@app.command()
+@_stage
+def explore(
+    scene: Path = typer.Argument(..., help="Scene folder (with scene.yaml) or a scene .yaml file."),
+    out: Path = typer.Option(Path("build"), "--out", "-o", help="Folder for tree.npz and explore.json."),
+    budget: int = typer.Option(60000, help="Tree states OMPL's RRT grows (the paper used 80000)."),
+    seed: int = typer.Option(1, help="Seed of OMPL's random generator."),
+    range_: float = typer.Option(0.3, "--range", help="RRT's maximum extension in joint space (rad)."),
+    step: float = typer.Option(0.02, help="Collision and label sampling step along motions (rad)."),
+) -> None:
+    """Grow OMPL's RRT in the scene with MuJoCo collision checking; label every vertex."""
+    from cpmp_cli.explore import ExploreSettings, run_explore
+
+    settings = ExploreSettings(budget=budget, seed=seed, range=range_, step=step, progress=True)
+    result = run_explore(scene, out, settings)
+    report = result.report
+    _say(
+        f"explore: {report['states']} states, {report['edges']} edges "
+        f"({report['label_changing_edges']} change labels) in {report['seconds']:.1f} s; "
+        f"touched {len(report['touched'])}/{len(report['touched']) + len(report['unreachable'])} objects"
+        + ("" if report["saturated"] else " (not saturated: raise --budget)")
+    )
+    if report["unreachable"]:
+        _say(f"explore: never touched (out of reach?): {', '.join(report['unreachable'])}")
+
+
+@app.command()
+@_stage
+def extract(
+    tree: Path = typer.Argument(..., help="tree.npz written by explore."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for kb_m.json and kb_m.pddl (default: the tree's)."),
+) -> None:
+    """Algorithm 3: regions and the actions between them (KB_M) from the explored graph."""
+    from cpmp_cli.extract import run_extract
+
+    record = run_extract(tree, out or tree.parent)
+    _say(
+        f"extract: {len(record['regions'])} regions, {len(record['actions'])} actions "
+        f"from {record['label_changing_edges']} label-changing edges"
+    )
+
+
+@app.command()
+@_stage
+def merge(
+    kb_m: Path = typer.Argument(..., help="kb_m.json written by extract."),
+    kb: Path = typer.Option(..., "--kb", help="Knowledge base of objects (KB_O), e.g. kb/phone.yaml."),
+    task: str = typer.Option(..., "--task", help="Task name in the tasks file."),
+    tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (default: KB path with .tasks.yaml)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json."),
+    flavour: str = typer.Option("strips", help="strips (every planner reads it) or adl (:derived, negative preconditions)."),
+) -> None:
+    """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
+    from cpmp_cli.merge import run_merge
+
+    tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
+    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour)
+    _say(result.summary())
+
+
+@app.command()
+@_stage
+def plan(
+    domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
+    problem: Optional[Path] = typer.Argument(None, help="problem.pddl (default: beside the domain)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for plan.txt (default: the domain's)."),
+    planner: str = typer.Option("fd", help="fd (Fast Downward) or external (see --command)."),
+    command: Optional[str] = typer.Option(
+        None, help="External planner command with {domain} {problem} {plan} placeholders."
+    ),
+    time_limit: float = typer.Option(300.0, help="Wall-clock limit for the planner (s)."),
+    fd_alias: str = typer.Option("lama-first", help="Fast Downward alias."),
+) -> None:
+    """Solve the merged task with Fast Downward or any PDDL planner; validate; write plan.txt."""
+    from cpmp_cli.plan import PLANNERS, run_plan
+
+    if planner not in PLANNERS:
+        raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)}", param_hint="--planner")
+    problem = problem or domain.with_name("problem.pddl")
+    result = run_plan(
+        domain, problem, out or domain.parent, planner=planner, command=command,
+        time_limit=time_limit, fd_alias=fd_alias,
+    )
+    _say(f"plan: {len(result.steps)} steps from {result.planner} in {result.seconds:.2f} s, validated")
+
+
+@app.command()
+@_stage
+def decode(
+    plan_file: Path = typer.Argument(..., metavar="PLAN", help="plan.txt written by plan."),
+    scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
+    merge_json: Optional[Path] = typer.Option(None, "--merge", help="merge.json (default: beside the plan)."),
+    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json (default: beside merge.json)."),
+    tree: Optional[Path] = typer.Option(None, "--tree", help="tree.npz (default: beside kb_m.json)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for path.json and replay.json (default: the plan's)."),
+) -> None:
+    """Turn the plan into a joint-space path on the graph and replay it in MuJoCo."""
+    from cpmp_cli.decode import DecodeInputs, run_decode
+
+    merge_json = merge_json or plan_file.with_name("merge.json")
+    kb_m = kb_m or merge_json.with_name("kb_m.json")
+    tree = tree or kb_m.with_name("tree.npz")
+    inputs = DecodeInputs(plan=plan_file, merge=merge_json, kb_m=kb_m, tree=tree, scene=scene)
+    replay = run_decode(inputs, out or plan_file.parent)
+    _say(
+        f"decode: {replay['steps']} steps, {replay['states_checked']} states replayed, "
+        f"{replay['collisions']} collisions, {len(replay['events'])} events, ok={str(replay['ok']).lower()}"
+    )
+
+
+def main() -> None:
+    """Entry point of the ``cpmp`` console script."""
+    app()

@@ -1,0 +1,66 @@
+"""The exceptions every stage raises, and the exit code each maps to.
+
+Nothing below the CLI calls ``sys.exit``: stages raise one of these, and
+``cli.main`` turns it into one line on stderr and the documented exit code.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class ExitCode(IntEnum):
+    """Exit codes of every ``cpmp`` subcommand (README.md, "Exit codes")."""
+
+    OK = 0
+    USAGE = 2  # bad command line (Typer/Click's own code)
+    INPUT_ERROR = 3  # a malformed or inconsistent input file
+    UNSOLVABLE = 4  # the task is proven unsolvable
+    NO_PLAN_WITHIN_LIMITS = 5  # a time, state or depth limit stopped the search
+    REPLAY_FAILED = 6  # the decoded path collides or misses the plan's events
+    TOOL_FAILED = 7  # an external planner crashed or returned an invalid plan
+    INTERNAL_ERROR = 70  # a bug in cpmp: rerun with --debug for the traceback
+
+
+class CpmpError(Exception):
+    """Base class: ``str(error)`` is the one line shown to the user."""
+
+    exit_code = ExitCode.INTERNAL_ERROR
+
+
+class InputError(CpmpError):
+    """An input file is malformed, inconsistent, or names something unknown.
+
+    The message names the file, the item and what was expected.
+    """
+
+    exit_code = ExitCode.INPUT_ERROR
+
+    def __init__(self, where: str, message: str):
+        self.where = str(where)
+        self.detail = message
+        super().__init__(f"{where}: {message}")
+
+
+class UnsolvableError(CpmpError):
+    """The planner proved that no plan reaches the goal."""
+
+    exit_code = ExitCode.UNSOLVABLE
+
+
+class LimitReachedError(CpmpError):
+    """A time, state or depth limit stopped the search before an answer."""
+
+    exit_code = ExitCode.NO_PLAN_WITHIN_LIMITS
+
+
+class ReplayFailedError(CpmpError):
+    """The decoded path collides or its label events differ from the plan's."""
+
+    exit_code = ExitCode.REPLAY_FAILED
+
+
+class ToolFailedError(CpmpError):
+    """An external tool (planner) crashed, or returned a plan that does not validate."""
+
+    exit_code = ExitCode.TOOL_FAILED

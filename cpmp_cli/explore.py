@@ -1,0 +1,331 @@
+"""Stage 1, explore: grow OMPL's RRT over the robot's joints in the MuJoCo scene.
+
+The paper's FindActionFromMP starts from "a random tree in C-space built by a
+motion planner". We grow OMPL's RRT from the home configuration with MuJoCo as
+the validity checker, towards a goal that is never satisfied, until the state
+budget is spent. Then every vertex gets its labels (the mapping function), and
+the graph is made ready for extraction and decoding:
+
+1. *certify*: an edge whose sample points change labels in its interior is
+   replaced by the chain of its sample points, so that afterwards every edge
+   changes labels at most once, at its end (replay then sees exactly the label
+   events that extraction reads off the graph);
+2. *close*: RRT trees cut same-label sets into many pieces (a branch that passes
+   through a zone leaves a detached free piece behind it). Pieces of one label
+   are joined by short collision-free, label-constant motions between near
+   vertices, so that regions are the connected sets the paper's Fig. 3 shows.
+
+OMPL's random generator can only be seeded once per process, so the work runs
+in a fresh child process: the same seed gives the same tree whoever calls.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cpmp_cli import artifacts
+from cpmp_cli.errors import CpmpError, InputError
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_TREE, Tree, label_names, write_tree
+from cpmp_cli.motion import interpolate, segment_count
+from cpmp_cli.scene import SceneSpec, Simulator, load_scene
+
+# Exploration counts as saturated when no new label appeared during the last
+# quarter of the growth (issue 7 will replace this with an adaptive rule).
+SATURATION_WINDOW_FRACTION = 0.25
+
+
+@dataclass(frozen=True)
+class ExploreSettings:
+    """What the user may set for one exploration."""
+
+    budget: int = 60000  # tree states OMPL grows (the paper used 80000)
+    seed: int = 1
+    range: float = 0.3  # RRT's maximum extension, radians in joint space
+    step: float = 0.02  # collision/label sampling step along motions, radians
+    closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
+    progress: bool = False
+
+    def check(self) -> None:
+        if self.budget < 2:
+            raise InputError("--budget", f"must be at least 2 states, got {self.budget}")
+        if not 0 < self.step <= self.range:
+            raise InputError("--step", f"must be in (0, range={self.range}], got {self.step}")
+        if self.seed < 0:
+            raise InputError("--seed", f"must be a non-negative integer, got {self.seed}")
+
+
+@dataclass(frozen=True)
+class ExploreResult:
+    tree_path: Path
+    report_path: Path
+    report: dict
+
+
+def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> ExploreResult:
+    """Explore a scene and write ``tree.npz`` and ``explore.json`` into ``out_dir``."""
+    settings.check()
+    spec = load_scene(scene_path)
+    started = time.perf_counter()
+    grown = _run_isolated(spec.yaml_path, settings)
+    seconds = time.perf_counter() - started
+    tree = Tree(
+        vertices=grown["vertices"],
+        edges=grown["edges"],
+        edge_kind=grown["edge_kind"],
+        labels=grown["labels"],
+        growth=grown["growth"],
+        joints=spec.joints,
+        objects=spec.object_names,
+        step=settings.step,
+        scene=spec.name,
+    )
+    inputs = spec.input_files
+    tree_path = Path(out_dir) / "tree.npz"
+    write_tree(tree_path, tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
+    report = _report(spec, settings, tree, grown, seconds)
+    report_path = Path(out_dir) / "explore.json"
+    artifacts.write_json(report_path, {**artifacts.artifact_header("explore", inputs), **report})
+    return ExploreResult(tree_path, report_path, report)
+
+
+def _settings_record(settings: ExploreSettings) -> dict:
+    record = asdict(settings)
+    record.pop("progress")
+    return record
+
+
+def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict, seconds: float) -> dict:
+    first = grown["first_touch"]
+    touched = sorted(first)
+    last_new = max([0, *first.values()])
+    return {
+        "scene": spec.name,
+        "settings": _settings_record(settings),
+        "seed": settings.seed,
+        "states": int(grown["tree_states"]),
+        "vertices": int(len(tree.vertices)),
+        "edges": int(len(tree.edges)),
+        "edges_by_kind": {
+            "tree": int(np.sum(tree.edge_kind == EDGE_TREE)),
+            "split": int(np.sum(tree.edge_kind == EDGE_SPLIT)),
+            "closure": int(np.sum(tree.edge_kind == EDGE_CLOSURE)),
+        },
+        "label_changing_edges": int(np.sum(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])),
+        "touched": touched,
+        "unreachable": sorted(set(spec.object_names) - set(touched)),
+        "first_touch_state": {name: int(first[name]) for name in touched},
+        "saturated": bool(last_new <= (1 - SATURATION_WINDOW_FRACTION) * settings.budget),
+        "saturation_rule": (
+            f"no object was touched for the first time during the last "
+            f"{int(SATURATION_WINDOW_FRACTION * 100)}% of the state budget"
+        ),
+        "seconds": round(seconds, 3),
+        "seconds_by_phase": {k: round(v, 3) for k, v in grown["seconds"].items()},
+    }
+
+
+# ---------------------------------------------------------------- child process
+
+
+def _run_isolated(scene_yaml: Path, settings: ExploreSettings) -> dict:
+    """Run :func:`grow_graph` in a fresh spawned process and return its arrays."""
+    context = multiprocessing.get_context("spawn")
+    receiver, sender = context.Pipe(duplex=False)
+    child = context.Process(target=_child_main, args=(str(scene_yaml), settings, sender), daemon=True)
+    child.start()
+    sender.close()
+    try:
+        message = receiver.recv()
+    except EOFError:
+        child.join()
+        raise CpmpError(f"the explorer process died (exit code {child.exitcode}); rerun with --debug") from None
+    child.join()
+    if message[0] == "error":
+        _, kind, text, trace = message
+        if kind == "InputError":
+            raise InputError(scene_yaml, text)
+        raise CpmpError(f"the explorer failed: {kind}: {text}\n{trace}")
+    return message[1]
+
+
+def _child_main(scene_yaml: str, settings: ExploreSettings, sender) -> None:
+    try:
+        spec = load_scene(Path(scene_yaml))
+        sender.send(("ok", grow_graph(spec, settings)))
+    except Exception as exc:  # reported to the parent, which maps it to an exit code
+        detail = exc.detail if isinstance(exc, InputError) else str(exc)
+        sender.send(("error", type(exc).__name__, detail, traceback.format_exc()))
+    finally:
+        sender.close()
+
+
+def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
+    """Grow, label, certify and close the exploration graph (call in a fresh process)."""
+    from cpmp_cli import rrt  # imports OMPL, which must be seeded before anything else uses it
+
+    sim = Simulator(spec)
+    seconds = {}
+    started = time.perf_counter()
+    vertices, parents = rrt.grow_tree(sim, np.array(spec.home), settings)
+    seconds["grow"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    labels, ee = _label_vertices(sim, vertices)
+    first_touch = _first_touch(labels, np.arange(len(vertices)), spec.object_names)
+    tree_states = len(vertices)
+    edges = np.stack([parents[1:], np.arange(1, len(vertices))], axis=1)
+    vertices, edges, kinds, labels, growth = _certify_edges(sim, vertices, edges, labels, ee, settings.step)
+    for name, at in _first_touch(labels, growth, spec.object_names).items():
+        first_touch[name] = min(first_touch.get(name, at), at)
+    seconds["label"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    closure = _close_regions(sim, vertices, edges, labels, settings)
+    if len(closure):
+        edges = np.concatenate([edges, closure])
+        kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
+    seconds["close"] = time.perf_counter() - started
+    return {
+        "vertices": vertices,
+        "edges": edges.astype(np.int64),
+        "edge_kind": kinds,
+        "labels": labels,
+        "growth": growth,
+        "tree_states": tree_states,
+        "first_touch": first_touch,
+        "seconds": seconds,
+    }
+
+
+def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Label bitmask (n,) and end-effector position (n, 3) of every vertex."""
+    ee = sim.end_effectors(vertices)
+    return sim.masks_of_points(ee), ee
+
+
+def _first_touch(labels: np.ndarray, growth: np.ndarray, objects: tuple[str, ...]) -> dict[str, int]:
+    """For each object some vertex touches: the growth index (state count) of its first touch."""
+    first = {}
+    for bit, name in enumerate(objects):
+        touching = np.flatnonzero(labels & (1 << bit))
+        if len(touching):
+            first[name] = int(growth[touching].min())
+    return first
+
+
+def _certify_edges(sim, vertices, edges, labels, ee, step):
+    """Replace every edge whose interior changes labels by the chain of its sample points.
+
+    Only edges that can reach a zone are sampled: the end-effector moves at most
+    ``|dq| . reach`` along an edge (``reach`` bounds each joint's lever arm), so an
+    edge starting farther than that from every zone keeps its labels.
+    """
+    reach = sim.lever_arms()
+    margin = sim.zone_distances(ee)  # (n,) distance to the nearest zone's bounding sphere
+    travel = np.abs(vertices[edges[:, 1]] - vertices[edges[:, 0]]) @ reach
+    suspicious = np.flatnonzero(margin[edges[:, 0]] <= travel)
+
+    growth = np.arange(len(vertices), dtype=np.int64)
+    new_points, new_labels, new_growth = [], [], []
+    keep = np.ones(len(edges), dtype=bool)
+    chains = []
+    next_id = len(vertices)
+    for e in suspicious:
+        parent, child = edges[e]
+        points = interpolate(vertices[parent], vertices[child], step)
+        inner = sim.label_masks(points[1:-1])
+        if np.all(inner == labels[parent]):
+            continue  # constant until the end: a certified edge as it is
+        keep[e] = False
+        ids = [parent, *range(next_id, next_id + len(inner)), child]
+        next_id += len(inner)
+        new_points.append(points[1:-1])
+        new_labels.append(inner)
+        new_growth.append(np.full(len(inner), child, dtype=np.int64))
+        chains.extend(zip(ids[:-1], ids[1:]))
+    kinds = np.full(int(keep.sum()), EDGE_TREE, dtype=np.uint8)
+    if not chains:
+        return vertices, edges, kinds, labels, growth
+    vertices = np.concatenate([vertices, *new_points])
+    labels = np.concatenate([labels, *new_labels])
+    growth = np.concatenate([growth, *new_growth])
+    edges = np.concatenate([edges[keep], np.array(chains, dtype=np.int64)])
+    kinds = np.concatenate([kinds, np.full(len(chains), EDGE_SPLIT, dtype=np.uint8)])
+    return vertices, edges, kinds, labels, growth
+
+
+def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings) -> np.ndarray:
+    """Edges (k, 2) that join the pieces of each label into as few pieces as motions allow.
+
+    Each piece but the largest of its label tries, vertex by vertex, motions to
+    the nearest same-label vertices of other pieces (at most ``closure_neighbors``
+    tries per vertex, none longer than two RRT ranges), until it is joined to
+    the largest piece.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    same = labels[edges[:, 0]] == labels[edges[:, 1]]
+    n = len(vertices)
+    kept = edges[same]
+    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
+    _, piece = connected_components(graph, directed=False)
+    roots = _UnionFind(piece)
+    added = []
+    for label in np.unique(labels):
+        members = np.flatnonzero(labels == label)
+        pieces, sizes = np.unique(piece[members], return_counts=True)
+        if len(pieces) < 2:
+            continue
+        index = cKDTree(vertices[members])
+        biggest = int(pieces[np.argmax(sizes)])
+        for member in members:  # ascending vertex id: deterministic
+            if roots.find(piece[member]) == roots.find(biggest):
+                continue
+            own = int(np.sum(piece[members] == piece[member]))
+            k = min(len(members), own + settings.closure_neighbors)
+            dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
+            tries = 0
+            for d, j in zip(np.atleast_1d(dist), np.atleast_1d(near)):
+                if not np.isfinite(d) or tries >= settings.closure_neighbors:
+                    break
+                other = members[j]
+                if roots.find(piece[other]) == roots.find(piece[member]):
+                    continue
+                tries += 1
+                if _motion_keeps_label(sim, vertices[member], vertices[other], label, settings.step):
+                    added.append((int(min(member, other)), int(max(member, other))))
+                    roots.union(piece[member], piece[other])
+    return np.array(added, dtype=np.int64).reshape(-1, 2)
+
+
+def _motion_keeps_label(sim: Simulator, a: np.ndarray, b: np.ndarray, label: int, step: float) -> bool:
+    """True when every sample point of a -> b is collision-free and carries ``label``."""
+    points = interpolate(a, b, step)[1:-1]
+    if np.any(sim.label_masks(points) != label):
+        return False  # cheaper than collisions, so tested first
+    return not any(sim.collides(point) for point in points)
+
+
+class _UnionFind:
+    def __init__(self, pieces: np.ndarray):
+        self.parent = list(range(int(pieces.max()) + 1))
+
+    def find(self, x: int) -> int:
+        while self.parent[x] != x:
+            self.parent[x] = self.parent[self.parent[x]]
+            x = self.parent[x]
+        return x
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[max(ra, rb)] = min(ra, rb)

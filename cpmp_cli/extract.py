@@ -1,0 +1,192 @@
+"""Stage 2, extract: the paper's Algorithm 3 (FindActionFromMP) over the explored graph.
+
+Regions are the connected sets of vertices that carry the same labels (the
+paper's Fig. 3: A, B, C, D); each becomes a proposition ``at_<region>``. Every
+edge whose endpoints' labels differ yields an action from one region to the
+other and its reverse; edges with the same region pair (hence the same label
+change) are one action, which keeps the ids of all the edges it came from.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from cpmp_cli import artifacts, pddl
+from cpmp_cli.graph import Tree, read_tree, touched_objects
+
+
+@dataclass(frozen=True)
+class Region:
+    name: str
+    mask: int  # label bitmask
+    vertices: int  # how many graph vertices it holds
+    representative: int  # its smallest vertex id
+
+
+@dataclass(frozen=True)
+class Action:
+    name: str
+    source: str
+    target: str
+    events: tuple[str, ...]
+    edges: tuple[tuple[int, bool], ...]  # (edge id, walked from its first vertex to its second)
+
+
+@dataclass(frozen=True)
+class Extraction:
+    regions: tuple[Region, ...]
+    actions: tuple[Action, ...]
+    region_of: np.ndarray  # (n,) region index of every vertex
+    home_region: str
+
+
+def region_base_name(mask: int, objects: tuple[str, ...]) -> str:
+    touched = touched_objects(mask, objects)
+    return "touch_" + "_".join(touched) if touched else "free"
+
+
+def find_regions(tree: Tree) -> tuple[tuple[Region, ...], np.ndarray]:
+    """Connected same-label sets of vertices, named by labels, in order of first vertex."""
+    n = len(tree.vertices)
+    same = tree.labels[tree.edges[:, 0]] == tree.labels[tree.edges[:, 1]]
+    kept = tree.edges[same]
+    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
+    _, piece = connected_components(graph, directed=False)
+    # Renumber pieces by their smallest vertex so names follow growth, not scipy's order.
+    first_vertex = np.full(piece.max() + 1, n, dtype=np.int64)
+    np.minimum.at(first_vertex, piece, np.arange(n))
+    order = np.argsort(first_vertex, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    region_of = rank[piece]
+    sizes = np.bincount(region_of)
+    regions, seen = [], defaultdict(int)
+    for index in range(len(order)):
+        representative = int(first_vertex[order[index]])
+        mask = int(tree.labels[representative])
+        base = region_base_name(mask, tree.objects)
+        seen[base] += 1
+        name = base if seen[base] == 1 else f"{base}_{seen[base]}"
+        regions.append(Region(name, mask, int(sizes[index]), representative))
+    return tuple(regions), region_of
+
+
+def events_between(source_mask: int, target_mask: int, objects: tuple[str, ...]) -> tuple[str, ...]:
+    """The label events of a move from one label set to another, sorted."""
+    entered = touched_objects(target_mask & ~source_mask, objects)
+    left = touched_objects(source_mask & ~target_mask, objects)
+    return tuple(sorted([f"touching({o})" for o in entered] + [f"released({o})" for o in left]))
+
+
+def extract_actions(tree: Tree) -> Extraction:
+    """Algorithm 3: one action per (region pair, label change), with its reverse."""
+    regions, region_of = find_regions(tree)
+    by_pair: dict[tuple[int, int], list[tuple[int, bool]]] = defaultdict(list)
+    changing = np.flatnonzero(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])
+    for e in changing:
+        a, b = (int(region_of[v]) for v in tree.edges[e])
+        by_pair[(a, b)].append((int(e), True))
+        by_pair[(b, a)].append((int(e), False))
+    actions = []
+    for (a, b), edges in by_pair.items():
+        source, target = regions[a], regions[b]
+        actions.append(
+            Action(
+                name=f"go_{source.name}_to_{target.name}",
+                source=source.name,
+                target=target.name,
+                events=events_between(source.mask, target.mask, tree.objects),
+                edges=tuple(sorted(edges)),
+            )
+        )
+    actions.sort(key=lambda act: act.name)
+    return Extraction(tuple(regions), tuple(actions), region_of, regions[int(region_of[0])].name)
+
+
+def kb_m_record(tree: Tree, extraction: Extraction) -> dict:
+    """The body of kb_m.json (docs/artifacts.md)."""
+    touched = sorted({o for r in extraction.regions for o in touched_objects(r.mask, tree.objects)})
+    return {
+        "scene": tree.scene,
+        "objects": sorted(tree.objects),
+        "touched": touched,
+        "unreachable": sorted(set(tree.objects) - set(touched)),
+        "home_region": extraction.home_region,
+        "regions": [
+            {
+                "name": r.name,
+                "labels": [f"touching({o})" for o in touched_objects(r.mask, tree.objects)],
+                "mode": "default",
+                "vertices": r.vertices,
+                "representative": r.representative,
+            }
+            for r in extraction.regions
+        ],
+        "actions": [
+            {
+                "name": act.name,
+                "from": act.source,
+                "to": act.target,
+                "events": list(act.events),
+                "edges": [[e, forward] for e, forward in act.edges],
+            }
+            for act in extraction.actions
+        ],
+    }
+
+
+def kb_m_task(record: dict) -> pddl.StripsTask:
+    """KB_M alone as a STRIPS domain (for people reading it; merge adds KB_O)."""
+    actions = tuple(
+        pddl.StripsAction(
+            name=act["name"],
+            pre=(f"at_{act['from']}",),
+            add=(f"at_{act['to']}",),
+            delete=(f"at_{act['from']}",),
+        )
+        for act in record["actions"]
+    )
+    return pddl.StripsTask(
+        name=f"{record['scene']}-kb-m",
+        problem=f"{record['scene']}-kb-m-home",
+        propositions=tuple(sorted(f"at_{r['name']}" for r in record["regions"])),
+        actions=actions,
+        init=(f"at_{record['home_region']}",),
+        goal=(),
+    )
+
+
+def run_extract(tree_path: Path, out_dir: Path) -> dict:
+    """Read ``tree.npz``, write ``kb_m.json`` and ``kb_m.pddl``; return the kb_m record."""
+    tree, _ = read_tree(tree_path)
+    extraction = extract_actions(tree)
+    record = kb_m_record(tree, extraction)
+    record["label_changing_edges"] = int(
+        np.sum(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])
+    )
+    out_dir = Path(out_dir)
+    artifacts.write_json(out_dir / "kb_m.json", {**artifacts.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
+    artifacts.write_text_atomic(out_dir / "kb_m.pddl", _commented_domain(record))
+    return record
+
+
+def _commented_domain(record: dict) -> str:
+    """kb_m.pddl: the domain text, each action preceded by the label events it causes."""
+    events = {act["name"]: act["events"] for act in record["actions"]}
+    lines = [
+        f"; KB_M of scene {record['scene']}: {len(record['regions'])} regions, {len(record['actions'])} actions",
+        f"; objects never touched: {', '.join(record['unreachable']) or 'none'}",
+    ]
+    for line in pddl.domain_text(kb_m_task(record)).splitlines():
+        stripped = line.strip()
+        if stripped.startswith("(:action "):
+            name = stripped.split()[1]
+            lines.append(f"  ; events: {' '.join(events[name])}")
+        lines.append(line)
+    return "\n".join(lines) + "\n"

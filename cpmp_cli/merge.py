@@ -1,0 +1,470 @@
+"""Γ(KB_M, KB_O): merge the extracted motion actions with the object knowledge base.
+
+Each KB_M action moves the robot between two regions and causes label events.
+Physically, every KB_O rule triggered by one of those events whose ``pre``
+holds before the move fires, all at once (like conditional effects). STRIPS
+has no conditional effects, so each move is split by the subset S of its
+triggered rules that fires: the condition "exactly the rules in S fire" is
+put in DNF and every term becomes one action. Invariants are regressed
+through each action's effects into its precondition, so no plan can break
+them; negative literals get complement propositions ``not_<p>``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from cpmp_cli import formula as fm
+from cpmp_cli.artifacts import artifact_header, read_json, write_json, write_text_atomic
+from cpmp_cli.errors import InputError
+from cpmp_cli.formula import Formula
+from cpmp_cli.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
+from cpmp_cli.pddl import FLAVOURS, PDDL_NAME_RE, StripsAction, StripsTask, domain_text, problem_text
+
+# 2^12 subsets per move is still instant; beyond that the KB is probably wrong.
+MAX_TRIGGERED_RULES = 12
+GOAL_REACHED = "goal_reached"
+
+
+# --------------------------------------------------------------------------- KB_M
+
+
+@dataclass(frozen=True)
+class Move:
+    """One KB_M action: the robot goes from region ``source`` to ``target``."""
+
+    name: str
+    source: str
+    target: str
+    events: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class KbM:
+    """The parts of kb_m.json that merge reads."""
+
+    path: str
+    scene: str
+    objects: tuple[str, ...]
+    unreachable: frozenset[str]  # objects in the scene that no region touches
+    home_region: str
+    regions: tuple[str, ...]
+    moves: tuple[Move, ...]  # sorted by name
+
+
+def _string_list(value: Any, where: str) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise InputError(where, f"expected a list of strings, found {value!r}")
+    return tuple(value)
+
+
+def _field(data: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in data:
+        raise InputError(where, f"missing key {key!r}")
+    return data[key]
+
+
+def _move(data: Any, where: str, regions: set[str]) -> Move:
+    if not isinstance(data, dict):
+        raise InputError(where, f"expected an action object, found {data!r}")
+    name = _field(data, "name", where)
+    if not isinstance(name, str) or not PDDL_NAME_RE.match(name):
+        raise InputError(f"{where}.name", f"expected a PDDL name [a-z][a-z0-9_-]*, found {name!r}")
+    ends = []
+    for key in ("from", "to"):
+        region = _field(data, key, where)
+        if region not in regions:
+            raise InputError(f"{where}.{key}", f"unknown region {region!r}")
+        ends.append(region)
+    events = _string_list(_field(data, "events", where), f"{where}.events")
+    return Move(name, ends[0], ends[1], tuple(sorted(set(events))))
+
+
+def load_kb_m(path: Path) -> KbM:
+    """Read kb_m.json (format cpmp.kb_m) and check what merge relies on."""
+    data = read_json(path, "kb_m")
+    where = str(path)
+    objects = _string_list(_field(data, "objects", where), f"{where}: objects")
+    regions = []
+    for i, region in enumerate(_field(data, "regions", where)):
+        name = region.get("name") if isinstance(region, dict) else None
+        if not isinstance(name, str) or not PDDL_NAME_RE.match(name):
+            raise InputError(f"{where}: regions[{i}].name", f"expected a PDDL name, found {name!r}")
+        regions.append(name)
+    if len(set(regions)) != len(regions):
+        raise InputError(f"{where}: regions", "region names repeat")
+    home = _field(data, "home_region", where)
+    if home not in regions:
+        raise InputError(f"{where}: home_region", f"unknown region {home!r}")
+    actions = _field(data, "actions", where)
+    if not isinstance(actions, list):
+        raise InputError(f"{where}: actions", "expected a list of actions")
+    moves = [_move(a, f"{where}: actions[{i}]", set(regions)) for i, a in enumerate(actions)]
+    if len({m.name for m in moves}) != len(moves):
+        raise InputError(f"{where}: actions", "action names repeat")
+    unreachable = set(_string_list(data.get("unreachable", []), f"{where}: unreachable"))
+    if "touched" in data:
+        unreachable |= set(objects) - set(_string_list(data["touched"], f"{where}: touched"))
+    return KbM(
+        where, str(data.get("scene", "")), objects, frozenset(unreachable), home,
+        tuple(regions), tuple(sorted(moves, key=lambda m: m.name)),
+    )
+
+
+def at(region: str) -> str:
+    return f"at_{region}"
+
+
+def complement(proposition: str) -> str:
+    return f"not_{proposition}"
+
+
+# --------------------------------------------------------------------------- rules kept or dropped
+
+
+@dataclass(frozen=True)
+class RuleReport:
+    name: str
+    on: str
+    status: str  # "kept" | "dropped"
+    reason: str
+    actions: tuple[str, ...]  # the PDDL actions in which the rule fires
+
+
+def _drop_reason(rule: Rule, kb_m: KbM, produced: set[str]) -> str:
+    """Why ``rule`` can never fire with this robot, or "" if some move triggers it."""
+    if rule.on.text in produced:
+        return ""
+    obj = rule.on.obj
+    if obj not in kb_m.objects:
+        return f"object {obj} is not in the scene"
+    if obj in kb_m.unreachable:
+        return f"{obj} was never touched during exploration"
+    return f"no action in kb_m.json causes {rule.on.text}"
+
+
+# --------------------------------------------------------------------------- compiling
+
+
+@dataclass(frozen=True)
+class Ground:
+    """A compiled action before negative literals are encoded for a flavour."""
+
+    name: str
+    pre: tuple[tuple[str, bool], ...]
+    eff: tuple[tuple[str, bool], ...]
+    kb_m_action: str | None
+    rules: tuple[str, ...]
+
+
+class _Names:
+    """Hands out unique action names: ``base``, then ``base_2``, ``base_3``, ..."""
+
+    def __init__(self) -> None:
+        self.used: set[str] = set()
+
+    def take(self, base: str) -> str:
+        name, k = base, 1
+        while name in self.used:
+            k += 1
+            name = f"{base}_{k}"
+        self.used.add(name)
+        return name
+
+
+@dataclass(frozen=True)
+class _Context:
+    kb: KnowledgeBase
+    invariants: tuple[Formula, ...]  # with derived propositions expanded
+    keep_derived: bool  # ADL: derived propositions stay atoms in conditions
+
+    def condition(self, f: Formula) -> Formula:
+        return f if self.keep_derived else self.kb.expand(f)
+
+    def possible(self, term: Mapping[str, bool]) -> bool:
+        """False if no state allowed by the invariants satisfies ``term``."""
+        values = dict(term)
+        expanded = self.kb.expand(fm.from_term(values))
+        return fm.satisfiable(fm.conj([expanded, *self.invariants]))
+
+    def implies(self, term: Mapping[str, bool], f: Formula) -> bool:
+        """True if every state allowed by the invariants that satisfies ``term`` satisfies ``f``."""
+        premise = self.kb.expand(fm.from_term(term))
+        return not fm.satisfiable(fm.conj([premise, *self.invariants, fm.negate(self.kb.expand(f))]))
+
+    def simplify(self, terms: list[dict[str, bool]]) -> list[dict[str, bool]]:
+        """Drop literals and terms that are redundant in every state the invariants allow.
+
+        Only such states are reachable, so applicability along any plan is
+        unchanged; the actions get shorter and fewer complements are needed.
+        """
+        shortened = [self._shorten(t) for t in terms]
+        unique = list(dict.fromkeys(tuple(sorted(t.items())) for t in shortened))
+        kept = list(unique)
+        for term in unique:
+            if any(other != term and self.implies(dict(term), fm.from_term(dict(other))) for other in kept):
+                kept.remove(term)
+        return [dict(t) for t in kept]
+
+    def _shorten(self, term: Mapping[str, bool]) -> dict[str, bool]:
+        result = dict(term)
+        for name in sorted(term):
+            rest = {k: v for k, v in result.items() if k != name}
+            if self.implies(rest, fm.literal(name, result[name])):
+                result = rest
+        return result
+
+    def regressed(self, effects: Mapping[str, bool]) -> list[Formula]:
+        # An invariant the effects do not touch still holds by induction.
+        return []
+
+
+def _joint_effects(rules: Iterable[Rule], move: Move, where: str) -> dict[str, bool]:
+    effects: dict[str, bool] = {}
+    setter: dict[str, str] = {}
+    for rule in rules:
+        for name, value in rule.eff:
+            if effects.get(name, value) != value:
+                raise InputError(
+                    where,
+                    f"rules {setter[name]!r} and {rule.name!r} can fire together on "
+                    f"{move.name} ({', '.join(move.events)}) and disagree on {name!r}",
+                )
+            effects[name] = value
+            setter.setdefault(name, rule.name)
+    return effects
+
+
+def _move_effects(move: Move) -> dict[str, bool]:
+    if move.source == move.target:
+        return {}
+    return {at(move.source): False, at(move.target): True}
+
+
+def _subset_actions(
+    move: Move, fired: tuple[Rule, ...], silent: tuple[Rule, ...], ctx: _Context, names: _Names
+) -> list[Ground]:
+    """The actions of ``move`` in which exactly the rules ``fired`` fire."""
+    condition = fm.conj(
+        [ctx.condition(r.pre) for r in fired] + [fm.negate(ctx.condition(r.pre)) for r in silent]
+    )
+    if not fm.satisfiable(fm.conj([ctx.kb.expand(condition), *ctx.invariants])):
+        return []
+    effects = _joint_effects(fired, move, ctx.kb.source)
+    terms = [t for t in fm.to_dnf(fm.conj([condition, *ctx.regressed(effects)])) if ctx.possible(t)]
+    terms = ctx.simplify(terms)
+    base = f"{move.name}__{'_and_'.join(r.name for r in fired) or 'idle'}"
+    rule_names = tuple(r.name for r in fired)
+    return [
+        Ground(
+            names.take(base),
+            tuple(sorted({at(move.source): True, **term}.items())),
+            tuple(sorted({**effects, **_move_effects(move)}.items())),
+            move.name,
+            rule_names,
+        )
+        for term in terms
+    ]
+
+
+def _move_actions(move: Move, rules: tuple[Rule, ...], ctx: _Context, names: _Names) -> list[Ground]:
+    triggered = tuple(r for r in rules if r.on.text in move.events)
+    if not triggered:
+        pre = ((at(move.source), True),)
+        return [Ground(names.take(move.name), pre, tuple(sorted(_move_effects(move).items())), move.name, ())]
+    if len(triggered) > MAX_TRIGGERED_RULES:
+        raise InputError(
+            ctx.kb.source,
+            f"{len(triggered)} rules are triggered by {move.name} ({', '.join(move.events)}); "
+            f"at most {MAX_TRIGGERED_RULES} are supported",
+        )
+    actions: list[Ground] = []
+    for size in range(len(triggered) + 1):
+        for fired in itertools.combinations(triggered, size):
+            silent = tuple(r for r in triggered if r not in fired)
+            actions.extend(_subset_actions(move, fired, silent, ctx, names))
+    return actions
+
+
+def _goal_actions(goal_terms: list[dict[str, bool]], names: _Names) -> list[Ground]:
+    return [
+        Ground(names.take(f"reach_goal_{k}"), tuple(sorted(t.items())), ((GOAL_REACHED, True),), None, ())
+        for k, t in enumerate(goal_terms, start=1)
+    ]
+
+
+def _goal_terms(task: Task, ctx: _Context, where: str) -> list[dict[str, bool]]:
+    terms = fm.to_dnf(ctx.condition(task.goal))
+    possible = [t for t in terms if ctx.possible(t)]
+    if not possible:
+        why = "is unsatisfiable" if not terms else "contradicts the invariants"
+        raise InputError(f"{where}: {task.name}.goal", f"the goal {fm.to_text(task.goal)!r} {why}")
+    return ctx.simplify(possible)
+
+
+# --------------------------------------------------------------------------- encoding for a flavour
+
+
+def _negated(actions: Iterable[Ground], goal: Mapping[str, bool]) -> list[str]:
+    """Propositions some precondition or the goal requires to be false."""
+    names = {p for a in actions for p, v in a.pre if not v} | {p for p, v in goal.items() if not v}
+    return sorted(names)
+
+
+def _strips_action(g: Ground, complemented: set[str], adl: bool) -> StripsAction:
+    pos = [p for p, v in g.pre if v]
+    neg = [p for p, v in g.pre if not v]
+    if not adl:
+        pos, neg = pos + [complement(p) for p in neg], []
+    add = [p for p, v in g.eff if v] + [complement(p) for p, v in g.eff if not v and p in complemented]
+    delete = [p for p, v in g.eff if not v] + [complement(p) for p, v in g.eff if v and p in complemented]
+    return StripsAction(g.name, tuple(sorted(pos)), tuple(sorted(add)), tuple(sorted(delete)), tuple(sorted(neg)))
+
+
+def _pddl_name(text: str) -> str:
+    name = re.sub(r"[^a-z0-9_-]+", "-", text.lower()).strip("-")
+    return name if re.match(r"[a-z]", name) else f"t-{name}"
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """The merged task and where each of its actions came from."""
+
+    strips: StripsTask
+    actions: tuple[Ground, ...]  # sorted by name
+    rules: tuple[RuleReport, ...]  # in KB order
+    complements: tuple[tuple[str, str], ...]  # (not_p, p)
+
+
+def compile_merge(kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips") -> Compiled:
+    """Γ(KB_M, KB_O) for one task, without writing anything."""
+    if flavour not in FLAVOURS:
+        raise InputError("--flavour", f"unknown flavour {flavour!r}; expected one of {', '.join(FLAVOURS)}")
+    adl = flavour == "adl"
+    ctx = _Context(kb, tuple(kb.expand(inv) for inv in kb.invariants), keep_derived=adl)
+    produced = {e for m in kb_m.moves for e in m.events}
+    reasons = {r.name: _drop_reason(r, kb_m, produced) for r in kb.rules}
+    kept = tuple(r for r in kb.rules if not reasons[r.name])
+    names = _Names()
+    grounds = [g for m in kb_m.moves for g in _move_actions(m, kept, ctx, names)]
+    goal_terms = _goal_terms(task, ctx, tasks_where)
+    if len(goal_terms) > 1:
+        grounds += _goal_actions(goal_terms, names)
+        goal: dict[str, bool] = {GOAL_REACHED: True}
+    else:
+        goal = goal_terms[0]
+    grounds.sort(key=lambda g: g.name)
+    strips, complements = _encode(kb_m, kb, task, grounds, goal, adl, len(goal_terms) > 1)
+    reports = tuple(_report(r, reasons[r.name], grounds) for r in kb.rules)
+    return Compiled(strips, tuple(grounds), reports, complements)
+
+
+def _encode(
+    kb_m: KbM, kb: KnowledgeBase, task: Task, grounds: list[Ground], goal: dict[str, bool],
+    adl: bool, goal_action: bool,
+) -> tuple[StripsTask, tuple[tuple[str, str], ...]]:
+    complemented = set() if adl else set(_negated(grounds, goal))
+    complements = tuple(sorted((complement(p), p) for p in complemented))
+    atoms = {at(r) for r in kb_m.regions} | set(kb.proposition_names) | {c for c, _ in complements}
+    if goal_action:
+        atoms.add(GOAL_REACHED)
+    init = {at(kb_m.home_region), *task.init} | {c for c, p in complements if p not in task.init}
+    strips = StripsTask(
+        name=_pddl_name(f"cpmp-{kb.name}"),
+        problem=_pddl_name(f"{kb.name}-{task.name}"),
+        propositions=tuple(sorted(atoms)),
+        actions=tuple(_strips_action(g, complemented, adl) for g in grounds),
+        init=tuple(sorted(init)),
+        goal=tuple(sorted(p if v else complement(p) for p, v in goal.items() if v or not adl)),
+        goal_neg=tuple(sorted(p for p, v in goal.items() if not v and adl)),
+        derived=kb.derived if adl else (),
+    )
+    return strips, complements
+
+
+def _report(rule: Rule, reason: str, grounds: list[Ground]) -> RuleReport:
+    actions = tuple(g.name for g in grounds if rule.name in g.rules)
+    if reason:
+        return RuleReport(rule.name, rule.on.text, "dropped", reason, ())
+    if not actions:
+        reason = "never fires: its pre or its effects contradict the invariants"
+    return RuleReport(rule.name, rule.on.text, "kept", reason, actions)
+
+
+# --------------------------------------------------------------------------- the stage
+
+
+@dataclass(frozen=True)
+class MergeResult:
+    domain: Path
+    problem: Path
+    merge_json: Path
+    actions: int
+    propositions: int
+    rules_kept: int
+    rules_dropped: int
+    dropped: tuple[tuple[str, str], ...]  # (rule, reason)
+
+    def summary(self) -> str:
+        return (
+            f"merge: {self.actions} actions, {self.propositions} propositions, "
+            f"{self.rules_kept} rules kept, {self.rules_dropped} dropped"
+        )
+
+
+def _record(
+    compiled: Compiled, kb_m: KbM, kb: KnowledgeBase, task: Task, flavour: str, inputs: Mapping[str, Path]
+) -> dict[str, Any]:
+    return {
+        **artifact_header("merge", inputs),
+        "scene": kb_m.scene,
+        "home_region": kb_m.home_region,
+        "task": task.name,
+        "task_def": {"description": task.description, "init": list(task.init), "goal": fm.to_text(task.goal)},
+        "flavour": flavour,
+        "kb": kb.to_json(),
+        "rules": [
+            {"name": r.name, "on": r.on, "status": r.status, "reason": r.reason, "actions": list(r.actions)}
+            for r in compiled.rules
+        ],
+        "actions": {g.name: {"kb_m_action": g.kb_m_action, "rules": list(g.rules)} for g in compiled.actions},
+        "complements": dict(compiled.complements),
+        "counts": {
+            "actions": len(compiled.strips.actions),
+            "propositions": len(compiled.strips.propositions),
+            "rules_kept": sum(r.status == "kept" for r in compiled.rules),
+            "rules_dropped": sum(r.status == "dropped" for r in compiled.rules),
+        },
+    }
+
+
+def run_merge(
+    kb_m_path: Path, kb_path: Path, tasks_path: Path, task: str, out_dir: Path, flavour: str = "strips"
+) -> MergeResult:
+    """Merge kb_m.json with a KB_O file for one task; write domain, problem and merge.json."""
+    kb_m = load_kb_m(Path(kb_m_path))
+    kb = load_kb(Path(kb_path))
+    chosen = select_task(load_tasks(Path(tasks_path), kb), task, str(tasks_path))
+    compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour)
+    inputs = {"kb_m.json": Path(kb_m_path), "kb": Path(kb_path), "tasks": Path(tasks_path)}
+    record = _record(compiled, kb_m, kb, chosen, flavour, inputs)
+    # Render everything before writing anything, so a failure leaves no partial output.
+    domain, problem = domain_text(compiled.strips), problem_text(compiled.strips)
+    out_dir = Path(out_dir)
+    paths = out_dir / "domain.pddl", out_dir / "problem.pddl", out_dir / "merge.json"
+    write_text_atomic(paths[0], domain)
+    write_text_atomic(paths[1], problem)
+    write_json(paths[2], record)
+    counts = record["counts"]
+    return MergeResult(
+        *paths,
+        actions=counts["actions"],
+        propositions=counts["propositions"],
+        rules_kept=counts["rules_kept"],
+        rules_dropped=counts["rules_dropped"],
+        dropped=tuple((r.name, r.reason) for r in compiled.rules if r.status == "dropped"),
+    )

@@ -1,0 +1,110 @@
+"""OMPL's RRT grown over the robot's joints with MuJoCo as its validity checker.
+
+Uses the SpaceInformation -> ProblemDefinition -> planner route (the safe one
+in OMPL 2.0's bindings, see shared notes) and copies every state to numpy as
+soon as OMPL hands it over: states passed to callbacks are borrowed.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+ou.setLogLevel(ou.LOG_WARN)
+
+
+class _GrowthRecorder(ob.Goal):
+    """A goal that is never satisfied and records each state RRT adds, in order.
+
+    RRT asks the goal about every new tree vertex exactly once, which gives the
+    insertion order (and a count for the state budget) without touching OMPL.
+    """
+
+    def __init__(self, si, dimension: int, progress_every: int, budget: int):
+        super().__init__(si)
+        self.dimension = dimension
+        self.states: list[list[float]] = []
+        self.progress_every = progress_every
+        self.budget = budget
+
+    def isSatisfied(self, state, *_):
+        self.states.append(state[0 : self.dimension])
+        if self.progress_every and len(self.states) % self.progress_every == 0:
+            print(f"\rexplore: {len(self.states) + 1}/{self.budget} states", end="", file=sys.stderr, flush=True)
+        return False
+
+
+def _space_information(sim, step: float):
+    dimension = len(sim.lower)
+    space = ob.RealVectorStateSpace(dimension)
+    bounds = ob.RealVectorBounds(dimension)
+    for i, (lo, hi) in enumerate(zip(sim.lower, sim.upper)):
+        bounds.setLow(i, float(lo))
+        bounds.setHigh(i, float(hi))
+    space.setBounds(bounds)
+    si = ob.SpaceInformation(space)
+    model, data, index = sim.model, sim.data, sim.qpos_index
+    import mujoco
+
+    def is_valid(state) -> bool:
+        data.qpos[index] = state[0:dimension]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        return bool(data.ncon == 0)  # OMPL needs a Python bool, not numpy's
+
+    si.setStateValidityChecker(is_valid)
+    # OMPL's resolution is a fraction of the space's extent; we think in radians.
+    si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
+    si.setup()
+    return space, si
+
+
+def grow_tree(sim, home: np.ndarray, settings) -> tuple[np.ndarray, np.ndarray]:
+    """Grow an RRT from ``home`` until it holds ``settings.budget`` states.
+
+    Returns vertices (n, d) in insertion order (vertex 0 is home) and the parent
+    of each vertex (n,) (parent[0] == 0).
+    """
+    ou.RNG.setSeed(int(settings.seed))
+    dimension = len(home)
+    space, si = _space_information(sim, settings.step)
+    show = settings.progress and sys.stderr.isatty()
+    recorder = _GrowthRecorder(si, dimension, max(1, settings.budget // 50) if show else 0, settings.budget)
+    pdef = ob.ProblemDefinition(si)
+    start = si.allocState()
+    start[0:dimension] = [float(v) for v in home]
+    pdef.addStartState(start)
+    pdef.setGoal(recorder)
+    planner = og.RRT(si)
+    planner.setRange(float(settings.range))
+    planner.setGoalBias(0.0)  # the goal is never satisfied: sampling it would be wasted
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    budget = int(settings.budget)
+    planner.solve(ob.PlannerTerminationCondition(lambda: len(recorder.states) + 1 >= budget))
+    if show:
+        print(file=sys.stderr)
+    vertices = np.array([list(home), *recorder.states], dtype=np.float64)
+    parents = _parents_in_insertion_order(si, planner, vertices, dimension)
+    del planner, pdef, recorder, si, space
+    return vertices, parents
+
+
+def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: int) -> np.ndarray:
+    """Map OMPL's PlannerData (its own vertex order) onto insertion order."""
+    data = ob.PlannerData(si)
+    planner.getPlannerData(data)
+    position = {v.tobytes(): i for i, v in enumerate(vertices)}
+    ompl_to_ours = np.empty(data.numVertices(), dtype=np.int64)
+    for k in range(data.numVertices()):
+        state = np.array(data.getVertex(k).getState()[0:dimension], dtype=np.float64)
+        ompl_to_ours[k] = position[state.tobytes()]
+    parents = np.zeros(len(vertices), dtype=np.int64)
+    for k in range(data.numVertices()):
+        for child in data.getEdges(k):
+            parents[ompl_to_ours[child]] = ompl_to_ours[k]
+    return parents

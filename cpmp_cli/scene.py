@@ -1,0 +1,317 @@
+"""The scene: what ``scene.yaml`` says about an MJCF model, checked against MuJoCo.
+
+``load_scene`` validates the YAML and resolves every MuJoCo name it mentions;
+``Simulator`` keeps one MjModel/MjData pair behind the three questions the
+pipeline asks of a robot configuration: does it collide, where is the
+end-effector, and which labels hold (the paper's mapping function).
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import yaml
+
+from cpmp_cli.errors import InputError
+
+SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
+ROBOT_KEYS = {"joints", "end_effector", "home"}
+OBJECT_KINDS = {"switch"}
+OBJECT_KEYS = {"switch": {"kind", "zone"}}
+
+
+@dataclass(frozen=True)
+class SwitchObject:
+    """A button or key: ``touching(name)`` holds while the end-effector is in ``zone`` (a site)."""
+
+    name: str
+    zone: str
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A validated ``scene.yaml`` with the paths it refers to."""
+
+    name: str
+    yaml_path: Path
+    mjcf_path: Path
+    joints: tuple[str, ...]
+    end_effector: str
+    home: tuple[float, ...]
+    objects: tuple[SwitchObject, ...]
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.objects)
+
+    @property
+    def input_files(self) -> dict[str, Path]:
+        return {"scene.yaml": self.yaml_path, "scene.xml": self.mjcf_path}
+
+
+def _closest(name: str, valid: list[str]) -> str:
+    near = difflib.get_close_matches(name, valid, n=1)
+    hint = f" (did you mean '{near[0]}'?)" if near else ""
+    return f"{hint} Valid names: {sorted(valid)}"
+
+
+def _require_mapping(value, where: Path, item: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(where, f"'{item}' must be a mapping, found {type(value).__name__}")
+    return value
+
+
+def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, item: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise InputError(where, f"unknown key '{unknown[0]}' in {item}; allowed keys: {sorted(allowed)}")
+    missing = sorted(required - set(data))
+    if missing:
+        raise InputError(where, f"missing key '{missing[0]}' in {item}")
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" at line {mark.line + 1}" if mark else ""
+        raise InputError(path, f"not valid YAML{line}: {getattr(exc, 'problem', exc)}") from None
+    return _require_mapping(data, path, "the document")
+
+
+def resolve_scene_path(path: Path) -> Path:
+    """Accept a scene folder (holding scene.yaml) or the YAML file itself."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "scene.yaml"
+    if not path.is_file():
+        raise InputError(path, "no such scene file (expected a folder with scene.yaml, or a scene .yaml)")
+    return path
+
+
+def load_model(mjcf_path: Path) -> mujoco.MjModel:
+    try:
+        return mujoco.MjModel.from_xml_path(str(mjcf_path))
+    except ValueError as exc:  # MuJoCo's own message names the element and line
+        message = " ".join(str(exc).split())
+        raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+
+
+def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(model, kind, i) or "" for i in range(count)]
+
+
+def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, ...], str, tuple[float, ...]]:
+    _check_keys(robot, ROBOT_KEYS, ROBOT_KEYS, where, "'robot'")
+    joints = robot["joints"]
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+        raise InputError(where, "robot.joints must be a non-empty list of MuJoCo joint names")
+    joint_names = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    for j in joints:
+        if j not in joint_names:
+            raise InputError(where, f"robot.joints: no joint '{j}' in the MJCF.{_closest(j, joint_names)}")
+        jtype = int(model.jnt_type[model.joint(j).id])
+        if jtype not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise InputError(where, f"robot.joints: '{j}' is not a hinge or slide joint")
+    if len(set(joints)) != len(joints):
+        raise InputError(where, "robot.joints lists a joint twice")
+    site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+    ee = robot["end_effector"]
+    if ee not in site_names:
+        raise InputError(where, f"robot.end_effector: no site '{ee}' in the MJCF.{_closest(str(ee), site_names)}")
+    home = robot["home"]
+    if not isinstance(home, list) or len(home) != len(joints) or not all(isinstance(v, (int, float)) for v in home):
+        raise InputError(where, f"robot.home must be a list of {len(joints)} numbers, one per joint")
+    return tuple(joints), ee, tuple(float(v) for v in home)
+
+
+def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path) -> tuple[SwitchObject, ...]:
+    site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+    parsed = []
+    for name, spec in sorted(objects.items()):
+        item = f"objects.{name}"
+        if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name[0].isalpha():
+            raise InputError(where, f"{item}: object names must be letters, digits and '_' starting with a letter")
+        spec = _require_mapping(spec, where, item)
+        kind = spec.get("kind")
+        if kind not in OBJECT_KINDS:
+            raise InputError(where, f"{item}.kind is {kind!r}; expected one of {sorted(OBJECT_KINDS)}")
+        _check_keys(spec, OBJECT_KEYS[kind], OBJECT_KEYS[kind], where, item)
+        zone = spec["zone"]
+        if zone not in site_names:
+            raise InputError(where, f"{item}.zone: no site '{zone}' in the MJCF.{_closest(str(zone), site_names)}")
+        site_type = int(model.site_type[model.site(zone).id])
+        if site_type not in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_BOX):
+            raise InputError(where, f"{item}.zone: site '{zone}' must be a sphere or a box")
+        parsed.append(SwitchObject(name=name, zone=zone))
+    return tuple(parsed)
+
+
+def load_scene(path: Path) -> SceneSpec:
+    """Read and validate ``scene.yaml`` (or a folder holding it) and its MJCF."""
+    yaml_path = resolve_scene_path(path)
+    data = _read_yaml(yaml_path)
+    _check_keys(data, SCENE_KEYS, SCENE_KEYS, yaml_path, "the scene")
+    mjcf_path = (yaml_path.parent / str(data["mjcf"])).resolve()
+    if not mjcf_path.is_file():
+        raise InputError(yaml_path, f"mjcf: no such file '{data['mjcf']}' beside the scene file")
+    model = load_model(mjcf_path)
+    robot = _require_mapping(data["robot"], yaml_path, "robot")
+    joints, ee, home = _parse_robot(robot, model, yaml_path)
+    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path)
+    spec = SceneSpec(
+        name=str(data["name"]),
+        yaml_path=yaml_path,
+        mjcf_path=mjcf_path,
+        joints=joints,
+        end_effector=ee,
+        home=home,
+        objects=objects,
+    )
+    _check_home(spec, Simulator(spec, model))
+    return spec
+
+
+def _check_home(spec: SceneSpec, sim: "Simulator") -> None:
+    home = np.array(spec.home)
+    outside = [j for j, v, lo, hi in zip(spec.joints, home, sim.lower, sim.upper) if not lo <= v <= hi]
+    if outside:
+        raise InputError(spec.yaml_path, f"robot.home: joint '{outside[0]}' is outside its range")
+    touching = sim.contact_pairs(home)
+    if touching:
+        pairs = ", ".join(f"{a}-{b}" for a, b in touching)
+        raise InputError(spec.yaml_path, f"robot.home is in collision: geoms {pairs} touch")
+
+
+class Simulator:
+    """One MuJoCo model and data, queried at robot configurations ``q`` (shape ``(n_joints,)``)."""
+
+    def __init__(self, spec: SceneSpec, model: mujoco.MjModel | None = None):
+        self.spec = spec
+        self.model = model if model is not None else load_model(spec.mjcf_path)
+        self.data = mujoco.MjData(self.model)
+        joint_ids = [self.model.joint(j).id for j in spec.joints]
+        self.qpos_index = np.array([self.model.jnt_qposadr[j] for j in joint_ids], dtype=np.intp)
+        self.lower, self.upper = self._bounds(joint_ids)
+        self.ee_site = self.model.site(spec.end_effector).id
+        self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
+
+    def _bounds(self, joint_ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        lower, upper = [], []
+        for j in joint_ids:
+            if self.model.jnt_limited[j]:
+                lo, hi = self.model.jnt_range[j]
+            else:  # an unlimited hinge turns freely; one turn covers its C-space
+                lo, hi = -np.pi, np.pi
+            if not lo < hi:
+                name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                raise InputError(self.spec.mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected lower < upper")
+            lower.append(lo)
+            upper.append(hi)
+        return np.array(lower), np.array(upper)
+
+    def set_configuration(self, q) -> None:
+        """Place the robot at ``q`` and compute positions (no dynamics)."""
+        self.data.qpos[self.qpos_index] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def collides(self, q) -> bool:
+        self.set_configuration(q)
+        mujoco.mj_collision(self.model, self.data)
+        return self.data.ncon > 0
+
+    def contact_pairs(self, q) -> list[tuple[str, str]]:
+        """Sorted names of the geom pairs in contact at ``q``."""
+        self.collides(q)
+        pairs = set()
+        for contact in self.data.contact[: self.data.ncon]:
+            names = sorted(self.model.geom(g).name for g in (contact.geom1, contact.geom2))
+            pairs.add((names[0], names[1]))
+        return sorted(pairs)
+
+    def end_effector(self) -> np.ndarray:
+        """End-effector position (3,) for the configuration last set."""
+        return self.data.site_xpos[self.ee_site].copy()
+
+    def label_mask(self) -> int:
+        """Bit i set when the end-effector is inside object i's zone (configuration last set)."""
+        return int(self.masks_of_points(self.data.site_xpos[self.ee_site][None, :])[0])
+
+    def labels_at(self, q) -> int:
+        self.set_configuration(q)
+        return self.label_mask()
+
+    def end_effectors(self, configurations: np.ndarray) -> np.ndarray:
+        """End-effector positions (k, 3) of configurations (k, joints)."""
+        model, data, index, site = self.model, self.data, self.qpos_index, self.ee_site
+        out = np.empty((len(configurations), 3))
+        for i, q in enumerate(configurations):
+            data.qpos[index] = q
+            mujoco.mj_kinematics(model, data)
+            out[i] = data.site_xpos[site]
+        return out
+
+    def label_masks(self, configurations: np.ndarray) -> np.ndarray:
+        """Label bitmasks (k,) of configurations (k, joints)."""
+        return self.masks_of_points(self.end_effectors(configurations))
+
+    def masks_of_points(self, points: np.ndarray) -> np.ndarray:
+        """Label bitmasks (k,) of end-effector positions (k, 3), zones as last computed.
+
+        Zones do not move with the robot, so their frames from any kinematics
+        call hold for every robot configuration.
+        """
+        masks = np.zeros(len(points), dtype=np.int64)
+        for bit, site in enumerate(self.zone_sites):
+            rotation = self.data.site_xmat[site].reshape(3, 3)
+            local = (points - self.data.site_xpos[site]) @ rotation  # world -> zone frame
+            size = self.model.site_size[site]
+            if self.model.site_type[site] == mujoco.mjtGeom.mjGEOM_SPHERE:
+                inside = np.einsum("ij,ij->i", local, local) <= size[0] * size[0]
+            else:
+                inside = np.all(np.abs(local) <= size[None, :], axis=1)
+            masks[inside] |= np.int64(1) << bit
+        return masks
+
+    def lever_arms(self) -> np.ndarray:
+        """Per robot joint, a bound on how far the end-effector moves per unit of that joint.
+
+        For a hinge it bounds the distance from the joint's axis to the
+        end-effector (the chain's offsets added up); for a slide it is 1. So an
+        end-effector moves at most ``|dq| @ lever_arms()`` along a joint motion dq.
+        """
+        model = self.model
+        arms = np.zeros(len(self.spec.joints))
+        site_body = model.site_bodyid[self.ee_site]
+        for k, name in enumerate(self.spec.joints):
+            j = model.joint(name).id
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                arms[k] = 1.0
+                continue
+            body = site_body
+            length = float(np.linalg.norm(model.site_pos[self.ee_site]))
+            while body != model.jnt_bodyid[j] and body != 0:
+                length += float(np.linalg.norm(model.body_pos[body]))
+                body = model.body_parentid[body]
+            if body == model.jnt_bodyid[j]:  # the joint moves the end-effector
+                arms[k] = length + float(np.linalg.norm(model.jnt_pos[j]))
+        return arms
+
+    def zone_distances(self, points: np.ndarray) -> np.ndarray:
+        """Distance (n,) from each point (n, 3) to the nearest zone's bounding sphere (negative inside)."""
+        if not len(self.zone_sites):
+            return np.full(len(points), np.inf)
+        centers = self.data.site_xpos[self.zone_sites]  # zones stay put while the robot moves
+        radii = np.array([
+            self.model.site_size[s][0]
+            if self.model.site_type[s] == mujoco.mjtGeom.mjGEOM_SPHERE
+            else float(np.linalg.norm(self.model.site_size[s]))
+            for s in self.zone_sites
+        ])
+        gaps = np.linalg.norm(points[:, None, :] - centers[None, :, :], axis=2) - radii[None, :]
+        return gaps.min(axis=1)

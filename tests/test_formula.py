@@ -1,0 +1,169 @@
+"""Properties of the KB formula language: parsing, printing, DNF, substitution."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cpmp_cli import formula as fm
+from cpmp_cli.errors import InputError
+from cpmp_cli.formula import And, Const, Not, Or, Var
+
+NAMES = ("a", "b", "c", "d")
+
+
+def _formulas() -> st.SearchStrategy:
+    leaves = st.one_of(st.sampled_from(NAMES).map(Var), st.booleans().map(Const))
+
+    def extend(children: st.SearchStrategy) -> st.SearchStrategy:
+        groups = st.lists(children, min_size=2, max_size=3).map(tuple)
+        return st.one_of(children.map(Not), groups.map(And), groups.map(Or))
+
+    return st.recursive(leaves, extend, max_leaves=10)
+
+
+FORMULAS = _formulas()
+
+
+def _states(names=NAMES):
+    for values in itertools.product([False, True], repeat=len(names)):
+        yield dict(zip(names, values))
+
+
+def _term_holds(term: dict[str, bool], state: dict[str, bool]) -> bool:
+    return all(state[name] == value for name, value in term.items())
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("(not light_on)", Not(Var("light_on"))),
+        ("not locked and selected_a", And((Not(Var("locked")), Var("selected_a")))),
+        ("a or (b and not c)", Or((Var("a"), And((Var("b"), Not(Var("c"))))))),
+        ("a or b and c", Or((Var("a"), And((Var("b"), Var("c")))))),
+        ("not a and b", And((Not(Var("a")), Var("b")))),
+        ("not (a or b)", Not(Or((Var("a"), Var("b"))))),
+        ("a and b and c", And((Var("a"), Var("b"), Var("c")))),
+        ("true or false", Or((Const(True), Const(False)))),
+        ("  key1_pushed  ", Var("key1_pushed")),
+    ],
+)
+def test_parse_respects_precedence(text, expected):
+    assert fm.parse(text, "t") == expected
+
+
+@pytest.mark.parametrize(
+    "text, column",
+    [
+        ("locked and", 11),
+        ("a b", 3),
+        ("(a and b", 9),
+        ("a & b", 3),
+        ("Locked", 1),
+        ("not", 4),
+        ("", 1),
+        ("a and or b", 7),
+        ("a )", 3),
+        ("and", 1),
+    ],
+)
+def test_parse_errors_name_the_item_and_column(text, column):
+    where = "kb/phone.yaml: rules[3].pre"
+    with pytest.raises(InputError) as info:
+        fm.parse(text, where)
+    message = str(info.value)
+    assert message.startswith(f"{where}: ")
+    assert f"at column {column} " in message
+    assert repr(text) in message
+
+
+def test_parse_refuses_non_strings():
+    with pytest.raises(InputError, match="expected a formula"):
+        fm.parse(3, "x")  # type: ignore[arg-type]
+
+
+@given(FORMULAS)
+def test_to_text_round_trips(f):
+    assert fm.parse(fm.to_text(f), "t") == f
+
+
+@given(FORMULAS)
+@settings(max_examples=300)
+def test_dnf_is_equivalent_and_canonical(f):
+    terms = fm.to_dnf(f)
+    for state in _states():
+        assert fm.evaluate(f, state) == any(_term_holds(t, state) for t in terms)
+    as_sets = [frozenset(t.items()) for t in terms]
+    assert len(set(as_sets)) == len(as_sets), "duplicate terms"
+    for i, j in itertools.permutations(range(len(as_sets)), 2):
+        assert not as_sets[i] <= as_sets[j], f"{terms[j]} is subsumed by {terms[i]}"
+    for t in terms:
+        assert list(t) == sorted(t)
+    assert fm.to_dnf(f) == terms
+    assert fm.to_dnf(fm.parse(fm.to_text(f), "t")) == terms
+
+
+def test_dnf_of_constants_and_contradictions():
+    assert fm.to_dnf(Const(True)) == [{}]
+    assert fm.to_dnf(Const(False)) == []
+    assert fm.to_dnf(fm.parse("a and not a", "t")) == []
+    assert fm.to_dnf(fm.parse("a or a and b", "t")) == [{"a": True}]
+    assert fm.to_dnf(fm.parse("b and a or c", "t")) == [{"c": True}, {"a": True, "b": True}]
+
+
+@given(FORMULAS, st.dictionaries(st.sampled_from(NAMES), st.booleans()))
+def test_substitute_is_partial_evaluation(f, fixed):
+    g = fm.substitute(f, fixed)
+    assert not fm.props(g) & fixed.keys()
+    for state in _states():
+        if all(state[k] == v for k, v in fixed.items()):
+            assert fm.evaluate(g, state) == fm.evaluate(f, state)
+
+
+@given(FORMULAS)
+def test_satisfiable_matches_truth_table(f):
+    assert fm.satisfiable(f) == any(fm.evaluate(f, s) for s in _states())
+
+
+@given(FORMULAS)
+def test_props_lists_exactly_the_names_in_the_text(f):
+    words = set(fm.to_text(f).replace("(", " ").replace(")", " ").split())
+    assert fm.props(f) == words - fm.KEYWORDS
+
+
+def test_evaluate_needs_every_proposition():
+    with pytest.raises(KeyError):
+        fm.evaluate(Var("a"), {})
+
+
+def test_conjunction_of_literals():
+    parse = lambda text: fm.parse(text, "t")  # noqa: E731
+    assert fm.conjunction_of_literals(parse("b and not a"), "w") == {"a": False, "b": True}
+    assert fm.conjunction_of_literals(parse("true"), "w") == {}
+    assert fm.conjunction_of_literals(parse("a and a"), "w") == {"a": True}
+    for bad in ("a or b", "not (a and b)", "a and (b and c)", "not not a", "false"):
+        with pytest.raises(InputError, match="^w: expected a conjunction of literals"):
+            fm.conjunction_of_literals(parse(bad), "w")
+    with pytest.raises(InputError, match="both true and false"):
+        fm.conjunction_of_literals(parse("a and not a"), "w")
+
+
+def test_replace_expands_definitions():
+    f = fm.parse("not d or a", "t")
+    g = fm.replace(f, {"d": fm.parse("b and c", "t")})
+    assert fm.to_text(g) == "not (b and c) or a"
+
+
+def test_builders_fold_constants():
+    a, b = Var("a"), Var("b")
+    assert fm.conj([]) == Const(True)
+    assert fm.conj([a]) == a
+    assert fm.conj([a, Const(False)]) == Const(False)
+    assert fm.disj([Const(False), b]) == b
+    assert fm.negate(Not(a)) == a
+    assert fm.from_term({"b": False, "a": True}) == And((a, Not(b)))
+    with pytest.raises(ValueError):
+        And((a,))

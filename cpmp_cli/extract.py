@@ -146,18 +146,18 @@ def kb_m_task(record: dict) -> pddl.StripsTask:
     actions = tuple(
         pddl.StripsAction(
             name=act["name"],
-            pre=(f"at_{act['from']}",),
-            add=(f"at_{act['to']}",),
-            delete=(f"at_{act['from']}",),
+            pre=(pddl.at_region(act["from"]),),
+            add=(pddl.at_region(act["to"]),),
+            delete=(pddl.at_region(act["from"]),),
         )
         for act in record["actions"]
     )
     return pddl.StripsTask(
         name=f"{record['scene']}-kb-m",
         problem=f"{record['scene']}-kb-m-home",
-        propositions=tuple(sorted(f"at_{r['name']}" for r in record["regions"])),
+        propositions=tuple(sorted(pddl.at_region(r["name"]) for r in record["regions"])),
         actions=actions,
-        init=(f"at_{record['home_region']}",),
+        init=(pddl.at_region(record["home_region"]),),
         goal=(),
     )
 

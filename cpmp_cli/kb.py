@@ -28,8 +28,8 @@ from cpmp_cli.formula import Formula
 EVENT_KINDS = ("touching", "released")
 _EVENT_RE = re.compile(r"(?P<kind>[a-z]+)\((?P<obj>[a-z][a-z0-9_-]*)\)\Z")
 # Merge adds propositions with these names; a KB proposition must not collide with them.
-RESERVED_PREFIXES = ("at_", "not_")
-RESERVED_NAMES = frozenset({"goal_reached"})
+RESERVED_PREFIXES = ("not_",)
+RESERVED_NAMES = frozenset({"goal_reached", "at"})
 
 KB_KEYS = {"name": True, "description": False, "propositions": True, "rules": True, "axioms": False}
 RULE_KEYS = {"name": True, "description": False, "on": True, "pre": False, "eff": True}
@@ -304,7 +304,7 @@ def _check_proposition_name(name: Any, where: str) -> str:
     if name in RESERVED_NAMES or name.startswith(RESERVED_PREFIXES):
         raise InputError(
             where,
-            f"proposition name {name!r} is reserved: merge adds 'at_<region>', 'not_<p>' "
+            f"proposition name {name!r} is reserved: merge adds '(at <region>)', 'not_<p>' "
             "and 'goal_reached'",
         )
     return name
@@ -451,7 +451,9 @@ def _task(name: str, data: Any, where: str, kb: KnowledgeBase) -> Task:
         raise InputError(f"{where}.description", f"expected a string, found {_kind(description)}")
     init_data = data["init"] if data["init"] is not None else []
     if not isinstance(init_data, list):
-        raise InputError(f"{where}.init", f"expected a list of the propositions true initially, found {_kind(init_data)}")
+        raise InputError(
+            f"{where}.init", f"expected a list of the propositions true initially, found {_kind(init_data)}"
+        )
     base, derived = set(kb.proposition_names), set(kb.derived_names)
     for i, item in enumerate(init_data):
         if not isinstance(item, str):
@@ -485,7 +487,9 @@ def load_tasks(path: Path, kb: KnowledgeBase) -> dict[str, Task]:
     tasks: dict[str, Task] = {}
     for name, body in data.items():
         if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name):
-            raise InputError(path, f"expected task names made of letters, digits, '_' and '-', found {name!r}")
+            raise InputError(
+                path, f"expected task names made of letters, digits, '_' and '-', found {name!r}"
+            )
         tasks[name] = _task(name, body, f"{path}: {name}", kb)
     return tasks
 

@@ -23,7 +23,7 @@ from cpmp_cli.artifacts import artifact_header, read_json, write_json, write_tex
 from cpmp_cli.errors import InputError
 from cpmp_cli.formula import Formula
 from cpmp_cli.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
-from cpmp_cli.pddl import FLAVOURS, PDDL_NAME_RE, StripsAction, StripsTask, domain_text, problem_text
+from cpmp_cli.pddl import FLAVOURS, PDDL_NAME_RE, StripsAction, StripsTask, at_region, domain_text, problem_text
 
 # 2^12 subsets per move is still instant; beyond that the KB is probably wrong.
 MAX_TRIGGERED_RULES = 12
@@ -116,7 +116,7 @@ def load_kb_m(path: Path) -> KbM:
 
 
 def at(region: str) -> str:
-    return f"at_{region}"
+    return at_region(region)
 
 
 def complement(proposition: str) -> str:
@@ -220,7 +220,7 @@ class _Context:
 
     def regressed(self, effects: Mapping[str, bool]) -> list[Formula]:
         # An invariant the effects do not touch still holds by induction.
-        return []
+        return [fm.substitute(inv, effects) for inv in self.invariants if fm.props(inv) & effects.keys()]
 
 
 def _joint_effects(rules: Iterable[Rule], move: Move, where: str) -> dict[str, bool]:
@@ -315,14 +315,20 @@ def _negated(actions: Iterable[Ground], goal: Mapping[str, bool]) -> list[str]:
     return sorted(names)
 
 
-def _strips_action(g: Ground, complemented: set[str], adl: bool) -> StripsAction:
-    pos = [p for p, v in g.pre if v]
-    neg = [p for p, v in g.pre if not v]
+def _condition(literals: Iterable[tuple[str, bool]], adl: bool) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(positive atoms, negated atoms) of a condition; STRIPS reads ``not p`` as ``not_p``."""
+    pos = [p for p, v in literals if v]
+    neg = [p for p, v in literals if not v]
     if not adl:
         pos, neg = pos + [complement(p) for p in neg], []
+    return tuple(sorted(pos)), tuple(sorted(neg))
+
+
+def _strips_action(g: Ground, complemented: set[str], adl: bool) -> StripsAction:
+    pos, neg = _condition(g.pre, adl)
     add = [p for p, v in g.eff if v] + [complement(p) for p, v in g.eff if not v and p in complemented]
     delete = [p for p, v in g.eff if not v] + [complement(p) for p, v in g.eff if v and p in complemented]
-    return StripsAction(g.name, tuple(sorted(pos)), tuple(sorted(add)), tuple(sorted(delete)), tuple(sorted(neg)))
+    return StripsAction(g.name, pos, tuple(sorted(add)), tuple(sorted(delete)), neg)
 
 
 def _pddl_name(text: str) -> str:
@@ -340,7 +346,9 @@ class Compiled:
     complements: tuple[tuple[str, str], ...]  # (not_p, p)
 
 
-def compile_merge(kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips") -> Compiled:
+def compile_merge(
+    kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips"
+) -> Compiled:
     """Γ(KB_M, KB_O) for one task, without writing anything."""
     if flavour not in FLAVOURS:
         raise InputError("--flavour", f"unknown flavour {flavour!r}; expected one of {', '.join(FLAVOURS)}")
@@ -373,14 +381,15 @@ def _encode(
     if goal_action:
         atoms.add(GOAL_REACHED)
     init = {at(kb_m.home_region), *task.init} | {c for c, p in complements if p not in task.init}
+    goal_pos, goal_neg = _condition(goal.items(), adl)
     strips = StripsTask(
         name=_pddl_name(f"cpmp-{kb.name}"),
         problem=_pddl_name(f"{kb.name}-{task.name}"),
         propositions=tuple(sorted(atoms)),
         actions=tuple(_strips_action(g, complemented, adl) for g in grounds),
         init=tuple(sorted(init)),
-        goal=tuple(sorted(p if v else complement(p) for p, v in goal.items() if v or not adl)),
-        goal_neg=tuple(sorted(p for p, v in goal.items() if not v and adl)),
+        goal=goal_pos,
+        goal_neg=goal_neg,
         derived=kb.derived if adl else (),
     )
     return strips, complements

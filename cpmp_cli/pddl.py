@@ -27,6 +27,26 @@ def _check_names(names: Iterable[str], what: str) -> None:
             raise ValueError(f"{what} {name!r} is not a PDDL name [a-z][a-z0-9_-]*")
 
 
+def _check_atoms(atoms: Iterable[str], what: str) -> None:
+    """Atoms are ``name`` (0-ary) or ``name arg`` (unary, see :func:`at_region`)."""
+    for atom in atoms:
+        parts = atom.split(" ")
+        if len(parts) > 2:
+            raise ValueError(f"{what} {atom!r} has more than one argument")
+        _check_names(parts, what)
+
+
+def at_region(region: str) -> str:
+    """The atom ``(at <region>)``: where the robot is.
+
+    Regions are constants of one unary predicate rather than 0-ary predicates of
+    their own: with hundreds of 0-ary predicates Fast Downward's translator spent
+    9 s of a 9.3 s run searching invariants; with ``at`` it takes 0.05 s, and it
+    reads as the paper writes it.
+    """
+    return f"at {region}"
+
+
 def _check_sorted_unique(items: tuple[str, ...], what: str) -> None:
     if list(items) != sorted(set(items)):
         raise ValueError(f"{what} must be a sorted tuple without repeats, got {items!r}")
@@ -67,7 +87,7 @@ class StripsTask:
 
     def __post_init__(self) -> None:
         _check_names([self.name, self.problem], "task name")
-        _check_names(self.propositions, "proposition")
+        _check_atoms(self.propositions, "proposition")
         _check_names(self.derived_names, "derived predicate")
         for field in ("propositions", "init", "goal", "goal_neg"):
             _check_sorted_unique(getattr(self, field), field)
@@ -164,12 +184,19 @@ def _action_text(a: StripsAction) -> list[str]:
 
 def domain_text(task: StripsTask) -> str:
     """The domain file: predicates, derived predicates, then actions, all sorted."""
-    predicates = sorted(task.propositions + task.derived_names)
+    nullary = sorted(p for p in task.propositions + task.derived_names if " " not in p)
+    unary = sorted({p.split(" ")[0] for p in task.propositions if " " in p})
+    constants = sorted({p.split(" ")[1] for p in task.propositions if " " in p})
     lines = [
         f"(define (domain {task.name})",
         f"  (:requirements {_requirements(task)})",
+    ]
+    if constants:
+        lines += ["  (:constants", *[f"    {c}" for c in constants], "  )"]
+    lines += [
         "  (:predicates",
-        *[f"    {_atom(p)}" for p in predicates],
+        *[f"    ({p} ?x)" for p in unary],
+        *[f"    {_atom(p)}" for p in nullary],
         "  )",
     ]
     for name, body in task.derived:

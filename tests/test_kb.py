@@ -150,7 +150,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
         ("[not locked, not key1_pushed]", "[not locked, not kei1_pushed]", "rules[1].eff[1]", "did you mean 'key1_pushed'"),
         ("- locked or not key1_pushed", "- locked or", "axioms.invariants[0]", "expected a proposition at column 10"),
         ("  key1_pushed: key1 was pushed", "  locked: again", "line 4", "duplicate key 'locked'"),
-        ("  key1_pushed: key1 was pushed", "  at_home: no", "propositions.at_home", "reserved"),
+        ("  key1_pushed: key1 was pushed", "  at: no", "propositions.at", "reserved"),
         ("  key1_pushed: key1 was pushed", "  key1_pushed: 3", "propositions.key1_pushed", "expected a string"),
         ("invariants:", "invariant:", "axioms", "unknown axioms key 'invariant'; allowed keys: invariants, derived"),
         ("name: tiny", "name: [tiny]", "bad.yaml: name", "expected a non-empty string"),

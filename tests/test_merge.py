@@ -22,7 +22,7 @@ from cpmp_cli import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.kb import load_kb, load_tasks
 from cpmp_cli.merge import compile_merge, load_kb_m, run_merge
-from cpmp_cli.pddl import simulate
+from cpmp_cli.pddl import at_region, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 PHONE = ROOT / "kb" / "phone.yaml"
@@ -166,7 +166,11 @@ def test_outputs_parse_with_unified_planning_and_pyperplan(tmp_path, phone_kb_m)
     result, out, record = merge(tmp_path, phone_kb_m, "call_all")
     problem = PDDLReader().parse_problem(str(out / "domain.pddl"), str(out / "problem.pddl"))
     assert len(problem.actions) == result.actions == len(record["actions"])
-    assert len(problem.fluents) == result.propositions
+    # regions are the constants of the one unary fluent `at`; the KB's propositions are nullary
+    regions = {o.name for o in problem.all_objects}
+    nullary = [f for f in problem.fluents if f.arity == 0]
+    assert [f.name for f in problem.fluents if f.arity] == ["at"]
+    assert len(nullary) + len(regions) == result.propositions
     assert "(:requirements :strips)" in (out / "domain.pddl").read_text()
     assert pyperplan_plan(out)
 
@@ -198,7 +202,7 @@ def test_plan_validates_with_unified_planning(tmp_path, phone_kb_m):
 
 
 def _strips_state(strips, region: str, state: dict) -> frozenset[str]:
-    atoms = {f"at_{region}"} | {p for p, v in state.items() if v}
+    atoms = {at_region(region)} | {p for p, v in state.items() if v}
     return frozenset(atoms | {p for p in strips.propositions if p.startswith("not_") and not state.get(p[4:], True)})
 
 

@@ -1,0 +1,54 @@
+"""Shared fixtures: one small real run of the phone pipeline, reused by many tests.
+
+The run goes through the installed ``cpmp`` console script in subprocesses, as
+a user's Makefile would, so these tests also cover argument parsing and exit
+codes. A budget of 8000 states is enough for seed 1 to touch every button the
+call_all task needs, and keeps the whole run near ten seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PHONE_SCENE = ROOT / "scenes" / "phone"
+PHONE_KB = ROOT / "kb" / "phone.yaml"
+SMALL_BUDGET = 8000
+
+
+def cpmp_executable() -> list[str]:
+    script = Path(sys.executable).with_name("cpmp")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]
+
+
+def run_cpmp(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run ``cpmp`` with ``args``; with ``check``, fail the test on a non-zero exit."""
+    done = subprocess.run([*cpmp_executable(), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
+    if check and done.returncode != 0:
+        pytest.fail(f"cpmp {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
+    return done
+
+
+def run_phone_pipeline(out: Path, budget: int = SMALL_BUDGET, seed: int = 1, task: str = "call_all") -> Path:
+    """explore -> extract -> merge -> plan -> decode into ``out``; returns the task folder."""
+    run_cpmp("explore", PHONE_SCENE, "--out", out, "--budget", budget, "--seed", seed)
+    run_cpmp("extract", out / "tree.npz")
+    task_dir = out / task
+    run_cpmp("merge", out / "kb_m.json", "--kb", PHONE_KB, "--task", task, "--out", task_dir)
+    run_cpmp("plan", task_dir / "domain.pddl")
+    run_cpmp("decode", task_dir / "plan.txt", "--scene", PHONE_SCENE, "--kb-m", out / "kb_m.json")
+    return task_dir
+
+
+@pytest.fixture(scope="session")
+def phone_run(tmp_path_factory) -> Path:
+    """The folder of one complete small phone run (task call_all in ``<folder>/call_all``)."""
+    out = tmp_path_factory.mktemp("phone")
+    run_phone_pipeline(out)
+    return out

@@ -1,0 +1,86 @@
+"""explore on the real phone scene: a certified, connected graph and an honest report."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, SMALL_BUDGET, run_cpmp
+from cpmp_cli.graph import EDGE_CLOSURE, read_tree
+from cpmp_cli.motion import interpolate_edge
+from cpmp_cli.scene import Simulator, load_scene
+
+
+def test_report_has_the_promised_keys(phone_run):
+    report = json.loads((phone_run / "explore.json").read_text())
+    for key in ("states", "edges", "label_changing_edges", "seed", "seconds", "saturated"):
+        assert key in report
+    assert report["states"] == SMALL_BUDGET
+    assert report["seed"] == 1
+    assert set(report["touched"]) | set(report["unreachable"]) == {
+        "key1", "key2", "unlock", "lock", "a", "b", "c", "call"
+    }
+
+
+def test_graph_is_connected_and_rooted_at_home(phone_run):
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    tree, _ = read_tree(phone_run / "tree.npz")
+    spec = load_scene(ROOT / "scenes" / "phone")
+    assert np.array_equal(tree.vertices[0], np.array(spec.home))
+    n = len(tree.vertices)
+    graph = coo_matrix((np.ones(len(tree.edges)), (tree.edges[:, 0], tree.edges[:, 1])), shape=(n, n))
+    assert connected_components(graph, directed=False)[0] == 1
+
+
+def test_every_edge_is_certified(phone_run):
+    """Sample points are collision-free and keep the first vertex's labels but for the last."""
+    tree, _ = read_tree(phone_run / "tree.npz")
+    sim = Simulator(load_scene(ROOT / "scenes" / "phone"))
+    changing = np.flatnonzero(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])
+    rng = np.random.default_rng(0)
+    others = rng.choice(len(tree.edges), size=300, replace=False)
+    closure = np.flatnonzero(tree.edge_kind == EDGE_CLOSURE)
+    for e in np.unique(np.concatenate([changing, others, closure])):
+        a, b = (int(v) for v in tree.edges[e])
+        points = interpolate_edge(tree.vertices[a], tree.vertices[b], a, b, tree.step)
+        masks = sim.label_masks(points)
+        assert np.all(masks[:-1] == tree.labels[a]), f"edge {e} changes labels inside"
+        assert masks[-1] == tree.labels[b]
+        assert not any(sim.collides(p) for p in points), f"edge {e} collides"
+
+
+def test_vertex_labels_are_the_mapping_function(phone_run):
+    tree, _ = read_tree(phone_run / "tree.npz")
+    sim = Simulator(load_scene(ROOT / "scenes" / "phone"))
+    sample = np.linspace(0, len(tree.vertices) - 1, 200).astype(int)
+    touching = np.flatnonzero(tree.labels)[:200]
+    for v in np.concatenate([sample, touching]):
+        assert sim.labels_at(tree.vertices[v]) == tree.labels[v]
+
+
+def test_two_joints_cannot_reach_every_button_and_says_which(tmp_path):
+    subprocess.run(
+        [sys.executable, str(ROOT / "scenes" / "phone" / "generate.py"), "--joints", "2", "--out", tmp_path / "scene"],
+        check=True,
+    )
+    done = run_cpmp("explore", tmp_path / "scene", "--out", tmp_path, "--budget", 3000)
+    report = json.loads((tmp_path / "explore.json").read_text())
+    assert report["unreachable"], "a 2-joint arm moves its fingertip on a sphere"
+    assert "never touched" in done.stderr
+    for name in report["unreachable"]:
+        assert name in done.stderr
+
+
+@pytest.mark.parametrize("option,value", [("--budget", "1"), ("--step", "0"), ("--step", "5")])
+def test_bad_settings_are_input_errors(tmp_path, option, value):
+    done = run_cpmp("explore", ROOT / "scenes" / "phone", "--out", tmp_path, option, value, check=False)
+    assert done.returncode == 3
+    assert option in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "tree.npz").exists()

@@ -13,7 +13,7 @@ CPMP := $(BIN)/cpmp
 INSTALLED := $(VENV)/.installed
 
 TASK ?= call_all
-BUDGET ?= 60000
+BUDGET ?=
 SEED ?= 1
 
 ifdef JOINTS
@@ -51,7 +51,7 @@ build/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
 	$(BIN)/python scenes/phone/generate.py --joints $* --out $(@D)
 
 $(PHONE_OUT)/tree.npz: $(PHONE_SCENE)/scene.yaml $(wildcard $(PHONE_SCENE)/scene.xml) | $(INSTALLED)
-	$(CPMP) explore $(PHONE_SCENE) --out $(PHONE_OUT) --budget $(BUDGET) --seed $(SEED)
+	$(CPMP) explore $(PHONE_SCENE) --out $(PHONE_OUT) $(if $(BUDGET),--budget $(BUDGET)) --seed $(SEED)
 
 $(PHONE_OUT)/kb_m.json: $(PHONE_OUT)/tree.npz
 	$(CPMP) extract $< --out $(PHONE_OUT)

@@ -78,15 +78,16 @@ def _stage(command: Callable) -> Callable:
 def explore(
     scene: Path = typer.Argument(..., help="Scene folder (with scene.yaml) or a scene .yaml file."),
     out: Path = typer.Option(Path("build"), "--out", "-o", help="Folder for tree.npz and explore.json."),
-    budget: int = typer.Option(60000, help="Tree states OMPL's RRT grows (the paper used 80000)."),
+    budget: Optional[int] = typer.Option(None, help="Tree states OMPL's RRT grows (default 20000; the paper used 80000)."),
     seed: int = typer.Option(1, help="Seed of OMPL's random generator."),
-    range_: float = typer.Option(0.3, "--range", help="RRT's maximum extension in joint space (rad)."),
-    step: float = typer.Option(0.02, help="Collision and label sampling step along motions (rad)."),
+    range_: Optional[float] = typer.Option(None, "--range", help="RRT's maximum extension in joint space, rad (default 0.3)."),
+    step: Optional[float] = typer.Option(None, help="Collision and label sampling step along motions, rad (default 0.02)."),
 ) -> None:
     """Grow OMPL's RRT in the scene with MuJoCo collision checking; label every vertex."""
     from cpmp_cli.explore import ExploreSettings, run_explore
 
-    settings = ExploreSettings(budget=budget, seed=seed, range=range_, step=step, progress=True)
+    given = {"budget": budget, "range": range_, "step": step}
+    settings = ExploreSettings(seed=seed, progress=True, **{k: v for k, v in given.items() if v is not None})
     result = run_explore(scene, out, settings)
     report = result.report
     _say(
@@ -127,10 +128,15 @@ def merge(
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.merge import run_merge
+    from cpmp_cli.pddl import FLAVOURS
 
+    if flavour not in FLAVOURS:
+        raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
     result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour)
     _say(result.summary())
+    for rule, reason in result.dropped:
+        _say(f"merge: dropped rule {rule}: {reason}")
 
 
 @app.command()

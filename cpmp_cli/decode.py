@@ -104,6 +104,8 @@ def decode_plan(plan: tuple[str, ...], merge: dict, kb_m: dict, tree: Tree, inpu
         if kb_m_name is None:
             steps.append(Step(index, name, None, None, None, (), (current,)))
             continue
+        if kb_m_name not in kb_m_actions:
+            raise InputError(inputs.merge, f"action '{name}' refers to '{kb_m_name}', which {inputs.kb_m} does not have")
         action = kb_m_actions[kb_m_name]
         here = names[region_of[current]]
         if here != action["from"]:

@@ -33,7 +33,7 @@ import numpy as np
 from cpmp_cli import artifacts
 from cpmp_cli.errors import CpmpError, InputError
 from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_TREE, Tree, label_names, write_tree
-from cpmp_cli.motion import interpolate, segment_count
+from cpmp_cli.motion import interpolate, interpolate_edge
 from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 
 # Exploration counts as saturated when no new label appeared during the last
@@ -45,11 +45,12 @@ SATURATION_WINDOW_FRACTION = 0.25
 class ExploreSettings:
     """What the user may set for one exploration."""
 
-    budget: int = 60000  # tree states OMPL grows (the paper used 80000)
+    budget: int = 20000  # tree states OMPL grows (the paper used 80000)
     seed: int = 1
     range: float = 0.3  # RRT's maximum extension, radians in joint space
     step: float = 0.02  # collision/label sampling step along motions, radians
     closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
+    connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces
     progress: bool = False
 
     def check(self) -> None:
@@ -187,7 +188,11 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
     seconds["label"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    closure = _close_regions(sim, vertices, edges, labels, settings)
+    joining_points, closure = _close_regions(sim, vertices, edges, labels, settings)
+    if len(joining_points):
+        vertices = np.concatenate([vertices, joining_points])
+        labels = np.concatenate([labels, sim.label_masks(joining_points)])
+        growth = np.concatenate([growth, np.full(len(joining_points), tree_states, dtype=np.int64)])
     if len(closure):
         edges = np.concatenate([edges, closure])
         kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
@@ -261,17 +266,21 @@ def _certify_edges(sim, vertices, edges, labels, ee, step):
     return vertices, edges, kinds, labels, growth
 
 
-def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings) -> np.ndarray:
-    """Edges (k, 2) that join the pieces of each label into as few pieces as motions allow.
+def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings):
+    """Join the pieces of each label into as few pieces as motions allow.
 
-    Each piece but the largest of its label tries, vertex by vertex, motions to
-    the nearest same-label vertices of other pieces (at most ``closure_neighbors``
-    tries per vertex, none longer than two RRT ranges), until it is joined to
-    the largest piece.
+    Each piece but the largest of its label first tries, vertex by vertex,
+    straight motions to the nearest same-label vertices of other pieces (at most
+    ``closure_neighbors`` tries per vertex, none longer than two RRT ranges);
+    a piece still apart then asks OMPL's RRTConnect for a path that keeps the
+    label, from its first vertex to the nearest vertex of the largest piece.
+    Returns new vertices (k, d) and the edges (m, 2) that join, over old and new ids.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
+
+    from cpmp_cli.rrt import LabelConnector
 
     same = labels[edges[:, 0]] == labels[edges[:, 1]]
     n = len(vertices)
@@ -279,7 +288,8 @@ def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings) -> n
     graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
     _, piece = connected_components(graph, directed=False)
     roots = _UnionFind(piece)
-    added = []
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    added, new_vertices = [], []
     for label in np.unique(labels):
         members = np.flatnonzero(labels == label)
         pieces, sizes = np.unique(piece[members], return_counts=True)
@@ -287,24 +297,64 @@ def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings) -> n
             continue
         index = cKDTree(vertices[members])
         biggest = int(pieces[np.argmax(sizes)])
+        in_biggest = members[piece[members] == biggest]
+        biggest_index = cKDTree(vertices[in_biggest])
         for member in members:  # ascending vertex id: deterministic
             if roots.find(piece[member]) == roots.find(biggest):
                 continue
-            own = int(np.sum(piece[members] == piece[member]))
-            k = min(len(members), own + settings.closure_neighbors)
-            dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
-            tries = 0
-            for d, j in zip(np.atleast_1d(dist), np.atleast_1d(near)):
-                if not np.isfinite(d) or tries >= settings.closure_neighbors:
-                    break
-                other = members[j]
-                if roots.find(piece[other]) == roots.find(piece[member]):
-                    continue
-                tries += 1
-                if _motion_keeps_label(sim, vertices[member], vertices[other], label, settings.step):
-                    added.append((int(min(member, other)), int(max(member, other))))
-                    roots.union(piece[member], piece[other])
-    return np.array(added, dtype=np.int64).reshape(-1, 2)
+            joined = _join_straight(sim, vertices, members, index, piece, roots, member, label, settings, added)
+            first_of_piece = member == members[piece[members] == piece[member]].min()
+            if joined or not first_of_piece:
+                continue
+            target = int(in_biggest[biggest_index.query(vertices[member])[1]])
+            waypoints = connector.connect(vertices[member], vertices[target], label)
+            if waypoints is None:
+                continue
+            chain = _certified_chain(sim, waypoints, label, settings.step, member, target, n + len(new_vertices))
+            if chain is None:
+                continue
+            inner, links = chain
+            new_vertices.extend(inner)
+            added.extend(links)
+            roots.union(piece[member], piece[target])
+    points = np.array(new_vertices, dtype=np.float64).reshape(-1, vertices.shape[1])
+    return points, np.array(added, dtype=np.int64).reshape(-1, 2)
+
+
+def _join_straight(sim, vertices, members, index, piece, roots, member, label, settings, added) -> bool:
+    """Try straight motions from ``member`` to near vertices of other pieces; record the first that works."""
+    own = int(np.sum(piece[members] == piece[member]))
+    k = min(len(members), own + settings.closure_neighbors)
+    dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
+    tries = 0
+    for d, j in zip(np.atleast_1d(dist), np.atleast_1d(near)):
+        if not np.isfinite(d) or tries >= settings.closure_neighbors:
+            break
+        other = members[j]
+        if roots.find(piece[other]) == roots.find(piece[member]):
+            continue
+        tries += 1
+        if _motion_keeps_label(sim, vertices[member], vertices[other], label, settings.step):
+            added.append((int(min(member, other)), int(max(member, other))))
+            roots.union(piece[member], piece[other])
+            return True
+    return False
+
+
+def _certified_chain(sim, waypoints, label, step, start_id, goal_id, next_id):
+    """OMPL's waypoints as new vertices and edges, each edge re-checked at our sample points.
+
+    RRTConnect checks goal-tree motions in the other direction, so its sample
+    points may differ from ours in the last bits; an edge that fails our check
+    rejects the whole chain.
+    """
+    ids = [start_id, *range(next_id, next_id + len(waypoints) - 2), goal_id]
+    for (a, b), qa, qb in zip(zip(ids, ids[1:]), waypoints, waypoints[1:]):
+        points = interpolate_edge(qa, qb, a, b, step)
+        if np.any(sim.label_masks(points) != label) or any(sim.collides(p) for p in points):
+            return None
+    links = [(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])]
+    return list(waypoints[1:-1]), links
 
 
 def _motion_keeps_label(sim: Simulator, a: np.ndarray, b: np.ndarray, label: int, step: float) -> bool:

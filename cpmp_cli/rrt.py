@@ -108,3 +108,65 @@ def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: in
         for child in data.getEdges(k):
             parents[ompl_to_ours[child]] = ompl_to_ours[k]
     return parents
+
+
+class LabelConnector:
+    """OMPL's RRTConnect between two configurations, through states of one label only.
+
+    Joins pieces of a region that straight motions cannot: two postures of the
+    arm that both touch a button are often far apart in joint space, and the
+    way between them must keep the fingertip in the zone. Each query is bounded
+    by a number of validity checks (not by time), so results are deterministic.
+    """
+
+    def __init__(self, sim, step: float, max_checks: int):
+        import mujoco
+
+        self.dimension = len(sim.lower)
+        self.max_checks = max_checks
+        self.label = 0
+        self.checks = 0
+        space = ob.RealVectorStateSpace(self.dimension)
+        bounds = ob.RealVectorBounds(self.dimension)
+        for i, (lo, hi) in enumerate(zip(sim.lower, sim.upper)):
+            bounds.setLow(i, float(lo))
+            bounds.setHigh(i, float(hi))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        model, data, index, d = sim.model, sim.data, sim.qpos_index, self.dimension
+
+        def is_valid(state) -> bool:
+            self.checks += 1
+            data.qpos[index] = state[0:d]
+            mujoco.mj_kinematics(model, data)
+            if sim.label_mask() != self.label:
+                return False
+            mujoco.mj_collision(model, data)
+            return bool(data.ncon == 0)
+
+        si.setStateValidityChecker(is_valid)
+        si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
+        si.setup()
+        self.space, self.si = space, si
+
+    def _state(self, q):
+        s = self.si.allocState()
+        s[0 : self.dimension] = [float(v) for v in q]
+        return s
+
+    def connect(self, start: np.ndarray, goal: np.ndarray, label: int) -> np.ndarray | None:
+        """Waypoints (k, d) from start to goal, every one carrying ``label``; None if not found."""
+        self.label = int(label)
+        self.checks = 0
+        pdef = ob.ProblemDefinition(self.si)
+        pdef.setStartAndGoalStates(self._state(start), self._state(goal), 1e-9)
+        planner = og.RRTConnect(self.si)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+        planner.solve(ob.PlannerTerminationCondition(lambda: self.checks >= self.max_checks))
+        if not pdef.hasExactSolution():
+            return None
+        path = pdef.getSolutionPath()
+        waypoints = np.array([path.getState(i)[0 : self.dimension] for i in range(path.getStateCount())])
+        del planner, pdef
+        return waypoints

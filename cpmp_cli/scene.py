@@ -77,6 +77,8 @@ def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, 
 def _read_yaml(path: Path) -> dict:
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"not UTF-8 text (byte {exc.start}); expected a YAML scene file") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" at line {mark.line + 1}" if mark else ""
@@ -133,13 +135,13 @@ def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple
 def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path) -> tuple[SwitchObject, ...]:
     site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
     parsed = []
-    for name, spec in sorted(objects.items()):
+    for name, spec in sorted(objects.items(), key=lambda item: str(item[0])):
         item = f"objects.{name}"
         if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name[0].isalpha():
             raise InputError(where, f"{item}: object names must be letters, digits and '_' starting with a letter")
         spec = _require_mapping(spec, where, item)
         kind = spec.get("kind")
-        if kind not in OBJECT_KINDS:
+        if not isinstance(kind, str) or kind not in OBJECT_KINDS:
             raise InputError(where, f"{item}.kind is {kind!r}; expected one of {sorted(OBJECT_KINDS)}")
         _check_keys(spec, OBJECT_KEYS[kind], OBJECT_KEYS[kind], where, item)
         zone = spec["zone"]
@@ -200,6 +202,7 @@ class Simulator:
         self.lower, self.upper = self._bounds(joint_ids)
         self.ee_site = self.model.site(spec.end_effector).id
         self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
+        self.refresh_zones()
 
     def _bounds(self, joint_ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
         lower, upper = [], []
@@ -238,9 +241,26 @@ class Simulator:
         """End-effector position (3,) for the configuration last set."""
         return self.data.site_xpos[self.ee_site].copy()
 
+    def refresh_zones(self) -> None:
+        """Cache the zones' frames: they do not move with the robot, only with objects."""
+        mujoco.mj_kinematics(self.model, self.data)
+        sites = self.zone_sites
+        self._zone_centers = self.data.site_xpos[sites].copy()
+        self._zone_rotations = self.data.site_xmat[sites].reshape(-1, 3, 3).copy()
+        self._zone_sizes = self.model.site_size[sites].copy()
+        self._zone_spheres = self.model.site_type[sites] == mujoco.mjtGeom.mjGEOM_SPHERE
+        self._zone_radii2 = self._zone_sizes[:, 0] ** 2
+        self._zone_bits = np.int64(1) << np.arange(len(sites), dtype=np.int64)
+        self._all_spheres = bool(np.all(self._zone_spheres))
+
     def label_mask(self) -> int:
         """Bit i set when the end-effector is inside object i's zone (configuration last set)."""
-        return int(self.masks_of_points(self.data.site_xpos[self.ee_site][None, :])[0])
+        point = self.data.site_xpos[self.ee_site]
+        if self._all_spheres:  # the common case, kept cheap: it runs inside OMPL's checker
+            gap = self._zone_centers - point
+            inside = np.einsum("ij,ij->i", gap, gap) <= self._zone_radii2
+            return int(self._zone_bits[inside].sum())
+        return int(self.masks_of_points(point[None, :])[0])
 
     def labels_at(self, q) -> int:
         self.set_configuration(q)
@@ -261,21 +281,16 @@ class Simulator:
         return self.masks_of_points(self.end_effectors(configurations))
 
     def masks_of_points(self, points: np.ndarray) -> np.ndarray:
-        """Label bitmasks (k,) of end-effector positions (k, 3), zones as last computed.
-
-        Zones do not move with the robot, so their frames from any kinematics
-        call hold for every robot configuration.
-        """
+        """Label bitmasks (k,) of end-effector positions (k, 3)."""
         masks = np.zeros(len(points), dtype=np.int64)
-        for bit, site in enumerate(self.zone_sites):
-            rotation = self.data.site_xmat[site].reshape(3, 3)
-            local = (points - self.data.site_xpos[site]) @ rotation  # world -> zone frame
-            size = self.model.site_size[site]
-            if self.model.site_type[site] == mujoco.mjtGeom.mjGEOM_SPHERE:
+        for bit in range(len(self.zone_sites)):
+            local = (points - self._zone_centers[bit]) @ self._zone_rotations[bit]  # world -> zone frame
+            size = self._zone_sizes[bit]
+            if self._zone_spheres[bit]:
                 inside = np.einsum("ij,ij->i", local, local) <= size[0] * size[0]
             else:
                 inside = np.all(np.abs(local) <= size[None, :], axis=1)
-            masks[inside] |= np.int64(1) << bit
+            masks[inside] |= self._zone_bits[bit]
         return masks
 
     def lever_arms(self) -> np.ndarray:
@@ -306,12 +321,7 @@ class Simulator:
         """Distance (n,) from each point (n, 3) to the nearest zone's bounding sphere (negative inside)."""
         if not len(self.zone_sites):
             return np.full(len(points), np.inf)
-        centers = self.data.site_xpos[self.zone_sites]  # zones stay put while the robot moves
-        radii = np.array([
-            self.model.site_size[s][0]
-            if self.model.site_type[s] == mujoco.mjtGeom.mjGEOM_SPHERE
-            else float(np.linalg.norm(self.model.site_size[s]))
-            for s in self.zone_sites
-        ])
+        centers = self._zone_centers
+        radii = np.where(self._zone_spheres, self._zone_sizes[:, 0], np.linalg.norm(self._zone_sizes, axis=1))
         gaps = np.linalg.norm(points[:, None, :] - centers[None, :, :], axis=2) - radii[None, :]
         return gaps.min(axis=1)

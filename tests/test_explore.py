@@ -84,3 +84,15 @@ def test_bad_settings_are_input_errors(tmp_path, option, value):
     assert option in done.stderr
     assert "Traceback" not in done.stderr
     assert not (tmp_path / "tree.npz").exists()
+
+
+def test_help_states_the_real_defaults():
+    from typer.testing import CliRunner
+
+    from cpmp_cli.cli import app
+    from cpmp_cli.explore import ExploreSettings
+
+    text = " ".join(CliRunner().invoke(app, ["explore", "--help"], terminal_width=200).output.split())
+    defaults = ExploreSettings()
+    for value in (defaults.budget, defaults.range, defaults.step):
+        assert f"(default {value}" in text

@@ -69,6 +69,16 @@ NUMERIC_COUNTS = (
 )
 
 
+def git_revision() -> Optional[str]:
+    """The checkout's commit, with -dirty when the working tree has changes (None outside git)."""
+    try:
+        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT,
+                              capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() or None if done.returncode == 0 else None
+
+
 def cpmp_command() -> list[str]:
     """The ``cpmp`` console script beside this interpreter (the venv's), else ``python -m``."""
     script = Path(sys.executable).with_name("cpmp")
@@ -308,6 +318,9 @@ def markdown_table(result: dict) -> str:
         "|---|---|---|",
         *(f"| {a} | {b} | {c} |" for a, b, c in rows),
     ]
+    if len(budgets) > 1:
+        lines += ["", f"Warning: the seeds ran with different budgets ({', '.join(map(str, budgets))}); "
+                  "did cpmp's default change during the run? The medians mix them."]
     if failed:
         lines += ["", "Failed stages: " + "; ".join(failed) + "."]
     return "\n".join(lines) + "\n"
@@ -404,6 +417,7 @@ def main(argv: Optional[list[str]] = None) -> int:
             "scene": "scenes/phone" if args.joints == DEFAULT_JOINTS else f"generate.py --joints {args.joints}",
             "scene_generation_seconds": generate_seconds,
             "cpmp": " ".join(cpmp_command()),
+            "git": git_revision(),
         },
         "machine": {
             "python": platform.python_version(),

@@ -299,12 +299,16 @@ def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings):
         biggest = int(pieces[np.argmax(sizes)])
         in_biggest = members[piece[members] == biggest]
         biggest_index = cKDTree(vertices[in_biggest])
+        size_of = dict(zip(pieces.tolist(), sizes.tolist()))
+        first_of = {}
         for member in members:  # ascending vertex id: deterministic
+            first_of.setdefault(int(piece[member]), int(member))
+        for member in members[piece[members] != biggest]:
             if roots.find(piece[member]) == roots.find(biggest):
                 continue
-            joined = _join_straight(sim, vertices, members, index, piece, roots, member, label, settings, added)
-            first_of_piece = member == members[piece[members] == piece[member]].min()
-            if joined or not first_of_piece:
+            own = size_of[int(piece[member])]
+            joined = _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added)
+            if joined or first_of[int(piece[member])] != member:
                 continue
             target = int(in_biggest[biggest_index.query(vertices[member])[1]])
             waypoints = connector.connect(vertices[member], vertices[target], label)
@@ -321,9 +325,12 @@ def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings):
     return points, np.array(added, dtype=np.int64).reshape(-1, 2)
 
 
-def _join_straight(sim, vertices, members, index, piece, roots, member, label, settings, added) -> bool:
-    """Try straight motions from ``member`` to near vertices of other pieces; record the first that works."""
-    own = int(np.sum(piece[members] == piece[member]))
+def _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added) -> bool:
+    """Try straight motions from ``member`` (in a piece of ``own`` vertices) to near vertices of other pieces.
+
+    Records the first motion that works; the query asks for ``own`` more
+    neighbours than it tries, since the nearest ones are mostly in its own piece.
+    """
     k = min(len(members), own + settings.closure_neighbors)
     dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
     tries = 0

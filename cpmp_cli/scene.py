@@ -251,16 +251,26 @@ class Simulator:
         self._zone_spheres = self.model.site_type[sites] == mujoco.mjtGeom.mjGEOM_SPHERE
         self._zone_radii2 = self._zone_sizes[:, 0] ** 2
         self._zone_bits = np.int64(1) << np.arange(len(sites), dtype=np.int64)
-        self._all_spheres = bool(np.all(self._zone_spheres))
+        self._sphere_zones = None
+        if np.all(self._zone_spheres):
+            self._sphere_zones = [
+                (*center.tolist(), float(r2), 1 << bit)
+                for bit, (center, r2) in enumerate(zip(self._zone_centers, self._zone_radii2))
+            ]
 
     def label_mask(self) -> int:
         """Bit i set when the end-effector is inside object i's zone (configuration last set)."""
-        point = self.data.site_xpos[self.ee_site]
-        if self._all_spheres:  # the common case, kept cheap: it runs inside OMPL's checker
-            gap = self._zone_centers - point
-            inside = np.einsum("ij,ij->i", gap, gap) <= self._zone_radii2
-            return int(self._zone_bits[inside].sum())
-        return int(self.masks_of_points(point[None, :])[0])
+        if self._sphere_zones is None:
+            return int(self.masks_of_points(self.data.site_xpos[self.ee_site][None, :])[0])
+        # Plain floats: this runs inside OMPL's validity checker, where numpy's
+        # per-call overhead on 8 tiny zones cost 8 us against MuJoCo's 3 us.
+        x, y, z = self.data.site_xpos[self.ee_site].tolist()
+        mask = 0
+        for cx, cy, cz, r2, bit in self._sphere_zones:
+            dx, dy, dz = x - cx, y - cy, z - cz
+            if dx * dx + dy * dy + dz * dz <= r2:
+                mask |= bit
+        return mask
 
     def labels_at(self, q) -> int:
         self.set_configuration(q)
@@ -284,12 +294,14 @@ class Simulator:
         """Label bitmasks (k,) of end-effector positions (k, 3)."""
         masks = np.zeros(len(points), dtype=np.int64)
         for bit in range(len(self.zone_sites)):
-            local = (points - self._zone_centers[bit]) @ self._zone_rotations[bit]  # world -> zone frame
-            size = self._zone_sizes[bit]
+            gap = points - self._zone_centers[bit]
             if self._zone_spheres[bit]:
-                inside = np.einsum("ij,ij->i", local, local) <= size[0] * size[0]
+                # the same operations in the same order as label_mask: equal bits at the boundary
+                x, y, z = gap[:, 0], gap[:, 1], gap[:, 2]
+                inside = x * x + y * y + z * z <= self._zone_radii2[bit]
             else:
-                inside = np.all(np.abs(local) <= size[None, :], axis=1)
+                local = gap @ self._zone_rotations[bit]  # world -> zone frame
+                inside = np.all(np.abs(local) <= self._zone_sizes[bit][None, :], axis=1)
             masks[inside] |= self._zone_bits[bit]
         return masks
 

@@ -13,7 +13,7 @@ stages' own artifacts.
 
 Writes into --out (default bench/results/), for N joints:
 
-    phone_stages_<N>j.csv   one row per seed x stage: joints, seed, stage, wall_seconds, exit_code
+    phone_stages_<N>j[_b<budget>].csv   one row per seed x stage: joints, seed, stage, wall_seconds, exit_code
     phone_stages_<N>j.json  per seed: counts and per-stage seconds; a `median` block over seeds
     phone_stages_<N>j.png   median wall time per stage, min-max error bars
     phone_stages_<N>j.md    the Markdown table printed to stdout
@@ -432,7 +432,7 @@ def main(argv: Optional[list[str]] = None) -> int:
 
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    stem = out / f"phone_stages_{args.joints}j"
+    stem = out / (f"phone_stages_{args.joints}j" + (f"_b{args.budget}" if args.budget else ""))
     table = markdown_table(result)
     write_csv(stem.with_suffix(".csv"), args.joints, runs)
     stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")

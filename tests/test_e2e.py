@@ -82,3 +82,11 @@ def test_another_seed_gives_another_tree(phone_run, tmp_path):
     run_cpmp("explore", PHONE_SCENE, "--out", tmp_path, "--budget", 500, "--seed", 2)
     run_cpmp("explore", PHONE_SCENE, "--out", tmp_path / "s1", "--budget", 500, "--seed", 1)
     assert (tmp_path / "tree.npz").read_bytes() != (tmp_path / "s1" / "tree.npz").read_bytes()
+
+
+def test_demo_summary_reads_every_artifact(phone_run):
+    from cpmp_cli.summary import summary_lines
+
+    lines = summary_lines(phone_run, phone_run / "call_all")
+    assert lines[0].startswith("scene phone: 8000 tree states")
+    assert "ok: true" in lines[3] and "goal reached: true" in lines[3]

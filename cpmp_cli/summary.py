@@ -1,0 +1,38 @@
+"""A short summary of one scenario's artifacts, printed by ``make demo``.
+
+    python -m cpmp_cli.summary build/phone build/phone/call_all
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cpmp_cli import artifacts
+from cpmp_cli.plan import read_plan
+
+
+def summary_lines(exploration: Path, task_dir: Path) -> list[str]:
+    explore = artifacts.read_json(exploration / "explore.json", "explore")
+    kb_m = artifacts.read_json(exploration / "kb_m.json", "kb_m")
+    merge = artifacts.read_json(task_dir / "merge.json", "merge")
+    plan = read_plan(task_dir / "plan.txt")
+    replay = artifacts.read_json(task_dir / "replay.json", "replay")
+    dropped = [r["name"] for r in merge["rules"] if r["status"] == "dropped"]
+    never = f", never touched: {', '.join(explore['unreachable'])}" if explore["unreachable"] else ""
+    return [
+        f"scene {explore['scene']}: {explore['states']} tree states in {explore['seconds']:.1f} s, "
+        f"{explore['label_changing_edges']} label-changing edges, touched {len(explore['touched'])} objects{never}",
+        f"KB_M: {len(kb_m['regions'])} regions, {len(kb_m['actions'])} actions",
+        f"merged task {merge['task']}: {merge['counts']['actions']} actions, "
+        f"{merge['counts']['propositions']} propositions"
+        + (f", rules dropped: {', '.join(dropped)}" if dropped else ""),
+        f"plan: {len(plan)} steps; replay: {replay['states_checked']} states, "
+        f"{replay['collisions']} collisions, events match: {str(replay['events_match']).lower()}, "
+        f"goal reached: {str(replay['goal_reached']).lower()}, ok: {str(replay['ok']).lower()}",
+        f"artifacts in {exploration} and {task_dir}",
+    ]
+
+
+if __name__ == "__main__":
+    print("\n".join(summary_lines(Path(sys.argv[1]), Path(sys.argv[2]))))

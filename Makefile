@@ -13,14 +13,15 @@ CPMP := $(BIN)/cpmp
 INSTALLED := $(VENV)/.installed
 
 TASK ?= call_all
+BUILD ?= build
 BUDGET ?=
 SEED ?= 1
 
 ifdef JOINTS
-PHONE_OUT := build/phone-$(JOINTS)
+PHONE_OUT := $(BUILD)/phone-$(JOINTS)
 PHONE_SCENE := $(PHONE_OUT)/scene
 else
-PHONE_OUT := build/phone
+PHONE_OUT := $(BUILD)/phone
 PHONE_SCENE := scenes/phone
 endif
 # One exploration serves every task: merge, plan and decode go into a folder per task.
@@ -47,7 +48,7 @@ demo: phone
 
 phone: $(PHONE_TASK)/replay.json
 
-build/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
+$(BUILD)/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
 	$(BIN)/python scenes/phone/generate.py --joints $* --out $(@D)
 
 $(PHONE_OUT)/tree.npz: $(PHONE_SCENE)/scene.yaml $(wildcard $(PHONE_SCENE)/scene.xml) | $(INSTALLED)
@@ -66,4 +67,4 @@ $(PHONE_TASK)/replay.json: $(PHONE_TASK)/plan.txt
 	$(CPMP) decode $< --scene $(PHONE_SCENE) --kb-m $(PHONE_OUT)/kb_m.json --out $(PHONE_TASK)
 
 clean:
-	rm -rf build
+	rm -rf $(BUILD)

@@ -133,57 +133,146 @@ def path_record(steps: list[Step], tree: Tree) -> dict:
             "to": s.target,
             "events": list(s.events),
             "vertices": list(s.vertices),
+            "modes": [int(m) for m in tree.modes[list(s.vertices)]],
             "configurations": q.tolist(),
         })
-    return {"joints": list(tree.joints), "step_length": tree.step, "steps": out, "length": round(length, 6)}
+    return {
+        "joints": list(tree.joints),
+        "step_length": tree.step,
+        "articulated": list(tree.articulated),
+        "mode_states": [list(m) for m in tree.mode_states],
+        "steps": out,
+        "length": round(length, 6),
+    }
 
 
-def _walk_points(step: dict, joints: int, step_length: float) -> np.ndarray:
-    """Every sample point of a step's walk, without the vertex it starts on."""
+def _segments(step: dict, path: dict):
+    """The step's walk as segments: ('move', points, mode) or ('switch', q, object, values, mode after).
+
+    Points come from ``interpolate_edge`` (as explore certified them), without
+    the vertex the segment starts on; a switch holds the robot at ``q`` while
+    the object sweeps through ``values``.
+    """
+    joints = len(path["joints"])
     q = np.array(step["configurations"], dtype=np.float64).reshape(-1, joints)
-    ids = step["vertices"]
-    pieces = [interpolate_edge(q[k], q[k + 1], ids[k], ids[k + 1], step_length)[1:] for k in range(len(ids) - 1)]
-    return np.concatenate(pieces) if pieces else np.empty((0, joints))
+    ids, modes = step["vertices"], step["modes"]
+    for k in range(len(ids) - 1):
+        if modes[k] == modes[k + 1]:
+            points = interpolate_edge(q[k], q[k + 1], ids[k], ids[k + 1], path["step_length"])[1:]
+            yield "move", points, modes[k]
+            continue
+        before, after = path["mode_states"][modes[k]], path["mode_states"][modes[k + 1]]
+        for obj, old, new in zip(path["articulated"], before, after):
+            if old != new:
+                yield "switch", q[k], obj, (old, new), modes[k + 1]
+
+
+def _mode_state_values(kb: kbo.KnowledgeBase, path: dict, mode: int) -> dict[str, bool]:
+    """KB propositions that name an articulated object's state (``door1_open``), as the mode has them."""
+    out = {}
+    for obj, state in zip(path["articulated"], path["mode_states"][mode]):
+        for name in kb.proposition_names:
+            if name.startswith(f"{obj}_"):
+                out[name] = name == f"{obj}_{state}"
+    return out
+
+
+class _Replay:
+    """Counts collisions and collects label and mode events while the path is walked."""
+
+    def __init__(self, sim: Simulator, path: dict):
+        self.sim, self.path = sim, path
+        self.collisions, self.checked, self.first_collision = 0, 0, None
+        self.previous = None
+        self.operated = []
+
+    def _check(self, q, step_number: int) -> int:
+        self.checked += 1
+        if self.sim.collides(q):
+            self.collisions += 1
+            if self.first_collision is None:
+                self.first_collision = {"step": step_number, "contacts": [list(p) for p in self.sim.contact_pairs(q)]}
+        return self.sim.label_mask()
+
+    def _label_events(self, mask: int) -> list[str]:
+        events = [] if self.previous is None or mask == self.previous else list(
+            events_between(self.previous, mask, self.sim.spec.object_names)
+        )
+        self.previous = mask
+        return events
+
+    def start(self, q, mode: int) -> None:
+        self.sim.set_mode(tuple(self.path["mode_states"][mode]))
+        self.previous = self._check(q, 1)
+
+    def walk(self, step: dict) -> list[str]:
+        events = []
+        for segment in _segments(step, self.path):
+            if segment[0] == "move":
+                _, points, mode = segment
+                for point in points:
+                    events += self._label_events(self._check(point, step["step"]))
+                continue
+            _, q, obj, (old, new), mode_after = segment
+            events += self._sweep(step["step"], q, obj, old, new)
+            self.sim.set_mode(tuple(self.path["mode_states"][mode_after]))
+            events += self._label_events(self._check(q, step["step"]))
+        return events
+
+    def _sweep(self, step_number: int, q, obj: str, old: str, new: str) -> list[str]:
+        from cpmp_cli.explore import sweep_values
+
+        spec_obj = next(o for o in self.sim.spec.articulated if o.name == obj)
+        values = sweep_values(spec_obj.value(old), spec_obj.value(new), self.path["step_length"])
+        events = []
+        for value in values[1:]:
+            self.sim.set_object_value(obj, value)
+            self.sim.set_configuration(q)
+            events += self._label_events(self._check(q, step_number))
+        self.operated.append({"step": step_number, "object": obj, "from": old, "to": new,
+                              "joint_from": float(values[0]), "joint_to": float(values[-1]), "samples": len(values)})
+        return events + [f"{new}({obj})"]
 
 
 def replay(path: dict, sim: Simulator, kb: kbo.KnowledgeBase, task: kbo.Task) -> dict:
     """Walk every sample point of the path in MuJoCo; compare events; drive the KB."""
-    joints = len(path["joints"])
-    collisions, checked, first_collision = 0, 0, None
-    seen, expected, fired_log = [], [], []
+    seen, expected, fired_log, broken = [], [], [], []
     state = task.initial_state(kb)
-    start = np.array(path["steps"][0]["configurations"][0]) if path["steps"] else None
-    previous = sim.labels_at(start) if start is not None else 0
+    run = _Replay(sim, path)
+    if path["steps"]:
+        first = path["steps"][0]
+        run.start(np.array(first["configurations"][0]), first["modes"][0])
+        state.update(_mode_state_values(kb, path, first["modes"][0]))
     for step in path["steps"]:
-        step_events = []
-        for point in _walk_points(step, joints, path["step_length"]):
-            checked += 1
-            if sim.collides(point):
-                collisions += 1
-                if first_collision is None:
-                    first_collision = {"step": step["step"], "contacts": [list(p) for p in sim.contact_pairs(point)]}
-            mask = sim.label_mask()
-            if mask != previous:
-                step_events.extend(events_between(previous, mask, sim.spec.object_names))
-            previous = mask
+        step_events = run.walk(step)
         seen.extend(step_events)
         expected.extend(step["events"])
         state, fired = kbo.apply_events(kb, state, step_events)
+        state.update(_mode_state_values(kb, path, step["modes"][-1]))
         fired_log.append({"step": step["step"], "events": step_events, "fired": list(fired)})
+        broken += [{"step": step["step"], "invariant": fm.to_text(kb.invariants[i])} for i in kbo.broken_invariants(kb, state)]
     goal_reached = kb.holds(task.goal, state)
+    events_match = seen_in_steps(fired_log, path)
     return {
-        "ok": bool(collisions == 0 and seen == expected and goal_reached),
-        "collisions": collisions,
-        "first_collision": first_collision,
-        "states_checked": checked,
+        "ok": bool(run.collisions == 0 and events_match and goal_reached and not broken),
+        "collisions": run.collisions,
+        "first_collision": run.first_collision,
+        "states_checked": run.checked,
         "events": seen,
         "expected_events": expected,
-        "events_match": seen == expected,
+        "events_match": events_match,
         "goal_reached": bool(goal_reached),
+        "invariants_broken": broken,
         "final_state": sorted(p for p, v in state.items() if v),
         "rules_fired": fired_log,
+        "operated": run.operated,
         "steps": len(path["steps"]),
     }
+
+
+def seen_in_steps(fired_log: list[dict], path: dict) -> bool:
+    """Each step saw exactly the events it implies (events of one step in any order)."""
+    return all(sorted(log["events"]) == sorted(step["events"]) for log, step in zip(fired_log, path["steps"]))
 
 
 @dataclass(frozen=True)
@@ -247,4 +336,7 @@ def _failure_line(result: dict, where: Path) -> str:
         return f"replay collides at {result['collisions']} states (first in step {c['step']}: {c['contacts']}); see {where}"
     if not result["events_match"]:
         return f"replay saw events {result['events']} but the plan implies {result['expected_events']}; see {where}"
+    if result["invariants_broken"]:
+        first = result["invariants_broken"][0]
+        return f"replay breaks invariant {first['invariant']!r} at step {first['step']}; see {where}"
     return f"replay ends in {result['final_state']}, which does not satisfy the goal; see {where}"

@@ -1,22 +1,17 @@
-"""Stage 1, explore: grow OMPL's RRT over the robot's joints in the MuJoCo scene.
+"""Stage 1, explore: OMPL graphs of the robot's C-space, one per mode, in the MuJoCo scene.
 
-The paper's FindActionFromMP starts from "a random tree in C-space built by a
-motion planner". We grow OMPL's RRT from the home configuration with MuJoCo as
-the validity checker, towards a goal that is never satisfied, until the state
-budget is spent. Then every vertex gets its labels (the mapping function), and
-the graph is made ready for extraction and decoding:
-
-1. *certify*: an edge whose sample points change labels in its interior is
-   replaced by the chain of its sample points, so that afterwards every edge
-   changes labels at most once, at its end (replay then sees exactly the label
-   events that extraction reads off the graph);
-2. *close*: RRT trees cut same-label sets into many pieces (a branch that passes
-   through a zone leaves a detached free piece behind it). Pieces of one label
-   are joined by short collision-free, label-constant motions between near
-   vertices, so that regions are the connected sets the paper's Fig. 3 shows.
+A *mode* holds every articulated object (door, drawer) at one of its states.
+Explore starts in the scene's initial mode and moves breadth-first to every
+mode the robot can reach by operating an object from its zone, growing one
+graph per mode (``mode_graph.explore_mode``: OMPL's RRT, labels, certification,
+closure). Then each way of operating an object becomes a *switch* edge: the
+robot holds a configuration in the object's zone while the object sweeps from
+one state to the other; the sweep must be collision-free, and the
+configuration is connected into the new mode's graph by an OMPL RRTConnect
+query that keeps its labels.
 
 OMPL's random generator can only be seeded once per process, so the work runs
-in a fresh child process: the same seed gives the same tree whoever calls.
+in a fresh child process: the same seed gives the same graph whoever calls.
 """
 
 from __future__ import annotations
@@ -32,12 +27,14 @@ import numpy as np
 
 from cpmp_cli import artifacts
 from cpmp_cli.errors import CpmpError, InputError
-from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_TREE, Tree, label_names, write_tree
-from cpmp_cli.motion import interpolate, interpolate_edge
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
+from cpmp_cli.motion import interpolate
 from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 
-# Exploration counts as saturated when no new label appeared during the last
-# quarter of the growth (issue 7 will replace this with an adaptive rule).
+# A mode's exploration counts as saturated when no object was touched for the
+# first time during the last quarter of its growth (issue 7 will replace this
+# with an adaptive rule); the exploration is saturated when every mode is and
+# no reachable mode was left unexplored.
 SATURATION_WINDOW_FRACTION = 0.25
 
 
@@ -45,12 +42,13 @@ SATURATION_WINDOW_FRACTION = 0.25
 class ExploreSettings:
     """What the user may set for one exploration."""
 
-    budget: int = 20000  # tree states OMPL grows (the paper used 80000)
+    budget: int = 20000  # tree states OMPL grows in each mode (the paper used 80000)
     seed: int = 1
     range: float = 0.3  # RRT's maximum extension, radians in joint space
     step: float = 0.02  # collision/label sampling step along motions, radians
     closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
     connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces
+    max_modes: int = 64  # modes explored at most
     progress: bool = False
 
     def check(self) -> None:
@@ -60,6 +58,8 @@ class ExploreSettings:
             raise InputError("--step", f"must be in (0, range={self.range}], got {self.step}")
         if self.seed < 0:
             raise InputError("--seed", f"must be a non-negative integer, got {self.seed}")
+        if self.max_modes < 1:
+            raise InputError("--max-modes", f"must be at least 1, got {self.max_modes}")
 
 
 @dataclass(frozen=True)
@@ -81,11 +81,17 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
         edges=grown["edges"],
         edge_kind=grown["edge_kind"],
         labels=grown["labels"],
+        modes=grown["modes"],
         growth=grown["growth"],
         joints=spec.joints,
         objects=spec.object_names,
         step=settings.step,
         scene=spec.name,
+        articulated=tuple(o.name for o in spec.articulated),
+        mode_states=tuple(tuple(m["objects"].values()) for m in grown["modes_explored"]),
+        initial_mode=spec.initial_mode,
+        verbs=tuple((o.name, state, verb) for o in spec.articulated for state, verb in o.verbs),
+        state_names=tuple(o.state_names for o in spec.articulated),
     )
     inputs = spec.input_files
     tree_path = Path(out_dir) / "tree.npz"
@@ -105,27 +111,32 @@ def _settings_record(settings: ExploreSettings) -> dict:
 def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict, seconds: float) -> dict:
     first = grown["first_touch"]
     touched = sorted(first)
-    last_new = max([0, *first.values()])
+    modes = grown["modes_explored"]
+    saturated = all(m["saturated"] for m in modes) and not grown["modes_left"]
+    keys = tree.keys
     return {
         "scene": spec.name,
         "settings": _settings_record(settings),
         "seed": settings.seed,
-        "states": int(grown["tree_states"]),
+        "states": int(sum(m["states"] for m in modes)),
         "vertices": int(len(tree.vertices)),
         "edges": int(len(tree.edges)),
         "edges_by_kind": {
-            "tree": int(np.sum(tree.edge_kind == EDGE_TREE)),
-            "split": int(np.sum(tree.edge_kind == EDGE_SPLIT)),
-            "closure": int(np.sum(tree.edge_kind == EDGE_CLOSURE)),
+            name: int(np.sum(tree.edge_kind == kind))
+            for name, kind in (("tree", EDGE_TREE), ("split", EDGE_SPLIT), ("closure", EDGE_CLOSURE), ("switch", EDGE_SWITCH))
         },
-        "label_changing_edges": int(np.sum(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])),
+        "label_changing_edges": int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])),
         "touched": touched,
         "unreachable": sorted(set(spec.object_names) - set(touched)),
         "first_touch_state": {name: int(first[name]) for name in touched},
-        "saturated": bool(last_new <= (1 - SATURATION_WINDOW_FRACTION) * settings.budget),
+        "modes": modes,
+        "modes_left": grown["modes_left"],
+        "switches": grown["switches"],
+        "saturated": bool(saturated),
+        "stopped_by": "saturation" if saturated else "budget",
         "saturation_rule": (
-            f"no object was touched for the first time during the last "
-            f"{int(SATURATION_WINDOW_FRACTION * 100)}% of the state budget"
+            f"every reachable mode was explored, and in each no object was touched for the first "
+            f"time during the last {int(SATURATION_WINDOW_FRACTION * 100)}% of its state budget"
         ),
         "seconds": round(seconds, 3),
         "seconds_by_phase": {k: round(v, 3) for k, v in grown["seconds"].items()},
@@ -168,221 +179,200 @@ def _child_main(scene_yaml: str, settings: ExploreSettings, sender) -> None:
 
 
 def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
-    """Grow, label, certify and close the exploration graph (call in a fresh process)."""
-    from cpmp_cli import rrt  # imports OMPL, which must be seeded before anything else uses it
+    """Explore every reachable mode breadth-first, then connect the switches (call in a fresh process)."""
+    from ompl import util as ou
 
+    from cpmp_cli.mode_graph import explore_mode
+
+    ou.RNG.setSeed(int(settings.seed))  # once, before any planner exists
     sim = Simulator(spec)
-    seconds = {}
+    home = np.array(spec.home)
+    graphs, queue, seconds = {}, [spec.initial_mode], {}
+    while queue and len(graphs) < settings.max_modes:
+        mode = queue.pop(0)
+        sim.set_mode(mode)
+        if sim.collides(home):
+            continue  # the home configuration is blocked in this mode: its graph cannot start
+        if settings.progress and sys.stderr.isatty():
+            print(f"explore: mode {_mode_tag(spec, mode) or 'initial'}", file=sys.stderr)
+        graph = explore_mode(sim, home, settings)
+        graphs[mode] = graph
+        for phase, spent in graph.seconds.items():
+            seconds[phase] = seconds.get(phase, 0.0) + spent
+        for successor in _operable_modes(spec, mode, graph):
+            if successor not in graphs and successor not in queue:
+                queue.append(successor)
     started = time.perf_counter()
-    vertices, parents = rrt.grow_tree(sim, np.array(spec.home), settings)
-    seconds["grow"] = time.perf_counter() - started
+    assembled = _assemble(sim, spec, graphs, settings)
+    seconds["switch"] = time.perf_counter() - started
+    assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
+    assembled["seconds"] = seconds
+    return assembled
 
-    started = time.perf_counter()
-    labels, ee = _label_vertices(sim, vertices)
-    first_touch = _first_touch(labels, np.arange(len(vertices)), spec.object_names)
-    tree_states = len(vertices)
-    edges = np.stack([parents[1:], np.arange(1, len(vertices))], axis=1)
-    vertices, edges, kinds, labels, growth = _certify_edges(sim, vertices, edges, labels, ee, settings.step)
-    for name, at in _first_touch(labels, growth, spec.object_names).items():
-        first_touch[name] = min(first_touch.get(name, at), at)
-    seconds["label"] = time.perf_counter() - started
 
-    started = time.perf_counter()
-    joining_points, closure = _close_regions(sim, vertices, edges, labels, settings)
-    if len(joining_points):
-        vertices = np.concatenate([vertices, joining_points])
-        labels = np.concatenate([labels, sim.label_masks(joining_points)])
-        growth = np.concatenate([growth, np.full(len(joining_points), tree_states, dtype=np.int64)])
-    if len(closure):
-        edges = np.concatenate([edges, closure])
-        kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
-    seconds["close"] = time.perf_counter() - started
-    return {
-        "vertices": vertices,
-        "edges": edges.astype(np.int64),
-        "edge_kind": kinds,
-        "labels": labels,
-        "growth": growth,
-        "tree_states": tree_states,
-        "first_touch": first_touch,
-        "seconds": seconds,
+def _mode_tag(spec: SceneSpec, mode: tuple[str, ...]) -> str:
+    """``door1_open_door3_open``: the objects not in their initial state ('' for the initial mode)."""
+    return "_".join(f"{o.name}_{s}" for o, s in zip(spec.articulated, mode) if s != o.initial)
+
+
+def _mode_record(spec: SceneSpec, mode: tuple[str, ...]) -> dict:
+    return {"name": _mode_tag(spec, mode) or "initial", "objects": dict(zip((o.name for o in spec.articulated), mode))}
+
+
+def _operable_modes(spec: SceneSpec, mode: tuple[str, ...], graph) -> list[tuple[str, ...]]:
+    """Modes one operation away: an articulated object whose zone the graph touches, set to another state."""
+    out = []
+    for k, obj in enumerate(spec.articulated):
+        bit = spec.object_names.index(obj.name)
+        if not np.any(graph.labels & (1 << bit)):
+            continue
+        for state in obj.state_names:
+            if state != mode[k]:
+                out.append(mode[:k] + (state,) + mode[k + 1 :])
+    return out
+
+
+def sweep_values(start: float, end: float, step: float) -> np.ndarray:
+    """Joint values an articulated object passes through when it changes state (both ends)."""
+    return interpolate(np.array([start]), np.array([end]), step)[:, 0]
+
+
+def _sweep_is_clear(sim: Simulator, spec: SceneSpec, q: np.ndarray, mode, k: int, state: str, step: float) -> bool:
+    """True when the robot at ``q`` collides with nothing while object k swings to ``state``."""
+    obj = spec.articulated[k]
+    sim.set_mode(mode)
+    sim.set_configuration(q)
+    for value in sweep_values(obj.value(mode[k]), obj.value(state), step):
+        sim.set_object_value(obj.name, value)
+        if sim.collides(q):
+            return False
+    return True
+
+
+def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSettings) -> dict:
+    """One graph over all modes: the mode graphs side by side, joined by switch edges."""
+    from cpmp_cli.rrt import LabelConnector
+
+    order = list(graphs)
+    offsets = np.cumsum([0] + [len(graphs[m].vertices) for m in order])
+    parts = {
+        "vertices": [graphs[m].vertices for m in order],
+        "edges": [graphs[m].edges + offsets[i] for i, m in enumerate(order)],
+        "edge_kind": [graphs[m].edge_kind for m in order],
+        "labels": [graphs[m].labels for m in order],
+        "modes": [np.full(len(graphs[m].vertices), i, dtype=np.int64) for i, m in enumerate(order)],
+        "growth": [graphs[m].growth for m in order],
     }
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    next_id = int(offsets[-1])
+    switches = []
+    for i, mode in enumerate(order):
+        for k, obj in enumerate(spec.articulated):
+            for state in obj.state_names:
+                target = mode[:k] + (state,) + mode[k + 1 :]
+                if state == mode[k] or target not in graphs:
+                    continue
+                # One switch per (mode, object, state): the first piece of the zone from
+                # which the sweep is clear and the new mode's graph can be joined.
+                for q_local in _switch_candidates(spec, graphs[mode], obj.name):
+                    q = graphs[mode].vertices[q_local]
+                    if not _sweep_is_clear(sim, spec, q, mode, k, state, settings.step):
+                        continue
+                    joined = _join_into_mode(sim, connector, graphs[target], q, settings.step)
+                    if joined is None:
+                        continue
+                    waypoints, target_local = joined
+                    j = order.index(target)
+                    ids = list(range(next_id, next_id + len(waypoints))) + [int(offsets[j] + target_local)]
+                    next_id += len(waypoints)
+                    _append_join(parts, waypoints, ids, j, sim, graphs[target].tree_states)
+                    parts["edges"].append(np.array([[int(offsets[i] + q_local), ids[0]]], dtype=np.int64))
+                    parts["edge_kind"].append(np.array([EDGE_SWITCH], dtype=np.uint8))
+                    switches.append({"object": obj.name, "from": _mode_record(spec, mode)["name"],
+                                     "to": _mode_record(spec, target)["name"], "vertex": int(offsets[i] + q_local)})
+                    break
+    merged = {name: np.concatenate(chunks) for name, chunks in parts.items()}
+    merged["edges"] = merged["edges"].astype(np.int64)
+    merged["tree_states"] = int(sum(g.tree_states for g in graphs.values()))
+    merged["first_touch"] = _first_touch_over_modes(graphs)
+    merged["modes_explored"] = [_mode_summary(spec, m, graphs[m], settings) for m in order]
+    merged["switches"] = switches
+    return merged
 
 
-def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Label bitmask (n,) and end-effector position (n, 3) of every vertex."""
-    ee = sim.end_effectors(vertices)
-    return sim.masks_of_points(ee), ee
+def _switch_candidates(spec: SceneSpec, graph, obj_name: str) -> list[int]:
+    """One configuration per piece of each label that touches the object's zone: its first vertex."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
 
-
-def _first_touch(labels: np.ndarray, growth: np.ndarray, objects: tuple[str, ...]) -> dict[str, int]:
-    """For each object some vertex touches: the growth index (state count) of its first touch."""
+    bit = spec.object_names.index(obj_name)
+    touching = np.flatnonzero(graph.labels & (1 << bit))
+    if not len(touching):
+        return []
+    n = len(graph.vertices)
+    e = graph.edges
+    same = graph.labels[e[:, 0]] == graph.labels[e[:, 1]]
+    matrix = coo_matrix((np.ones(int(same.sum())), (e[same, 0], e[same, 1])), shape=(n, n))
+    _, piece = connected_components(matrix, directed=False)
     first = {}
-    for bit, name in enumerate(objects):
-        touching = np.flatnonzero(labels & (1 << bit))
-        if len(touching):
-            first[name] = int(growth[touching].min())
+    for v in touching:  # ascending: the first vertex of each piece
+        first.setdefault(int(piece[v]), int(v))
+    return sorted(first.values())
+
+
+def _join_into_mode(sim, connector, graph, q: np.ndarray, step: float):
+    """A label-keeping path from ``q`` into another mode's graph, or None.
+
+    ``sim`` must be in that mode. Returns the new waypoints (q first, the graph's
+    vertex excluded) and the local id of the graph vertex it reaches.
+    """
+    if sim.collides(q):
+        return None
+    label = sim.label_mask()
+    same = np.flatnonzero(graph.labels == label)
+    if not len(same):
+        return None
+    nearest = int(same[np.argmin(np.linalg.norm(graph.vertices[same] - q, axis=1))])
+    waypoints = connector.connect(q, graph.vertices[nearest], label)
+    if waypoints is None:
+        return None
+    return waypoints[:-1], nearest
+
+
+def _append_join(parts: dict, waypoints: np.ndarray, ids: list[int], mode_index: int, sim, growth: int) -> None:
+    """Add the joining waypoints as vertices of their mode, and the chain of edges through them."""
+    parts["vertices"].append(waypoints)
+    parts["labels"].append(sim.label_masks(waypoints))
+    parts["modes"].append(np.full(len(waypoints), mode_index, dtype=np.int64))
+    parts["growth"].append(np.full(len(waypoints), growth, dtype=np.int64))
+    chain = np.array([(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])], dtype=np.int64).reshape(-1, 2)
+    parts["edges"].append(chain)
+    parts["edge_kind"].append(np.full(len(chain), EDGE_CLOSURE, dtype=np.uint8))
+
+
+def _first_touch_over_modes(graphs: dict) -> dict[str, int]:
+    """Per object, the fewest tree states after which some mode's graph first touched it."""
+    first: dict[str, int] = {}
+    for graph in graphs.values():
+        for name, at in graph.first_touch.items():
+            first[name] = min(first.get(name, at), at)
     return first
 
 
-def _certify_edges(sim, vertices, edges, labels, ee, step):
-    """Replace every edge whose interior changes labels by the chain of its sample points.
-
-    Only edges that can reach a zone are sampled: the end-effector moves at most
-    ``|dq| . reach`` along an edge (``reach`` bounds each joint's lever arm), so an
-    edge starting farther than that from every zone keeps its labels.
-    """
-    reach = sim.lever_arms()
-    margin = sim.zone_distances(ee)  # (n,) distance to the nearest zone's bounding sphere
-    travel = np.abs(vertices[edges[:, 1]] - vertices[edges[:, 0]]) @ reach
-    suspicious = np.flatnonzero(margin[edges[:, 0]] <= travel)
-
-    growth = np.arange(len(vertices), dtype=np.int64)
-    new_points, new_labels, new_growth = [], [], []
-    keep = np.ones(len(edges), dtype=bool)
-    chains = []
-    next_id = len(vertices)
-    for e in suspicious:
-        parent, child = edges[e]
-        points = interpolate(vertices[parent], vertices[child], step)
-        inner = sim.label_masks(points[1:-1])
-        if np.all(inner == labels[parent]):
-            continue  # constant until the end: a certified edge as it is
-        keep[e] = False
-        ids = [parent, *range(next_id, next_id + len(inner)), child]
-        next_id += len(inner)
-        new_points.append(points[1:-1])
-        new_labels.append(inner)
-        new_growth.append(np.full(len(inner), child, dtype=np.int64))
-        chains.extend(zip(ids[:-1], ids[1:]))
-    kinds = np.full(int(keep.sum()), EDGE_TREE, dtype=np.uint8)
-    if not chains:
-        return vertices, edges, kinds, labels, growth
-    vertices = np.concatenate([vertices, *new_points])
-    labels = np.concatenate([labels, *new_labels])
-    growth = np.concatenate([growth, *new_growth])
-    edges = np.concatenate([edges[keep], np.array(chains, dtype=np.int64)])
-    kinds = np.concatenate([kinds, np.full(len(chains), EDGE_SPLIT, dtype=np.uint8)])
-    return vertices, edges, kinds, labels, growth
-
-
-def _close_regions(sim, vertices, edges, labels, settings: ExploreSettings):
-    """Join the pieces of each label into as few pieces as motions allow.
-
-    Each piece but the largest of its label first tries, vertex by vertex,
-    straight motions to the nearest same-label vertices of other pieces (at most
-    ``closure_neighbors`` tries per vertex, none longer than two RRT ranges);
-    a piece still apart then asks OMPL's RRTConnect for a path that keeps the
-    label, from its first vertex to the nearest vertex of the largest piece.
-    Returns new vertices (k, d) and the edges (m, 2) that join, over old and new ids.
-    """
+def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> dict:
+    """Fig. 6's reachable set: the objects touched by the mode's graph around home."""
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
+    from scipy.sparse.csgraph import breadth_first_order
 
-    from cpmp_cli.rrt import LabelConnector
-
-    same = labels[edges[:, 0]] == labels[edges[:, 1]]
-    n = len(vertices)
-    kept = edges[same]
-    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
-    _, piece = connected_components(graph, directed=False)
-    roots = _UnionFind(piece)
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
-    added, new_vertices = [], []
-    for label in np.unique(labels):
-        members = np.flatnonzero(labels == label)
-        pieces, sizes = np.unique(piece[members], return_counts=True)
-        if len(pieces) < 2:
-            continue
-        index = cKDTree(vertices[members])
-        biggest = int(pieces[np.argmax(sizes)])
-        in_biggest = members[piece[members] == biggest]
-        biggest_index = cKDTree(vertices[in_biggest])
-        size_of = dict(zip(pieces.tolist(), sizes.tolist()))
-        first_of = {}
-        for member in members:  # ascending vertex id: deterministic
-            first_of.setdefault(int(piece[member]), int(member))
-        for member in members[piece[members] != biggest]:
-            if roots.find(piece[member]) == roots.find(biggest):
-                continue
-            own = size_of[int(piece[member])]
-            joined = _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added)
-            if joined or first_of[int(piece[member])] != member:
-                continue
-            target = int(in_biggest[biggest_index.query(vertices[member])[1]])
-            waypoints = connector.connect(vertices[member], vertices[target], label)
-            if waypoints is None:
-                continue
-            chain = _certified_chain(sim, waypoints, label, settings.step, member, target, n + len(new_vertices))
-            if chain is None:
-                continue
-            inner, links = chain
-            new_vertices.extend(inner)
-            added.extend(links)
-            roots.union(piece[member], piece[target])
-    points = np.array(new_vertices, dtype=np.float64).reshape(-1, vertices.shape[1])
-    return points, np.array(added, dtype=np.int64).reshape(-1, 2)
-
-
-def _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added) -> bool:
-    """Try straight motions from ``member`` (in a piece of ``own`` vertices) to near vertices of other pieces.
-
-    Records the first motion that works; the query asks for ``own`` more
-    neighbours than it tries, since the nearest ones are mostly in its own piece.
-    """
-    k = min(len(members), own + settings.closure_neighbors)
-    dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
-    tries = 0
-    for d, j in zip(np.atleast_1d(dist), np.atleast_1d(near)):
-        if not np.isfinite(d) or tries >= settings.closure_neighbors:
-            break
-        other = members[j]
-        if roots.find(piece[other]) == roots.find(piece[member]):
-            continue
-        tries += 1
-        if _motion_keeps_label(sim, vertices[member], vertices[other], label, settings.step):
-            added.append((int(min(member, other)), int(max(member, other))))
-            roots.union(piece[member], piece[other])
-            return True
-    return False
-
-
-def _certified_chain(sim, waypoints, label, step, start_id, goal_id, next_id):
-    """OMPL's waypoints as new vertices and edges, each edge re-checked at our sample points.
-
-    RRTConnect checks goal-tree motions in the other direction, so its sample
-    points may differ from ours in the last bits; an edge that fails our check
-    rejects the whole chain.
-    """
-    ids = [start_id, *range(next_id, next_id + len(waypoints) - 2), goal_id]
-    for (a, b), qa, qb in zip(zip(ids, ids[1:]), waypoints, waypoints[1:]):
-        points = interpolate_edge(qa, qb, a, b, step)
-        if np.any(sim.label_masks(points) != label) or any(sim.collides(p) for p in points):
-            return None
-    links = [(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])]
-    return list(waypoints[1:-1]), links
-
-
-def _motion_keeps_label(sim: Simulator, a: np.ndarray, b: np.ndarray, label: int, step: float) -> bool:
-    """True when every sample point of a -> b is collision-free and carries ``label``."""
-    points = interpolate(a, b, step)[1:-1]
-    if np.any(sim.label_masks(points) != label):
-        return False  # cheaper than collisions, so tested first
-    return not any(sim.collides(point) for point in points)
-
-
-class _UnionFind:
-    def __init__(self, pieces: np.ndarray):
-        self.parent = list(range(int(pieces.max()) + 1))
-
-    def find(self, x: int) -> int:
-        while self.parent[x] != x:
-            self.parent[x] = self.parent[self.parent[x]]
-            x = self.parent[x]
-        return x
-
-    def union(self, a: int, b: int) -> None:
-        ra, rb = self.find(a), self.find(b)
-        if ra != rb:
-            self.parent[max(ra, rb)] = min(ra, rb)
+    n = len(graph.vertices)
+    matrix = coo_matrix((np.ones(len(graph.edges)), (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+    around_home = breadth_first_order(matrix, 0, directed=False, return_predecessors=False)
+    reached = np.bitwise_or.reduce(graph.labels[around_home]) if len(around_home) else 0
+    last_new = max([0, *graph.first_touch.values()])
+    return {
+        **_mode_record(spec, mode),
+        "states": int(graph.tree_states),
+        "reachable": [o for bit, o in enumerate(spec.object_names) if reached & (1 << bit)],
+        "first_touch_state": dict(sorted(graph.first_touch.items())),
+        "saturated": bool(last_new <= (1 - SATURATION_WINDOW_FRACTION) * settings.budget),
+    }

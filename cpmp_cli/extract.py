@@ -24,6 +24,8 @@ from cpmp_cli.graph import Tree, read_tree, touched_objects
 @dataclass(frozen=True)
 class Region:
     name: str
+    key: int  # (mode, labels) as Tree.keys encodes it
+    mode: int
     mask: int  # label bitmask
     vertices: int  # how many graph vertices it holds
     representative: int  # its smallest vertex id
@@ -35,6 +37,7 @@ class Action:
     source: str
     target: str
     events: tuple[str, ...]
+    sets: tuple[tuple[str, str], ...]  # (articulated object, new state) for a mode switch
     edges: tuple[tuple[int, bool], ...]  # (edge id, walked from its first vertex to its second)
 
 
@@ -46,15 +49,26 @@ class Extraction:
     home_region: str
 
 
-def region_base_name(mask: int, objects: tuple[str, ...]) -> str:
-    touched = touched_objects(mask, objects)
-    return "touch_" + "_".join(touched) if touched else "free"
+def mode_tag(tree: Tree, mode: int) -> str:
+    """``door1_open``: the objects not in their initial state in that mode ('' for the initial states)."""
+    states = tree.mode_states[mode]
+    return "_".join(
+        f"{obj}_{state}" for obj, state, first in zip(tree.articulated, states, tree.initial_mode) if state != first
+    )
+
+
+def region_base_name(tree: Tree, mode: int, mask: int) -> str:
+    touched = touched_objects(mask, tree.objects)
+    label = "touch_" + "_".join(touched) if touched else "free"
+    tag = mode_tag(tree, mode)
+    return f"{tag}__{label}" if tag else label
 
 
 def find_regions(tree: Tree) -> tuple[tuple[Region, ...], np.ndarray]:
-    """Connected same-label sets of vertices, named by labels, in order of first vertex."""
+    """Connected sets of vertices with the same mode and labels, named by them, in order of first vertex."""
     n = len(tree.vertices)
-    same = tree.labels[tree.edges[:, 0]] == tree.labels[tree.edges[:, 1]]
+    keys = tree.keys
+    same = keys[tree.edges[:, 0]] == keys[tree.edges[:, 1]]
     kept = tree.edges[same]
     graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
     _, piece = connected_components(graph, directed=False)
@@ -68,12 +82,12 @@ def find_regions(tree: Tree) -> tuple[tuple[Region, ...], np.ndarray]:
     sizes = np.bincount(region_of)
     regions, seen = [], defaultdict(int)
     for index in range(len(order)):
-        representative = int(first_vertex[order[index]])
-        mask = int(tree.labels[representative])
-        base = region_base_name(mask, tree.objects)
+        v = int(first_vertex[order[index]])
+        mode, mask = int(tree.modes[v]), int(tree.labels[v])
+        base = region_base_name(tree, mode, mask)
         seen[base] += 1
         name = base if seen[base] == 1 else f"{base}_{seen[base]}"
-        regions.append(Region(name, mask, int(sizes[index]), representative))
+        regions.append(Region(name, int(keys[v]), mode, mask, int(sizes[index]), v))
     return tuple(regions), region_of
 
 
@@ -84,27 +98,50 @@ def events_between(source_mask: int, target_mask: int, objects: tuple[str, ...])
     return tuple(sorted([f"touching({o})" for o in entered] + [f"released({o})" for o in left]))
 
 
+def mode_changes(tree: Tree, source_mode: int, target_mode: int) -> tuple[tuple[str, str], ...]:
+    """(object, new state) for each articulated object whose state differs between two modes."""
+    before, after = tree.mode_states[source_mode], tree.mode_states[target_mode]
+    return tuple((obj, new) for obj, old, new in zip(tree.articulated, before, after) if old != new)
+
+
+def _action_name(tree: Tree, source: Region, target: Region, sets) -> str:
+    if not sets:
+        return f"go_{source.name}_to_{target.name}"
+    return "_".join(f"{tree.verb(obj, state)}_{obj}" for obj, state in sets)
+
+
 def extract_actions(tree: Tree) -> Extraction:
-    """Algorithm 3: one action per (region pair, label change), with its reverse."""
+    """Algorithm 3: one action per (region pair, label change), with its reverse.
+
+    A mode switch is named after what it does (``open_door1``); when several
+    switches do the same from different regions, each also names its source.
+    """
     regions, region_of = find_regions(tree)
     by_pair: dict[tuple[int, int], list[tuple[int, bool]]] = defaultdict(list)
-    changing = np.flatnonzero(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])
+    keys = tree.keys
+    changing = np.flatnonzero(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])
     for e in changing:
         a, b = (int(region_of[v]) for v in tree.edges[e])
         by_pair[(a, b)].append((int(e), True))
         by_pair[(b, a)].append((int(e), False))
-    actions = []
-    for (a, b), edges in by_pair.items():
+    drafts = []
+    for (a, b), edges in sorted(by_pair.items()):
         source, target = regions[a], regions[b]
-        actions.append(
-            Action(
-                name=f"go_{source.name}_to_{target.name}",
-                source=source.name,
-                target=target.name,
-                events=events_between(source.mask, target.mask, tree.objects),
-                edges=tuple(sorted(edges)),
-            )
-        )
+        sets = mode_changes(tree, source.mode, target.mode)
+        events = events_between(source.mask, target.mask, tree.objects) + tuple(f"{state}({obj})" for obj, state in sets)
+        drafts.append((_action_name(tree, source, target, sets), source, target, tuple(sorted(events)), sets, edges))
+    counts = defaultdict(int)
+    for name, *_ in drafts:
+        counts[name] += 1
+    named = [
+        (name if counts[name] == 1 else f"{name}__from_{source.name}", source, target, events, sets, edges)
+        for name, source, target, events, sets, edges in drafts
+    ]
+    actions, used = [], defaultdict(int)
+    for name, source, target, events, sets, edges in sorted(named, key=lambda d: (d[0], d[2].representative)):
+        used[name] += 1  # still ambiguous (one region, several targets): number them
+        unique = name if used[name] == 1 else f"{name}__{used[name]}"
+        actions.append(Action(unique, source.name, target.name, events, sets, tuple(sorted(edges))))
     actions.sort(key=lambda act: act.name)
     return Extraction(tuple(regions), tuple(actions), region_of, regions[int(region_of[0])].name)
 
@@ -118,11 +155,20 @@ def kb_m_record(tree: Tree, extraction: Extraction) -> dict:
         "touched": touched,
         "unreachable": sorted(set(tree.objects) - set(touched)),
         "home_region": extraction.home_region,
+        "articulated": {
+            obj: {"states": list(tree.state_names[k]), "initial": tree.initial_mode[k]}
+            for k, obj in enumerate(tree.articulated)
+        },
+        "modes": [
+            {"name": mode_tag(tree, m) or "initial", "objects": dict(zip(tree.articulated, tree.mode_states[m]))}
+            for m in range(len(tree.mode_states))
+        ],
         "regions": [
             {
                 "name": r.name,
                 "labels": [f"touching({o})" for o in touched_objects(r.mask, tree.objects)],
-                "mode": "default",
+                "mode": mode_tag(tree, r.mode) or "initial",
+                "state": dict(zip(tree.articulated, tree.mode_states[r.mode])),
                 "vertices": r.vertices,
                 "representative": r.representative,
             }
@@ -134,6 +180,7 @@ def kb_m_record(tree: Tree, extraction: Extraction) -> dict:
                 "from": act.source,
                 "to": act.target,
                 "events": list(act.events),
+                "sets": dict(act.sets),
                 "edges": [[e, forward] for e, forward in act.edges],
             }
             for act in extraction.actions
@@ -167,9 +214,7 @@ def run_extract(tree_path: Path, out_dir: Path) -> dict:
     tree, _ = read_tree(tree_path)
     extraction = extract_actions(tree)
     record = kb_m_record(tree, extraction)
-    record["label_changing_edges"] = int(
-        np.sum(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])
-    )
+    record["label_changing_edges"] = int(np.sum(tree.keys[tree.edges[:, 0]] != tree.keys[tree.edges[:, 1]]))
     out_dir = Path(out_dir)
     artifacts.write_json(out_dir / "kb_m.json", {**artifacts.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
     artifacts.write_text_atomic(out_dir / "kb_m.pddl", _commented_domain(record))

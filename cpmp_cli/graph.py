@@ -19,8 +19,9 @@ from cpmp_cli.errors import InputError
 EDGE_TREE = 0  # an edge of OMPL's RRT
 EDGE_SPLIT = 1  # a piece of an RRT edge cut at its sample points
 EDGE_CLOSURE = 2  # a motion that joins two pieces of one label
+EDGE_SWITCH = 3  # the robot holds still while an articulated object changes state (a mode switch)
 
-ARRAYS = ("vertices", "edges", "edge_kind", "labels", "growth")
+ARRAYS = ("vertices", "edges", "edge_kind", "labels", "modes", "growth")
 
 
 @dataclass(frozen=True)
@@ -29,11 +30,26 @@ class Tree:
     edges: np.ndarray  # (m, 2) int64, vertex ids
     edge_kind: np.ndarray  # (m,) uint8, EDGE_*
     labels: np.ndarray  # (n,) int64 bitmask over objects
-    growth: np.ndarray  # (n,) int64: how many tree states existed when the vertex appeared
+    modes: np.ndarray  # (n,) int64 index into ``mode_states``
+    growth: np.ndarray  # (n,) int64: how many tree states its mode's tree had when the vertex appeared
     joints: tuple[str, ...]
     objects: tuple[str, ...]
     step: float
     scene: str
+    articulated: tuple[str, ...] = ()  # the objects whose states make a mode, sorted
+    mode_states: tuple[tuple[str, ...], ...] = ((),)  # per mode, the state of each articulated object
+    initial_mode: tuple[str, ...] = ()
+    verbs: tuple[tuple[str, str, str], ...] = ()  # (object, state, verb): "open_door1" sets door1 open
+    state_names: tuple[tuple[str, ...], ...] = ()  # per articulated object, its declared states
+
+    def verb(self, obj: str, state: str) -> str:
+        """The word naming the operation that puts ``obj`` in ``state`` (the state's name by default)."""
+        return next((v for o, s, v in self.verbs if (o, s) == (obj, state)), state)
+
+    @property
+    def keys(self) -> np.ndarray:
+        """(n,) one integer per (mode, labels) pair: what regions are made of."""
+        return self.modes * (1 << len(self.objects)) + self.labels
 
 
 def label_names(mask: int, objects: tuple[str, ...]) -> list[str]:
@@ -53,6 +69,11 @@ def write_tree(path: Path, tree: Tree, header: dict, settings: dict) -> None:
         "step": tree.step,
         "scene": tree.scene,
         "settings": settings,
+        "articulated": list(tree.articulated),
+        "mode_states": [list(m) for m in tree.mode_states],
+        "initial_mode": list(tree.initial_mode),
+        "verbs": [list(v) for v in tree.verbs],
+        "state_names": [list(v) for v in tree.state_names],
     }
     arrays = {name: getattr(tree, name) for name in ARRAYS}
     artifacts.write_npz(path, arrays, meta)
@@ -64,17 +85,23 @@ def read_tree(path: Path) -> tuple[Tree, dict]:
     edges = arrays["edges"]
     if edges.ndim != 2 or edges.shape[1:] != (2,) or (len(edges) and (edges.min() < 0 or edges.max() >= n)):
         raise InputError(path, f"'edges' must be (m, 2) vertex ids below {n}")
-    if arrays["labels"].shape != (n,) or arrays["growth"].shape != (n,) or arrays["edge_kind"].shape != (len(edges),):
-        raise InputError(path, "array shapes disagree: labels and growth need one entry per vertex")
+    if any(arrays[a].shape != (n,) for a in ("labels", "modes", "growth")) or arrays["edge_kind"].shape != (len(edges),):
+        raise InputError(path, "array shapes disagree: labels, modes and growth need one entry per vertex")
     tree = Tree(
         vertices=arrays["vertices"],
         edges=edges,
         edge_kind=arrays["edge_kind"],
         labels=arrays["labels"],
+        modes=arrays["modes"],
         growth=arrays["growth"],
         joints=tuple(meta["joints"]),
         objects=tuple(meta["objects"]),
         step=float(meta["step"]),
         scene=str(meta["scene"]),
+        articulated=tuple(meta["articulated"]),
+        mode_states=tuple(tuple(m) for m in meta["mode_states"]),
+        initial_mode=tuple(meta["initial_mode"]),
+        verbs=tuple(tuple(v) for v in meta["verbs"]),
+        state_names=tuple(tuple(v) for v in meta["state_names"]),
     )
     return tree, meta

@@ -242,11 +242,15 @@ def _unknown(name: str, known: Iterable[str], what: str) -> str:
 
 
 def parse_event(text: Any, where: str) -> Event:
-    """Parse ``touching(<object>)`` or ``released(<object>)``."""
+    """Parse ``touching(<object>)``, ``released(<object>)`` or ``<state>(<object>)``.
+
+    The last is an articulated object reaching a state (``open(door1)``); merge
+    drops a rule whose event no KB_M action causes, and says why.
+    """
     match = _EVENT_RE.match(text.strip()) if isinstance(text, str) else None
-    if not match or match.group("kind") not in EVENT_KINDS:
-        kinds = " or ".join(f"{k}(<object>)" for k in EVENT_KINDS)
-        raise InputError(where, f"expected an event {kinds}, found {text!r}")
+    if not match:
+        kinds = ", ".join(f"{k}(<object>)" for k in EVENT_KINDS)
+        raise InputError(where, f"expected an event {kinds} or <state>(<articulated object>), found {text!r}")
     return Event(match.group("kind"), match.group("obj"))
 
 

@@ -12,6 +12,7 @@ them; negative literals get complement propositions ``not_<p>``.
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import re
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ class Move:
     source: str
     target: str
     events: tuple[str, ...]
+    sets: tuple[tuple[str, str], ...] = ()  # (articulated object, new state): a mode switch
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,29 @@ class KbM:
     home_region: str
     regions: tuple[str, ...]
     moves: tuple[Move, ...]  # sorted by name
+    articulated: tuple[tuple[str, tuple[str, ...]], ...] = ()  # (object, its states)
+    home_state: tuple[tuple[str, str], ...] = ()  # (object, state) where the robot starts
+
+    def state_atom(self, obj: str, state: str) -> str:
+        """The KB_M proposition that an articulated object is in a state: ``door1_open``."""
+        return f"{obj}_{state}"
+
+    @property
+    def state_atoms(self) -> tuple[str, ...]:
+        return tuple(sorted(self.state_atom(o, s) for o, states in self.articulated for s in states))
+
+    @property
+    def initial_state_atoms(self) -> frozenset[str]:
+        return frozenset(self.state_atom(o, s) for o, s in self.home_state)
+
+    def state_effects(self, move: "Move") -> dict[str, bool]:
+        """A mode switch makes its object's new state true and every other state false."""
+        states = dict(self.articulated)
+        effects = {}
+        for obj, new in move.sets:
+            for state in states[obj]:
+                effects[self.state_atom(obj, state)] = state == new
+        return effects
 
 
 def _string_list(value: Any, where: str) -> tuple[str, ...]:
@@ -81,7 +106,10 @@ def _move(data: Any, where: str, regions: set[str]) -> Move:
             raise InputError(f"{where}.{key}", f"unknown region {region!r}")
         ends.append(region)
     events = _string_list(_field(data, "events", where), f"{where}.events")
-    return Move(name, ends[0], ends[1], tuple(sorted(set(events))))
+    sets = data.get("sets", {})
+    if not isinstance(sets, dict) or not all(isinstance(v, str) for v in sets.values()):
+        raise InputError(f"{where}.sets", f"expected a mapping object -> state, found {sets!r}")
+    return Move(name, ends[0], ends[1], tuple(sorted(set(events))), tuple(sorted(sets.items())))
 
 
 def load_kb_m(path: Path) -> KbM:
@@ -109,9 +137,15 @@ def load_kb_m(path: Path) -> KbM:
     unreachable = set(_string_list(data.get("unreachable", []), f"{where}: unreachable"))
     if "touched" in data:
         unreachable |= set(objects) - set(_string_list(data["touched"], f"{where}: touched"))
+    articulated = data.get("articulated", {})
+    if not isinstance(articulated, dict):
+        raise InputError(f"{where}: articulated", "expected a mapping object -> {states, initial}")
+    home_record = next(r for r in data["regions"] if r["name"] == home)
     return KbM(
         where, str(data.get("scene", "")), objects, frozenset(unreachable), home,
         tuple(regions), tuple(sorted(moves, key=lambda m: m.name)),
+        tuple(sorted((o, tuple(info["states"])) for o, info in articulated.items())),
+        tuple(sorted(home_record.get("state", {}).items())),
     )
 
 
@@ -144,7 +178,9 @@ def _drop_reason(rule: Rule, kb_m: KbM, produced: set[str]) -> str:
         return f"object {obj} is not in the scene"
     if obj in kb_m.unreachable:
         return f"{obj} was never touched during exploration"
-    return f"no action in kb_m.json causes {rule.on.text}"
+    near = difflib.get_close_matches(rule.on.text, sorted(produced), n=1)
+    hint = f" (did you mean {near[0]}?)" if near else ""
+    return f"no action in kb_m.json causes {rule.on.text}{hint}"
 
 
 # --------------------------------------------------------------------------- compiling
@@ -179,6 +215,7 @@ class _Names:
 @dataclass(frozen=True)
 class _Context:
     kb: KnowledgeBase
+    kb_m: KbM
     invariants: tuple[Formula, ...]  # with derived propositions expanded
     keep_derived: bool  # ADL: derived propositions stay atoms in conditions
 
@@ -254,10 +291,10 @@ def _subset_actions(
     )
     if not fm.satisfiable(fm.conj([ctx.kb.expand(condition), *ctx.invariants])):
         return []
-    effects = _joint_effects(fired, move, ctx.kb.source)
+    effects = {**_joint_effects(fired, move, ctx.kb.source), **ctx.kb_m.state_effects(move)}
     terms = [t for t in fm.to_dnf(fm.conj([condition, *ctx.regressed(effects)])) if ctx.possible(t)]
     terms = ctx.simplify(terms)
-    base = f"{move.name}__{'_and_'.join(r.name for r in fired) or 'idle'}"
+    base = f"{move.name}__{'_and_'.join(r.name for r in fired) or 'idle'}" if fired or silent else move.name
     rule_names = tuple(r.name for r in fired)
     return [
         Ground(
@@ -273,9 +310,10 @@ def _subset_actions(
 
 def _move_actions(move: Move, rules: tuple[Rule, ...], ctx: _Context, names: _Names) -> list[Ground]:
     triggered = tuple(r for r in rules if r.on.text in move.events)
-    if not triggered:
+    if not triggered and not (move.sets and ctx.invariants):
         pre = ((at(move.source), True),)
-        return [Ground(names.take(move.name), pre, tuple(sorted(_move_effects(move).items())), move.name, ())]
+        effects = {**ctx.kb_m.state_effects(move), **_move_effects(move)}
+        return [Ground(names.take(move.name), pre, tuple(sorted(effects.items())), move.name, ())]
     if len(triggered) > MAX_TRIGGERED_RULES:
         raise InputError(
             ctx.kb.source,
@@ -353,7 +391,8 @@ def compile_merge(
     if flavour not in FLAVOURS:
         raise InputError("--flavour", f"unknown flavour {flavour!r}; expected one of {', '.join(FLAVOURS)}")
     adl = flavour == "adl"
-    ctx = _Context(kb, tuple(kb.expand(inv) for inv in kb.invariants), keep_derived=adl)
+    _check_shared_states(kb_m, kb, task, tasks_where)
+    ctx = _Context(kb, kb_m, tuple(kb.expand(inv) for inv in kb.invariants), keep_derived=adl)
     produced = {e for m in kb_m.moves for e in m.events}
     reasons = {r.name: _drop_reason(r, kb_m, produced) for r in kb.rules}
     kept = tuple(r for r in kb.rules if not reasons[r.name])
@@ -377,10 +416,12 @@ def _encode(
 ) -> tuple[StripsTask, tuple[tuple[str, str], ...]]:
     complemented = set() if adl else set(_negated(grounds, goal))
     complements = tuple(sorted((complement(p), p) for p in complemented))
-    atoms = {at(r) for r in kb_m.regions} | set(kb.proposition_names) | {c for c, _ in complements}
+    atoms = {at(r) for r in kb_m.regions} | set(kb.proposition_names) | set(kb_m.state_atoms)
+    atoms |= {c for c, _ in complements}
     if goal_action:
         atoms.add(GOAL_REACHED)
-    init = {at(kb_m.home_region), *task.init} | {c for c, p in complements if p not in task.init}
+    true_at_start = {*task.init, *kb_m.initial_state_atoms}
+    init = {at(kb_m.home_region), *true_at_start} | {c for c, p in complements if p not in true_at_start}
     goal_pos, goal_neg = _condition(goal.items(), adl)
     strips = StripsTask(
         name=_pddl_name(f"cpmp-{kb.name}"),
@@ -393,6 +434,30 @@ def _encode(
         derived=kb.derived if adl else (),
     )
     return strips, complements
+
+
+def _check_shared_states(kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str) -> None:
+    """KB_O may name the states of articulated objects (``door1_open``), but only the robot changes them.
+
+    Its rules may not set them, and the task must start them as the scene does.
+    """
+    shared = set(kb_m.state_atoms) & set(kb.proposition_names)
+    for rule in kb.rules:
+        for name, _ in rule.eff:
+            if name in shared:
+                raise InputError(
+                    kb.source,
+                    f"rule {rule.name!r} sets {name!r}, the state of an articulated object: "
+                    "only the robot's operations change it",
+                )
+    for name in sorted(shared):
+        in_scene = name in kb_m.initial_state_atoms
+        if (name in task.init) != in_scene:
+            raise InputError(
+                f"{tasks_where}: {task.name}.init",
+                f"{name!r} is {'false' if not in_scene else 'true'} where exploration started "
+                f"({kb_m.home_region}); the task says otherwise",
+            )
 
 
 def _report(rule: Rule, reason: str, grounds: list[Ground]) -> RuleReport:

@@ -66,10 +66,11 @@ def _space_information(sim, step: float):
 def grow_tree(sim, home: np.ndarray, settings) -> tuple[np.ndarray, np.ndarray]:
     """Grow an RRT from ``home`` until it holds ``settings.budget`` states.
 
+    The caller seeds OMPL's generator (``ou.RNG.setSeed``) once, before the first tree.
+
     Returns vertices (n, d) in insertion order (vertex 0 is home) and the parent
     of each vertex (n,) (parent[0] == 0).
     """
-    ou.RNG.setSeed(int(settings.seed))
     dimension = len(home)
     space, si = _space_information(sim, settings.step)
     show = settings.progress and sys.stderr.isatty()

@@ -20,16 +20,42 @@ from cpmp_cli.errors import InputError
 
 SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
 ROBOT_KEYS = {"joints", "end_effector", "home"}
-OBJECT_KINDS = {"switch"}
-OBJECT_KEYS = {"switch": {"kind", "zone"}}
+OBJECT_KINDS = {"switch", "articulated"}
+OBJECT_KEYS = {  # allowed keys -> required?
+    "switch": {"kind": True, "zone": True},
+    "articulated": {"kind": True, "zone": True, "joint": True, "states": True, "initial": False, "verbs": False},
+}
 
 
 @dataclass(frozen=True)
-class SwitchObject:
-    """A button or key: ``touching(name)`` holds while the end-effector is in ``zone`` (a site)."""
+class SceneObject:
+    """An object the robot interacts with through its zone (a site).
+
+    ``touching(name)`` holds while the end-effector is in ``zone``. A *switch*
+    (button, key) changes no geometry. An *articulated* object (door, drawer)
+    has a joint and discrete states, each with a canonical joint value; the
+    robot switches it between states from its zone (the handle), and its state
+    is part of the mode.
+    """
 
     name: str
     zone: str
+    kind: str = "switch"
+    joint: str | None = None
+    states: tuple[tuple[str, float], ...] = ()  # (state, joint value), in file order
+    initial: str | None = None
+    verbs: tuple[tuple[str, str], ...] = ()  # (state, verb): the word for putting it in that state
+
+    @property
+    def articulated(self) -> bool:
+        return self.kind == "articulated"
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.states)
+
+    def value(self, state: str) -> float:
+        return dict(self.states)[state]
 
 
 @dataclass(frozen=True)
@@ -42,11 +68,20 @@ class SceneSpec:
     joints: tuple[str, ...]
     end_effector: str
     home: tuple[float, ...]
-    objects: tuple[SwitchObject, ...]
+    objects: tuple[SceneObject, ...]  # sorted by name: the bit order of label masks
 
     @property
     def object_names(self) -> tuple[str, ...]:
         return tuple(o.name for o in self.objects)
+
+    @property
+    def articulated(self) -> tuple[SceneObject, ...]:
+        """The articulated objects, sorted by name: their states make the mode."""
+        return tuple(o for o in self.objects if o.articulated)
+
+    @property
+    def initial_mode(self) -> tuple[str, ...]:
+        return tuple(o.initial for o in self.articulated)
 
     @property
     def input_files(self) -> dict[str, Path]:
@@ -132,7 +167,7 @@ def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple
     return tuple(joints), ee, tuple(float(v) for v in home)
 
 
-def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path) -> tuple[SwitchObject, ...]:
+def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_joints) -> tuple[SceneObject, ...]:
     site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
     parsed = []
     for name, spec in sorted(objects.items(), key=lambda item: str(item[0])):
@@ -143,15 +178,50 @@ def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path) -> tuple[S
         kind = spec.get("kind")
         if not isinstance(kind, str) or kind not in OBJECT_KINDS:
             raise InputError(where, f"{item}.kind is {kind!r}; expected one of {sorted(OBJECT_KINDS)}")
-        _check_keys(spec, OBJECT_KEYS[kind], OBJECT_KEYS[kind], where, item)
+        keys = OBJECT_KEYS[kind]
+        _check_keys(spec, set(keys), {k for k, required in keys.items() if required}, where, item)
         zone = spec["zone"]
         if zone not in site_names:
             raise InputError(where, f"{item}.zone: no site '{zone}' in the MJCF.{_closest(str(zone), site_names)}")
         site_type = int(model.site_type[model.site(zone).id])
         if site_type not in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_BOX):
             raise InputError(where, f"{item}.zone: site '{zone}' must be a sphere or a box")
-        parsed.append(SwitchObject(name=name, zone=zone))
+        if kind == "switch":
+            parsed.append(SceneObject(name=name, zone=zone))
+        else:
+            parsed.append(_parse_articulated(name, zone, spec, model, where, robot_joints))
     return tuple(parsed)
+
+
+def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, robot_joints) -> SceneObject:
+    item = f"objects.{name}"
+    joint_names = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    joint = spec["joint"]
+    if joint not in joint_names:
+        raise InputError(where, f"{item}.joint: no joint '{joint}' in the MJCF.{_closest(str(joint), joint_names)}")
+    if joint in robot_joints:
+        raise InputError(where, f"{item}.joint: '{joint}' is one of the robot's joints")
+    states = spec["states"]
+    if not isinstance(states, dict) or len(states) < 2:
+        raise InputError(where, f"{item}.states must map at least two state names to joint values")
+    for state, value in states.items():
+        if not isinstance(state, str) or not state.isidentifier() or not state.islower():
+            raise InputError(where, f"{item}.states: state names must be lowercase identifiers, found {state!r}")
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise InputError(where, f"{item}.states.{state} must be a joint value (a number)")
+    initial = spec.get("initial", next(iter(states)))
+    if initial not in states:
+        raise InputError(where, f"{item}.initial is {initial!r}; expected one of {list(states)}")
+    verbs = spec.get("verbs", {})
+    if not isinstance(verbs, dict) or any(k not in states for k in verbs) or not all(
+        isinstance(v, str) and v.isidentifier() and v.islower() for v in verbs.values()
+    ):
+        raise InputError(where, f"{item}.verbs must map states {list(states)} to lowercase words, e.g. {{closed: close}}")
+    return SceneObject(
+        name=name, zone=zone, kind="articulated", joint=joint,
+        states=tuple((str(k), float(v)) for k, v in states.items()), initial=initial,
+        verbs=tuple(sorted(verbs.items())),
+    )
 
 
 def load_scene(path: Path) -> SceneSpec:
@@ -165,7 +235,7 @@ def load_scene(path: Path) -> SceneSpec:
     model = load_model(mjcf_path)
     robot = _require_mapping(data["robot"], yaml_path, "robot")
     joints, ee, home = _parse_robot(robot, model, yaml_path)
-    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path)
+    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path, joints)
     spec = SceneSpec(
         name=str(data["name"]),
         yaml_path=yaml_path,
@@ -202,6 +272,20 @@ class Simulator:
         self.lower, self.upper = self._bounds(joint_ids)
         self.ee_site = self.model.site(spec.end_effector).id
         self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
+        self.object_qpos = {o.name: int(self.model.jnt_qposadr[self.model.joint(o.joint).id]) for o in spec.articulated}
+        self.mode = spec.initial_mode
+        self.set_mode(self.mode)
+
+    def set_mode(self, mode: tuple[str, ...]) -> None:
+        """Put every articulated object at its state's canonical joint value (sorted by name)."""
+        for obj, state in zip(self.spec.articulated, mode):
+            self.data.qpos[self.object_qpos[obj.name]] = obj.value(state)
+        self.mode = tuple(mode)
+        self.refresh_zones()
+
+    def set_object_value(self, name: str, value: float) -> None:
+        """Move one articulated object's joint (e.g. along a door's swing); zones follow."""
+        self.data.qpos[self.object_qpos[name]] = value
         self.refresh_zones()
 
     def _bounds(self, joint_ids: list[int]) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,8 @@ from cpmp_cli.graph import EDGE_TREE, Tree
 OBJECTS = ("a", "b")
 
 
-def make_tree(parents: list[int], labels: list[int]) -> Tree:
+def make_tree(parents: list[int], labels: list[int], modes: list[int] | None = None) -> Tree:
+    """A toy graph; with ``modes``, vertices live in the modes of one door (closed = 0, open = 1)."""
     n = len(labels)
     edges = np.array([(parents[i - 1], i) for i in range(1, n)], dtype=np.int64).reshape(-1, 2)
     return Tree(
@@ -19,11 +20,17 @@ def make_tree(parents: list[int], labels: list[int]) -> Tree:
         edges=edges,
         edge_kind=np.full(len(edges), EDGE_TREE, dtype=np.uint8),
         labels=np.array(labels, dtype=np.int64),
+        modes=np.array(modes if modes is not None else [0] * n, dtype=np.int64),
         growth=np.arange(n, dtype=np.int64),
         joints=("j1", "j2"),
         objects=OBJECTS,
         step=0.1,
         scene="toy",
+        articulated=("door",),
+        mode_states=(("closed",), ("open",)),
+        initial_mode=("closed",),
+        verbs=(("door", "closed", "close"),),
+        state_names=(("closed", "open"),),
     )
 
 
@@ -60,12 +67,24 @@ def test_events_name_entered_and_left_zones():
     assert events_between(0b11, 0b11, OBJECTS) == ()
 
 
+def test_a_mode_switch_is_named_after_what_it_does():
+    # 0-1 free/touching a in the closed mode, 2 the same configuration with the door open
+    tree = make_tree([0, 1], [0, 1, 1], modes=[0, 0, 1])
+    ex = extract_actions(tree)
+    names = {a.name: a for a in ex.actions}
+    assert [r.name for r in ex.regions] == ["free", "touch_a", "door_open__touch_a"]
+    assert names["open_door"].sets == (("door", "open"),) and names["open_door"].events == ("open(door)",)
+    assert names["close_door"].sets == (("door", "closed"),)  # the verb from the scene
+    assert names["close_door"].source == "door_open__touch_a"
+
+
 @st.composite
 def random_trees(draw):
     n = draw(st.integers(min_value=1, max_value=40))
     parents = [draw(st.integers(min_value=0, max_value=i - 1)) for i in range(1, n)]
     labels = draw(st.lists(st.integers(min_value=0, max_value=3), min_size=n, max_size=n))
-    return make_tree(parents, labels)
+    modes = draw(st.lists(st.integers(min_value=0, max_value=1), min_size=n, max_size=n))
+    return make_tree(parents, labels, modes)
 
 
 @settings(max_examples=200, deadline=None)
@@ -75,12 +94,15 @@ def test_properties_of_extraction_on_random_trees(tree):
     regions, region_of = find_regions(tree)
     names = [r.name for r in regions]
     assert len(set(names)) == len(names)
+    assert len({a.name for a in ex.actions}) == len(ex.actions)
     # a region holds one label and is connected by same-label edges
     for index, region in enumerate(regions):
         members = np.flatnonzero(region_of == index)
         assert set(tree.labels[members]) == {region.mask}
+        assert set(tree.modes[members]) == {region.mode}
         assert region.vertices == len(members) and region.representative == members.min()
-    changing = {int(e) for e in np.flatnonzero(tree.labels[tree.edges[:, 0]] != tree.labels[tree.edges[:, 1]])}
+    keys = tree.keys
+    changing = {int(e) for e in np.flatnonzero(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])}
     seen: dict[int, list[bool]] = {}
     for action in ex.actions:
         assert action.events, "an action changes labels"
@@ -88,8 +110,7 @@ def test_properties_of_extraction_on_random_trees(tree):
             a, b = tree.edges[edge_id] if forward else tree.edges[edge_id][::-1]
             assert names[region_of[a]] == action.source and names[region_of[b]] == action.target
             seen.setdefault(edge_id, []).append(forward)
-        reverse = f"go_{action.target}_to_{action.source}"
-        assert any(a.name == reverse for a in ex.actions), "every action has its reverse"
+        assert any((a.source, a.target) == (action.target, action.source) for a in ex.actions), "every action has its reverse"
     # every label-changing edge is in exactly one action each way, and no other edge is
     assert set(seen) == changing
     assert all(sorted(v) == [False, True] for v in seen.values())

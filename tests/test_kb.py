@@ -143,7 +143,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
         ("    eff: key1_pushed\n", "", "rules[0]", "missing key 'eff'"),
         ("name: unlock", "name: push_key1", "rules[1].name", "duplicate rule name 'push_key1'"),
         ("pre: locked\n", "pre: lokced\n", "rules[0].pre", "unknown proposition 'lokced' (did you mean 'locked'?)"),
-        ("on: touching(key1)", "on: touch(key1)", "rules[0].on", "expected an event touching(<object>)"),
+        ("on: touching(key1)", "on: touching key1", "rules[0].on", "expected an event touching(<object>)"),
         ("on: touching(key1)", "on: touching key1", "rules[0].on", "released(<object>)"),
         ("eff: key1_pushed", "eff: key1_pushed or locked", "rules[0].eff", "conjunction of literals"),
         ("[not locked, not key1_pushed]", "[not locked, locked]", "rules[1].eff", "sets 'locked' both true and false"),

@@ -1,0 +1,255 @@
+"""Exploration inside one mode: grow OMPL's RRT, label, certify, close.
+
+The paper's FindActionFromMP starts from "a random tree in C-space built by a
+motion planner". In one mode (the articulated objects held at their states) we
+grow OMPL's RRT from the home configuration with MuJoCo as the validity
+checker, towards a goal that is never satisfied, until the state budget is
+spent. Then every vertex gets its labels (the mapping function), and the graph
+is made ready for extraction and decoding:
+
+1. *certify*: an edge whose sample points change labels in its interior is
+   replaced by the chain of its sample points, so that afterwards every edge
+   changes labels at most once, at its end (replay then sees exactly the label
+   events that extraction reads off the graph);
+2. *close*: RRT trees cut same-label sets into many pieces (a branch that passes
+   through a zone leaves a detached free piece behind it; a button is reached in
+   postures far apart in joint space). Pieces of one label are joined by short
+   label-keeping motions or by OMPL RRTConnect queries inside the label.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_TREE
+from cpmp_cli.motion import interpolate, interpolate_edge
+from cpmp_cli.scene import Simulator
+
+
+@dataclass
+class ModeGraph:
+    """One mode's certified, closed graph; vertex ids are local to the mode (0 is home)."""
+
+    vertices: np.ndarray  # (n, joints)
+    edges: np.ndarray  # (m, 2)
+    edge_kind: np.ndarray  # (m,)
+    labels: np.ndarray  # (n,) touch bitmask
+    growth: np.ndarray  # (n,) tree states when the vertex appeared
+    tree_states: int
+    first_touch: dict[str, int]
+    seconds: dict[str, float]
+
+
+def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
+    """Grow, label, certify and close the graph of the mode ``sim`` is in (OMPL seeded already)."""
+    from cpmp_cli import rrt
+
+    seconds = {}
+    started = time.perf_counter()
+    vertices, parents = rrt.grow_tree(sim, home, settings)
+    seconds["grow"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    labels, ee = _label_vertices(sim, vertices)
+    objects = sim.spec.object_names
+    first_touch = _first_touch(labels, np.arange(len(vertices)), objects)
+    tree_states = len(vertices)
+    edges = np.stack([parents[1:], np.arange(1, len(vertices))], axis=1)
+    vertices, edges, kinds, labels, growth = _certify_edges(sim, vertices, edges, labels, ee, settings.step)
+    for name, at in _first_touch(labels, growth, objects).items():
+        first_touch[name] = min(first_touch.get(name, at), at)
+    seconds["label"] = time.perf_counter() - started
+
+    started = time.perf_counter()
+    joining_points, closure = _close_regions(sim, vertices, edges, labels, settings)
+    if len(joining_points):
+        vertices = np.concatenate([vertices, joining_points])
+        labels = np.concatenate([labels, sim.label_masks(joining_points)])
+        growth = np.concatenate([growth, np.full(len(joining_points), tree_states, dtype=np.int64)])
+    if len(closure):
+        edges = np.concatenate([edges, closure])
+        kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
+    seconds["close"] = time.perf_counter() - started
+    return ModeGraph(vertices, edges.astype(np.int64), kinds, labels, growth, tree_states, first_touch, seconds)
+
+
+def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Label bitmask (n,) and end-effector position (n, 3) of every vertex."""
+    ee = sim.end_effectors(vertices)
+    return sim.masks_of_points(ee), ee
+
+
+def _first_touch(labels: np.ndarray, growth: np.ndarray, objects: tuple[str, ...]) -> dict[str, int]:
+    """For each object some vertex touches: the growth index (state count) of its first touch."""
+    first = {}
+    for bit, name in enumerate(objects):
+        touching = np.flatnonzero(labels & (1 << bit))
+        if len(touching):
+            first[name] = int(growth[touching].min())
+    return first
+
+
+def _certify_edges(sim, vertices, edges, labels, ee, step):
+    """Replace every edge whose interior changes labels by the chain of its sample points.
+
+    Only edges that can reach a zone are sampled: the end-effector moves at most
+    ``|dq| . reach`` along an edge (``reach`` bounds each joint's lever arm), so an
+    edge starting farther than that from every zone keeps its labels.
+    """
+    reach = sim.lever_arms()
+    margin = sim.zone_distances(ee)  # (n,) distance to the nearest zone's bounding sphere
+    travel = np.abs(vertices[edges[:, 1]] - vertices[edges[:, 0]]) @ reach
+    suspicious = np.flatnonzero(margin[edges[:, 0]] <= travel)
+
+    growth = np.arange(len(vertices), dtype=np.int64)
+    new_points, new_labels, new_growth = [], [], []
+    keep = np.ones(len(edges), dtype=bool)
+    chains = []
+    next_id = len(vertices)
+    for e in suspicious:
+        parent, child = edges[e]
+        points = interpolate(vertices[parent], vertices[child], step)
+        inner = sim.label_masks(points[1:-1])
+        if np.all(inner == labels[parent]):
+            continue  # constant until the end: a certified edge as it is
+        keep[e] = False
+        ids = [parent, *range(next_id, next_id + len(inner)), child]
+        next_id += len(inner)
+        new_points.append(points[1:-1])
+        new_labels.append(inner)
+        new_growth.append(np.full(len(inner), child, dtype=np.int64))
+        chains.extend(zip(ids[:-1], ids[1:]))
+    kinds = np.full(int(keep.sum()), EDGE_TREE, dtype=np.uint8)
+    if not chains:
+        return vertices, edges, kinds, labels, growth
+    vertices = np.concatenate([vertices, *new_points])
+    labels = np.concatenate([labels, *new_labels])
+    growth = np.concatenate([growth, *new_growth])
+    edges = np.concatenate([edges[keep], np.array(chains, dtype=np.int64)])
+    kinds = np.concatenate([kinds, np.full(len(chains), EDGE_SPLIT, dtype=np.uint8)])
+    return vertices, edges, kinds, labels, growth
+
+
+def _close_regions(sim, vertices, edges, labels, settings):
+    """Join the pieces of each label into as few pieces as motions allow.
+
+    Each piece but the largest of its label first tries, vertex by vertex,
+    straight motions to the nearest same-label vertices of other pieces (at most
+    ``closure_neighbors`` tries per vertex, none longer than two RRT ranges);
+    a piece still apart then asks OMPL's RRTConnect for a path that keeps the
+    label, from its first vertex to the nearest vertex of the largest piece.
+    Returns new vertices (k, d) and the edges (m, 2) that join, over old and new ids.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    from cpmp_cli.rrt import LabelConnector
+
+    same = labels[edges[:, 0]] == labels[edges[:, 1]]
+    n = len(vertices)
+    kept = edges[same]
+    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
+    _, piece = connected_components(graph, directed=False)
+    roots = _UnionFind(piece)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    added, new_vertices = [], []
+    for label in np.unique(labels):
+        members = np.flatnonzero(labels == label)
+        pieces, sizes = np.unique(piece[members], return_counts=True)
+        if len(pieces) < 2:
+            continue
+        index = cKDTree(vertices[members])
+        biggest = int(pieces[np.argmax(sizes)])
+        in_biggest = members[piece[members] == biggest]
+        biggest_index = cKDTree(vertices[in_biggest])
+        size_of = dict(zip(pieces.tolist(), sizes.tolist()))
+        first_of = {}
+        for member in members:  # ascending vertex id: deterministic
+            first_of.setdefault(int(piece[member]), int(member))
+        for member in members[piece[members] != biggest]:
+            if roots.find(piece[member]) == roots.find(biggest):
+                continue
+            own = size_of[int(piece[member])]
+            joined = _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added)
+            if joined or first_of[int(piece[member])] != member:
+                continue
+            target = int(in_biggest[biggest_index.query(vertices[member])[1]])
+            waypoints = connector.connect(vertices[member], vertices[target], label)
+            if waypoints is None:
+                continue
+            chain = _certified_chain(sim, waypoints, label, settings.step, member, target, n + len(new_vertices))
+            if chain is None:
+                continue
+            inner, links = chain
+            new_vertices.extend(inner)
+            added.extend(links)
+            roots.union(piece[member], piece[target])
+    points = np.array(new_vertices, dtype=np.float64).reshape(-1, vertices.shape[1])
+    return points, np.array(added, dtype=np.int64).reshape(-1, 2)
+
+
+def _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added) -> bool:
+    """Try straight motions from ``member`` (in a piece of ``own`` vertices) to near vertices of other pieces.
+
+    Records the first motion that works; the query asks for ``own`` more
+    neighbours than it tries, since the nearest ones are mostly in its own piece.
+    """
+    k = min(len(members), own + settings.closure_neighbors)
+    dist, near = index.query(vertices[member], k=k, distance_upper_bound=2 * settings.range)
+    tries = 0
+    for d, j in zip(np.atleast_1d(dist), np.atleast_1d(near)):
+        if not np.isfinite(d) or tries >= settings.closure_neighbors:
+            break
+        other = members[j]
+        if roots.find(piece[other]) == roots.find(piece[member]):
+            continue
+        tries += 1
+        if _motion_keeps_label(sim, vertices[member], vertices[other], label, settings.step):
+            added.append((int(min(member, other)), int(max(member, other))))
+            roots.union(piece[member], piece[other])
+            return True
+    return False
+
+
+def _certified_chain(sim, waypoints, label, step, start_id, goal_id, next_id):
+    """OMPL's waypoints as new vertices and edges, each edge re-checked at our sample points.
+
+    RRTConnect checks goal-tree motions in the other direction, so its sample
+    points may differ from ours in the last bits; an edge that fails our check
+    rejects the whole chain.
+    """
+    ids = [start_id, *range(next_id, next_id + len(waypoints) - 2), goal_id]
+    for (a, b), qa, qb in zip(zip(ids, ids[1:]), waypoints, waypoints[1:]):
+        points = interpolate_edge(qa, qb, a, b, step)
+        if np.any(sim.label_masks(points) != label) or any(sim.collides(p) for p in points):
+            return None
+    links = [(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])]
+    return list(waypoints[1:-1]), links
+
+
+def _motion_keeps_label(sim: Simulator, a: np.ndarray, b: np.ndarray, label: int, step: float) -> bool:
+    """True when every sample point of a -> b is collision-free and carries ``label``."""
+    points = interpolate(a, b, step)[1:-1]
+    if np.any(sim.label_masks(points) != label):
+        return False  # cheaper than collisions, so tested first
+    return not any(sim.collides(point) for point in points)
+
+
+class _UnionFind:
+    def __init__(self, pieces: np.ndarray):
+        self.parent = list(range(int(pieces.max()) + 1))
+
+    def find(self, x: int) -> int:
+        while self.parent[x] != x:
+            self.parent[x] = self.parent[self.parent[x]]
+            x = self.parent[x]
+        return x
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[max(ra, rb)] = min(ra, rb)

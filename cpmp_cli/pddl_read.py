@@ -1,0 +1,317 @@
+"""Read grounded propositional PDDL (as ``cpmp merge`` writes it) into a :class:`StripsTask`.
+
+What is read: a domain with 0-ary predicates and unary predicates over the
+domain's ``:constants`` (``(at free)``), actions without parameters whose
+preconditions and effects are conjunctions of literals, and ``:derived``
+predicates with and/or/not bodies; a problem with an ``:init`` list of atoms
+and a conjunction of literals as ``:goal``. That is what cpmp_cli/pddl.py
+writes, and what hand-written test fixtures of the same shape contain
+(hyphenated names, a single literal without ``and``).
+
+The propositions of the task are the declared 0-ary predicates (derived ones
+excepted) and every unary predicate applied to every constant (domain
+constants and problem objects). Every error is an :class:`InputError` naming
+the file, the line and what was expected.
+
+unified-planning's reader covers full PDDL but takes seconds on the domains of
+the scaling benchmark (thousands of grounded actions); this one takes
+milliseconds and is what the factored planner and ``partition`` use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Union
+
+from cpmp_cli import formula as fm
+from cpmp_cli.errors import InputError
+from cpmp_cli.pddl import StripsAction, StripsTask
+
+_REQUIREMENTS = frozenset(
+    {":strips", ":negative-preconditions", ":derived-predicates", ":disjunctive-preconditions"}
+)
+
+
+@dataclass(frozen=True)
+class _Word:
+    text: str
+    line: int
+
+
+@dataclass(frozen=True)
+class _List:
+    items: tuple["_Expr", ...]
+    line: int
+
+
+_Expr = Union[_Word, _List]
+
+
+class _File:
+    """One PDDL file: its s-expression tree and error helpers naming the file and line."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise InputError(self.path, "no such file (expected a PDDL file)")
+        try:
+            text = self.path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise InputError(self.path, "not UTF-8 text (expected a PDDL file)") from None
+        self.root = self._parse(text)
+
+    def error(self, expr: _Expr | int, message: str) -> InputError:
+        line = expr if isinstance(expr, int) else expr.line
+        return InputError(f"{self.path}, line {line}", message)
+
+    def _parse(self, text: str) -> _List:
+        stack: list[tuple[list[_Expr], int]] = []
+        top: list[_Expr] = []
+        for number, raw in enumerate(text.lower().splitlines(), start=1):
+            line = raw.split(";", 1)[0].replace("(", " ( ").replace(")", " ) ")
+            for token in line.split():
+                if token == "(":
+                    stack.append(([], number))
+                elif token == ")":
+                    if not stack:
+                        raise self.error(number, "unbalanced ')'")
+                    items, start = stack.pop()
+                    (stack[-1][0] if stack else top).append(_List(tuple(items), start))
+                else:
+                    (stack[-1][0] if stack else top).append(_Word(token, number))
+        if stack:
+            raise self.error(stack[-1][1], "unbalanced '(': the file may be truncated")
+        lists = [e for e in top if isinstance(e, _List)]
+        if len(top) != 1 or len(lists) != 1:
+            raise self.error(top[0].line if top else 1, "expected exactly one (define ...) form")
+        return lists[0]
+
+    def words(self, expr: _Expr, what: str) -> list[str]:
+        if not isinstance(expr, _List) or not all(isinstance(i, _Word) for i in expr.items):
+            raise self.error(expr, f"expected {what}")
+        return [i.text for i in expr.items]  # type: ignore[union-attr]
+
+    def define(self, kind: str) -> tuple[str, list[_List]]:
+        """The name and the sections of ``(define (<kind> <name>) section...)``."""
+        items = self.root.items
+        head = items[0] if items else None
+        if not isinstance(head, _Word) or head.text != "define" or len(items) < 2:
+            raise self.error(self.root, f"expected (define ({kind} <name>) ...)")
+        header = self.words(items[1], f"({kind} <name>)")
+        if len(header) != 2 or header[0] != kind:
+            raise self.error(items[1], f"expected ({kind} <name>), found ({' '.join(header)})")
+        sections = []
+        for item in items[2:]:
+            if not isinstance(item, _List) or not item.items or not isinstance(item.items[0], _Word):
+                raise self.error(item, "expected a section such as (:action ...)")
+            sections.append(item)
+        return header[1], sections
+
+
+def _head(section: _List) -> str:
+    return section.items[0].text  # type: ignore[union-attr]
+
+
+class _Atoms:
+    """Turns ``(p)`` and ``(p c)`` into proposition names, checking declarations."""
+
+    def __init__(self, file: _File, arity: dict[str, int], constants: set[str]):
+        self.file, self.arity, self.constants = file, arity, constants
+
+    def atom(self, expr: _Expr) -> str:
+        words = self.file.words(expr, "an atom (predicate) or (predicate constant)")
+        if not words:
+            raise self.file.error(expr, "empty atom ()")
+        name, args = words[0], words[1:]
+        if name not in self.arity:
+            raise self.file.error(expr, f"undeclared predicate {name!r}")
+        if len(args) != self.arity[name]:
+            raise self.file.error(expr, f"predicate {name!r} takes {self.arity[name]} arguments, found {len(args)}")
+        for arg in args:
+            if arg.startswith("?"):
+                raise self.file.error(expr, f"variable {arg} in a grounded task (expected a constant)")
+            if arg not in self.constants:
+                raise self.file.error(expr, f"unknown constant {arg!r}")
+        return " ".join(words)
+
+    def literals(self, expr: _Expr, what: str) -> tuple[list[str], list[str]]:
+        """(positive, negative) atoms of ``(and lit...)``, a single literal or ``(and)``."""
+        if isinstance(expr, _List) and expr.items and isinstance(expr.items[0], _Word) and expr.items[0].text == "and":
+            parts = list(expr.items[1:])
+        else:
+            parts = [expr]
+        pos: list[str] = []
+        neg: list[str] = []
+        for part in parts:
+            if isinstance(part, _List) and part.items and isinstance(part.items[0], _Word):
+                if part.items[0].text == "not":
+                    if len(part.items) != 2:
+                        raise self.file.error(part, "expected (not (atom))")
+                    neg.append(self.atom(part.items[1]))
+                    continue
+                if part.items[0].text in ("or", "imply", "forall", "exists", "when"):
+                    raise self.file.error(part, f"{what}: '{part.items[0].text}' is not supported (expected a conjunction of literals)")
+            pos.append(self.atom(part))
+        return pos, neg
+
+    def formula(self, expr: _Expr) -> fm.Formula:
+        """A derived predicate's body: and/or/not over atoms."""
+        if isinstance(expr, _List) and expr.items and isinstance(expr.items[0], _Word):
+            op = expr.items[0].text
+            args = list(expr.items[1:])
+            if op == "and":
+                return fm.conj(self.formula(a) for a in args)
+            if op == "or":
+                return fm.disj(self.formula(a) for a in args)
+            if op == "not":
+                if len(args) != 1:
+                    raise self.file.error(expr, "expected (not <formula>)")
+                return fm.negate(self.formula(args[0]))
+        return fm.Var(self.atom(expr))
+
+
+def _sorted_unique(items: list[str]) -> tuple[str, ...]:
+    return tuple(sorted(set(items)))
+
+
+def _read_domain(file: _File) -> tuple[str, dict[str, int], set[str], list, list]:
+    name, sections = file.define("domain")
+    arity: dict[str, int] = {}
+    constants: set[str] = set()
+    derived_raw: list[tuple[str, _Expr, _List]] = []
+    actions_raw: list[_List] = []
+    for section in sections:
+        head = _head(section)
+        if head == ":requirements":
+            for req in file.words(section, "(:requirements :strips ...)")[1:]:
+                if req not in _REQUIREMENTS:
+                    raise file.error(section, f"requirement {req} is not supported; expected some of {sorted(_REQUIREMENTS)}")
+        elif head == ":constants":
+            words = file.words(section, "(:constants name ...)")[1:]
+            if "-" in words:
+                raise file.error(section, "typed constants are not supported (expected an untyped list)")
+            constants.update(words)
+        elif head == ":predicates":
+            for decl in section.items[1:]:
+                words = file.words(decl, "a predicate declaration (p) or (p ?x)")
+                if not words or any(not w.startswith("?") for w in words[1:]) or len(words) > 2:
+                    raise file.error(decl, "expected (p) or (p ?x): at most one untyped parameter")
+                arity[words[0]] = len(words) - 1
+        elif head == ":derived":
+            if len(section.items) != 3:
+                raise file.error(section, "expected (:derived (name) <formula>)")
+            dname = file.words(section.items[1], "(name) of a 0-ary derived predicate")
+            if len(dname) != 1:
+                raise file.error(section, "derived predicates must be 0-ary")
+            derived_raw.append((dname[0], section.items[2], section))
+        elif head == ":action":
+            actions_raw.append(section)
+        elif head == ":types":
+            raise file.error(section, "typing is not supported (expected an untyped grounded domain)")
+        else:
+            raise file.error(section, f"unknown section {head}; expected :requirements, :constants, :predicates, :derived or :action")
+    return name, arity, constants, derived_raw, actions_raw
+
+
+def _action(file: _File, atoms: _Atoms, section: _List) -> StripsAction:
+    items = section.items
+    if len(items) < 2 or not isinstance(items[1], _Word):
+        raise file.error(section, "expected (:action <name> :parameters () :precondition ... :effect ...)")
+    name = items[1].text
+    fields: dict[str, _Expr] = {}
+    rest = list(items[2:])
+    if len(rest) % 2:
+        raise file.error(section, f"action {name}: expected :keyword value pairs")
+    for key, value in zip(rest[::2], rest[1::2]):
+        if not isinstance(key, _Word) or key.text not in (":parameters", ":precondition", ":effect"):
+            raise file.error(key, f"action {name}: expected :parameters, :precondition or :effect")
+        fields[key.text] = value
+    params = fields.get(":parameters")
+    if params is not None and (not isinstance(params, _List) or params.items):
+        raise file.error(params, f"action {name} has parameters; expected a grounded action with :parameters ()")
+    pre, pre_neg = atoms.literals(fields[":precondition"], f"action {name}") if ":precondition" in fields else ([], [])
+    if ":effect" not in fields:
+        raise file.error(section, f"action {name} has no :effect")
+    add, delete = atoms.literals(fields[":effect"], f"action {name}")
+    # PDDL applies deletes before adds: an atom both added and deleted ends up true.
+    delete = [d for d in delete if d not in add]
+    try:
+        return StripsAction(name, _sorted_unique(pre), _sorted_unique(add), _sorted_unique(delete), _sorted_unique(pre_neg))
+    except ValueError as exc:
+        raise file.error(section, f"action {name}: {exc}") from None
+
+
+def read_domain(domain: Path) -> StripsTask:
+    """The domain alone, as a task with an empty initial state and goal (for ``partition``)."""
+    dfile = _File(domain)
+    dname, arity, constants, derived_raw, actions_raw = _read_domain(dfile)
+    return _task(domain, dfile, dname, arity, constants, derived_raw, actions_raw, "domain-only", [], [], [])
+
+
+def read_task(domain: Path, problem: Path) -> StripsTask:
+    """Parse ``domain`` and ``problem`` into a checked StripsTask; InputError on anything else."""
+    dfile = _File(domain)
+    dname, arity, constants, derived_raw, actions_raw = _read_domain(dfile)
+    pfile = _File(problem)
+    pname, sections = pfile.define("problem")
+    init_raw: _List | None = None
+    goal_raw: _Expr | None = None
+    for section in sections:
+        head = _head(section)
+        if head == ":domain":
+            named = pfile.words(section, "(:domain <name>)")
+            if len(named) != 2 or named[1] != dname:
+                raise pfile.error(section, f"the problem is for domain {named[1:]}, but {domain} defines {dname!r}")
+        elif head == ":objects":
+            words = pfile.words(section, "(:objects name ...)")[1:]
+            if "-" in words:
+                raise pfile.error(section, "typed objects are not supported")
+            constants.update(words)
+        elif head == ":init":
+            init_raw = section
+        elif head == ":goal":
+            if len(section.items) != 2:
+                raise pfile.error(section, "expected (:goal <conjunction>)")
+            goal_raw = section.items[1]
+        else:
+            raise pfile.error(section, f"unknown section {head}; expected :domain, :objects, :init or :goal")
+    if init_raw is None or goal_raw is None:
+        raise pfile.error(pfile.root, "expected both (:init ...) and (:goal ...)")
+    patoms = _Atoms(pfile, arity, constants)
+    init = []
+    for item in init_raw.items[1:]:
+        atom = patoms.atom(item)
+        if atom in {d for d, _, _ in derived_raw}:
+            raise pfile.error(item, f"derived predicate {atom!r} cannot be set in :init")
+        init.append(atom)
+    goal, goal_neg = patoms.literals(goal_raw, "goal")
+    where = f"{domain} + {problem}"
+    return _task(where, dfile, dname, arity, constants, derived_raw, actions_raw, pname, init, goal, goal_neg)
+
+
+def _task(
+    where, dfile: _File, dname: str, arity: dict[str, int], constants: set[str], derived_raw: list,
+    actions_raw: list, pname: str, init: list[str], goal: list[str], goal_neg: list[str],
+) -> StripsTask:
+    derived_names = [d for d, _, _ in derived_raw]
+    for dn, _, section in derived_raw:
+        if arity.get(dn) != 0:
+            raise dfile.error(section, f"derived predicate {dn!r} is not declared as a 0-ary predicate")
+    datoms = _Atoms(dfile, arity, constants)
+    derived = tuple((dn, datoms.formula(body)) for dn, body, _ in derived_raw)
+    actions = [_action(dfile, datoms, s) for s in actions_raw]
+    names = [a.name for a in actions]
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})[0]
+        raise dfile.error(next(s for s in actions_raw if s.items[1].text == dup), f"action {dup!r} is defined twice")
+    propositions = [p for p, k in arity.items() if k == 0 and p not in derived_names]
+    propositions += [f"{p} {c}" for p, k in arity.items() if k == 1 for c in constants]
+    try:
+        return StripsTask(
+            name=dname, problem=pname, propositions=_sorted_unique(propositions),
+            actions=tuple(sorted(actions, key=lambda a: a.name)), init=_sorted_unique(init),
+            goal=_sorted_unique(goal), goal_neg=_sorted_unique(goal_neg), derived=derived,
+        )
+    except ValueError as exc:
+        raise InputError(str(where), str(exc)) from None

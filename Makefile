@@ -5,6 +5,7 @@
 #   make phone                every stage of the phone scene for TASK into build/phone/
 #   make phone JOINTS=7       the same with a generated 7-joint arm, into build/phone-7/
 #   make phone TASK=call_b    another task of kb/phone.tasks.yaml (merge onward only)
+#   make glasshouse           every stage of the glasshouse scene for water_and_light into build/glasshouse/
 
 PYTHON ?= python3
 VENV := .venv
@@ -27,7 +28,12 @@ endif
 # One exploration serves every task: merge, plan and decode go into a folder per task.
 PHONE_TASK := $(PHONE_OUT)/$(TASK)
 
-.PHONY: all demo test phone setup clean
+GLASSHOUSE_OUT := $(BUILD)/glasshouse
+GLASSHOUSE_TASK ?= water_and_light
+GLASSHOUSE_BUDGET ?= 10000
+GH_TASK := $(GLASSHOUSE_OUT)/$(GLASSHOUSE_TASK)
+
+.PHONY: all demo test phone glasshouse setup clean
 .DELETE_ON_ERROR:
 
 all: demo
@@ -43,8 +49,8 @@ $(INSTALLED): pyproject.toml
 test: $(INSTALLED)
 	$(BIN)/python -m pytest -q
 
-demo: phone
-	@$(BIN)/python -m cpmp_cli.summary $(PHONE_OUT) $(PHONE_TASK)
+demo: glasshouse
+	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)
 
 phone: $(PHONE_TASK)/replay.json
 
@@ -65,6 +71,23 @@ $(PHONE_TASK)/plan.txt: $(PHONE_TASK)/domain.pddl
 
 $(PHONE_TASK)/replay.json: $(PHONE_TASK)/plan.txt
 	$(CPMP) decode $< --scene $(PHONE_SCENE) --kb-m $(PHONE_OUT)/kb_m.json --out $(PHONE_TASK)
+
+glasshouse: $(GH_TASK)/replay.json
+
+$(GLASSHOUSE_OUT)/tree.npz: scenes/glasshouse/scene.yaml scenes/glasshouse/scene.xml | $(INSTALLED)
+	$(CPMP) explore scenes/glasshouse --out $(GLASSHOUSE_OUT) --budget $(GLASSHOUSE_BUDGET) --seed $(SEED)
+
+$(GLASSHOUSE_OUT)/kb_m.json: $(GLASSHOUSE_OUT)/tree.npz
+	$(CPMP) extract $< --out $(GLASSHOUSE_OUT)
+
+$(GH_TASK)/domain.pddl: $(GLASSHOUSE_OUT)/kb_m.json kb/glasshouse.yaml kb/glasshouse.tasks.yaml
+	$(CPMP) merge $< --kb kb/glasshouse.yaml --task $(GLASSHOUSE_TASK) --out $(GH_TASK)
+
+$(GH_TASK)/plan.txt: $(GH_TASK)/domain.pddl
+	$(CPMP) plan $< --out $(GH_TASK)
+
+$(GH_TASK)/replay.json: $(GH_TASK)/plan.txt
+	$(CPMP) decode $< --scene scenes/glasshouse --kb-m $(GLASSHOUSE_OUT)/kb_m.json --out $(GH_TASK)
 
 clean:
 	rm -rf $(BUILD)

@@ -125,6 +125,9 @@ def merge(
     tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (default: KB path with .tasks.yaml)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json."),
     flavour: str = typer.Option("strips", help="strips (every planner reads it) or adl (:derived, negative preconditions)."),
+    naive: bool = typer.Option(
+        False, "--naive", help="The naive hierarchical encoding: KB_O alone, every object assumed reachable (no KB_M motions)."
+    ),
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.merge import run_merge
@@ -133,7 +136,7 @@ def merge(
     if flavour not in FLAVOURS:
         raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
-    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour)
+    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour, naive=naive)
     _say(result.summary())
     for rule, reason in result.dropped:
         _say(f"merge: dropped rule {rule}: {reason}")

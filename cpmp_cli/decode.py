@@ -300,6 +300,8 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> dict:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
     kb, task = _kb_and_task(merge, str(inputs.merge))
 
+    if merge.get("encoding") == "naive":
+        plan, merge = _refine_naive(plan, merge, kb_m, inputs)
     steps = decode_plan(plan, merge, kb_m, tree, inputs)
     path = path_record(steps, tree)
     files = {"plan.txt": inputs.plan, "merge.json": inputs.merge, "kb_m.json": inputs.kb_m, "tree.npz": inputs.tree}
@@ -312,6 +314,32 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> dict:
     if not result["ok"]:
         raise ReplayFailedError(_failure_line(result, out_dir / "replay.json"))
     return result
+
+
+def _refine_naive(plan: tuple[str, ...], merge: dict, kb_m: dict, inputs: DecodeInputs) -> tuple[tuple[str, ...], dict]:
+    """A naive plan as KB_M actions, or ReplayFailedError naming its first step without motion."""
+    from cpmp_cli.naive import refine
+
+    moves, names = [], []
+    for number, name in enumerate(plan, start=1):
+        if name not in merge["actions"]:
+            raise InputError(inputs.plan, f"step {number}: unknown action '{name}' (not in merge.json)")
+        if merge["actions"][name]["kb_m_action"] is not None:
+            moves.append(merge["actions"][name]["kb_m_action"])
+            names.append(name)
+    rule_events = {r["on"] for r in merge["rules"] if r["status"] == "kept"}
+    realised, failure = refine(moves, merge["naive_moves"], kb_m, rule_events)
+    if failure is not None:
+        number, move, region = failure
+        mode = next(r for r in kb_m["regions"] if r["name"] == region)["state"]
+        where = ", ".join(f"{o} {s}" for o, s in sorted(mode.items())) or "the initial mode"
+        raise ReplayFailedError(
+            f"{inputs.plan}: step {number} ({names[number - 1]}) has no motion: from region {region} ({where}) "
+            f"no KB_M path causes {merge['naive_moves'][move]} without other effects, so the naive plan has "
+            "no downward refinement"
+        )
+    as_kb_m = {"actions": {a: {"kb_m_action": a, "rules": []} for a in realised}}
+    return tuple(realised), as_kb_m
 
 
 def _kb_and_task(merge: dict, where: str) -> tuple[kbo.KnowledgeBase, kbo.Task]:

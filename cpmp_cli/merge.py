@@ -517,15 +517,27 @@ def _record(
 
 
 def run_merge(
-    kb_m_path: Path, kb_path: Path, tasks_path: Path, task: str, out_dir: Path, flavour: str = "strips"
+    kb_m_path: Path, kb_path: Path, tasks_path: Path, task: str, out_dir: Path, flavour: str = "strips",
+    naive: bool = False,
 ) -> MergeResult:
-    """Merge kb_m.json with a KB_O file for one task; write domain, problem and merge.json."""
+    """Merge kb_m.json with a KB_O file for one task; write domain, problem and merge.json.
+
+    With ``naive``, KB_M's regions and motions are ignored: every object is
+    assumed reachable (the hierarchical encoding of the paper's Sec. 3).
+    """
     kb_m = load_kb_m(Path(kb_m_path))
+    if naive:
+        from cpmp_cli.naive import naive_kb_m, target_events
+
+        kb_m = naive_kb_m(kb_m)
     kb = load_kb(Path(kb_path))
     chosen = select_task(load_tasks(Path(tasks_path), kb), task, str(tasks_path))
     compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour)
     inputs = {"kb_m.json": Path(kb_m_path), "kb": Path(kb_path), "tasks": Path(tasks_path)}
     record = _record(compiled, kb_m, kb, chosen, flavour, inputs)
+    record["encoding"] = "naive" if naive else "cpmp"
+    if naive:
+        record["naive_moves"] = target_events(kb_m)
     # Render everything before writing anything, so a failure leaves no partial output.
     domain, problem = domain_text(compiled.strips), problem_text(compiled.strips)
     out_dir = Path(out_dir)

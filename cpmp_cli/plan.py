@@ -441,19 +441,42 @@ def run_plan(
     if not time_limit > 0 or math.isinf(time_limit):
         raise InputError("--time-limit", f"expected a positive number of seconds, got {time_limit}")
     domain, problem = Path(domain).absolute(), Path(problem).absolute()
-    task = load_task(domain, problem)
+    failure_of = _validator(domain, problem)
     job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias)
     with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
         start = time.perf_counter()
         plan_file = runner(replace(job, workdir=Path(tmp)))
         seconds = time.perf_counter() - start
         steps = _read_planner_plan(plan_file, planner)
-    failure = plan_failure(task, steps)
+    failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")
     write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, format_plan(steps))
     log.info("planner %s: %d steps in %.2f s, validated", planner, len(steps), seconds)
     return PlanResult(steps, planner, seconds)
+
+
+def _validator(domain: Path, problem: Path) -> Callable[[tuple[str, ...]], str | None]:
+    """Why a plan fails (or None), by unified-planning's validator where its reader can.
+
+    unified-planning's PDDL reader has no ``:derived``, so the ADL flavour is
+    checked by cpmp's own reader and step-by-step simulation of the same files.
+    """
+    if ":derived-predicates" in Path(domain).read_text(encoding="utf-8", errors="replace"):
+        from cpmp_cli.pddl import simulate
+        from cpmp_cli.pddl_read import read_task
+
+        strips = read_task(domain, problem)
+
+        def simulated_failure(steps: tuple[str, ...]) -> str | None:
+            run = simulate(strips, steps)
+            if run.failed_step is not None:
+                return f"step {run.failed_step + 1} ({steps[run.failed_step]}): {run.failure}"
+            return None if run.goal_reached else f"after all {len(steps)} steps the goal does not hold"
+
+        return simulated_failure
+    task = load_task(domain, problem)
+    return lambda steps: plan_failure(task, steps)
 
 
 def _runner(planner: str) -> Runner:

@@ -20,18 +20,29 @@ def summary_lines(exploration: Path, task_dir: Path) -> list[str]:
     replay = artifacts.read_json(task_dir / "replay.json", "replay")
     dropped = [r["name"] for r in merge["rules"] if r["status"] == "dropped"]
     never = f", never touched: {', '.join(explore['unreachable'])}" if explore["unreachable"] else ""
-    return [
-        f"scene {explore['scene']}: {explore['states']} tree states in {explore['seconds']:.1f} s, "
-        f"{explore['label_changing_edges']} label-changing edges, touched {len(explore['touched'])} objects{never}",
-        f"KB_M: {len(kb_m['regions'])} regions, {len(kb_m['actions'])} actions",
+    modes = explore["modes"]
+    switches = [a for a in kb_m["actions"] if a.get("sets")]
+    lines = [
+        f"scene {explore['scene']}: {explore['states']} tree states in {len(modes)} mode(s) in {explore['seconds']:.1f} s "
+        f"(stopped by {explore['stopped_by']}), {explore['label_changing_edges']} label-changing edges, "
+        f"touched {len(explore['touched'])} objects{never}",
+        f"KB_M: {len(kb_m['regions'])} regions, {len(kb_m['actions'])} actions ({len(switches)} operate objects)",
         f"merged task {merge['task']}: {merge['counts']['actions']} actions, "
         f"{merge['counts']['propositions']} propositions"
         + (f", rules dropped: {', '.join(dropped)}" if dropped else ""),
         f"plan: {len(plan)} steps; replay: {replay['states_checked']} states, "
         f"{replay['collisions']} collisions, events match: {str(replay['events_match']).lower()}, "
         f"goal reached: {str(replay['goal_reached']).lower()}, ok: {str(replay['ok']).lower()}",
-        f"artifacts in {exploration} and {task_dir}",
     ]
+    for operation in replay.get("operated", []):
+        lines.append(
+            f"  step {operation['step']}: {operation['object']} {operation['from']} -> {operation['to']} "
+            f"(joint {operation['joint_from']:+.2f} -> {operation['joint_to']:+.2f} rad)"
+        )
+    if replay.get("invariants_broken") == []:
+        lines.append("no invariant broken at any step")
+    lines.append(f"artifacts in {exploration} and {task_dir}")
+    return lines
 
 
 if __name__ == "__main__":

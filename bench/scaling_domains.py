@@ -96,21 +96,31 @@ _KEYPAD_BUTTONS = ("a", "b", "c", "call", "key1", "key2", "lock", "unlock")
 PASSAGE = "go_parent_to_room"
 
 
+def _object(region: str) -> str:
+    return region.removeprefix("touch_")
+
+
 def _kb_m(regions: dict[str, str], home: str, passage: bool) -> dict:
-    """A kb_m.json record: each touch region entered from (and left back to) its free region."""
+    """A kb_m.json record: each touch region entered from (and left back to) its free region.
+
+    The object a region touches is its name without ``touch_`` (``touch_key1``: key1).
+    """
     names = sorted(set(regions) | set(regions.values()))
     actions = []
     for touch, free in regions.items():
-        actions.append({"name": f"go_{free}_to_{touch}", "from": free, "to": touch, "events": [f"touching({touch})"], "edges": []})
-        actions.append({"name": f"go_{touch}_to_{free}", "from": touch, "to": free, "events": [f"released({touch})"], "edges": []})
+        obj = _object(touch)
+        actions.append({"name": f"go_{free}_to_{touch}", "from": free, "to": touch, "events": [f"touching({obj})"], "edges": []})
+        actions.append({"name": f"go_{touch}_to_{free}", "from": touch, "to": free, "events": [f"released({obj})"], "edges": []})
     if passage:
         actions.append({"name": PASSAGE, "from": "parent", "to": "room", "events": [], "edges": []})
         actions.append({"name": "go_room_to_parent", "from": "room", "to": "parent", "events": [], "edges": []})
     return {
         "format": "cpmp.kb_m", "version": 1, "inputs": {}, "scene": "unit",
-        "objects": sorted(regions), "touched": sorted(regions), "unreachable": [], "home_region": home,
+        "objects": sorted(map(_object, regions)), "touched": sorted(map(_object, regions)), "unreachable": [],
+        "home_region": home,
         "regions": [
-            {"name": r, "labels": [f"touching({r})"] if r in regions else [], "mode": "default", "vertices": 1, "representative": 0}
+            {"name": r, "labels": [f"touching({_object(r)})"] if r in regions else [], "mode": "default",
+             "vertices": 1, "representative": 0}
             for r in names
         ],
         "actions": sorted(actions, key=lambda a: a["name"]),

@@ -144,26 +144,59 @@ def merge(
 
 @app.command()
 @_stage
+def partition(
+    domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for partition.json, partition.dot, partition.png (default: the domain's)."),
+    heuristic: str = typer.Option("min-fill", help="Elimination heuristic (networkx): min-fill or min-degree."),
+    places: Optional[Path] = typer.Option(
+        None, "--places",
+        help="Geometry-guided: kb_m.json or a cpmp.places file; eliminates region by region (Fig. 2's rooms).",
+    ),
+) -> None:
+    """PartitionKBtoTree: tree-decompose the domain's interaction graph; assign each action to a node."""
+    from cpmp_cli.partition import HEURISTICS, run_partition
+
+    if heuristic not in HEURISTICS:
+        raise typer.BadParameter(f"unknown heuristic {heuristic!r}; choose one of {list(HEURISTICS)}", param_hint="--heuristic")
+    result = run_partition(domain, out or domain.parent, heuristic, places)
+    _say(result.summary())
+    if result.png_skipped:
+        _say(f"partition: no picture ({result.png_skipped}); partition.dot is written")
+
+
+@app.command()
+@_stage
 def plan(
     domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
     problem: Optional[Path] = typer.Argument(None, help="problem.pddl (default: beside the domain)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for plan.txt (default: the domain's)."),
-    planner: str = typer.Option("fd", help="fd (Fast Downward) or external (see --command)."),
+    planner: str = typer.Option("fd", help="fd (Fast Downward), factored (Algorithm 4) or external (see --command)."),
     command: Optional[str] = typer.Option(
         None, help="External planner command with {domain} {problem} {plan} placeholders."
     ),
     time_limit: float = typer.Option(300.0, help="Wall-clock limit for the planner (s)."),
     fd_alias: str = typer.Option("lama-first", help="Fast Downward alias."),
+    partition_file: Optional[Path] = typer.Option(
+        None, "--partition",
+        help="factored: partition.json (default: beside the domain if there, else computed with min-fill).",
+    ),
+    depth: Optional[int] = typer.Option(None, help="factored: segments per node and parent (default 8)."),
 ) -> None:
-    """Solve the merged task with Fast Downward or any PDDL planner; validate; write plan.txt."""
+    """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
     from cpmp_cli.plan import PLANNERS, run_plan
 
     if planner not in PLANNERS:
         raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)}", param_hint="--planner")
+    if planner != "factored" and (partition_file is not None or depth is not None):
+        raise typer.BadParameter("--partition and --depth are options of --planner factored", param_hint="--planner")
+    if depth is not None and depth < 1:
+        raise typer.BadParameter(f"expected a positive depth, got {depth}", param_hint="--depth")
     problem = problem or domain.with_name("problem.pddl")
+    if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
+        partition_file = domain.with_name("partition.json")
     result = run_plan(
         domain, problem, out or domain.parent, planner=planner, command=command,
-        time_limit=time_limit, fd_alias=fd_alias,
+        time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
     )
     _say(f"plan: {len(result.steps)} steps from {result.planner} in {result.seconds:.2f} s, validated")
 

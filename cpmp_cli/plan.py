@@ -16,6 +16,7 @@ Planners are looked up in :data:`PLANNERS`; its keys are the CLI's
 from __future__ import annotations
 
 import importlib.resources
+import json
 import logging
 import math
 import os
@@ -66,6 +67,8 @@ class PlanJob:
     time_limit: float  # seconds of wall time
     command: str | None = None  # template for the external planner
     fd_alias: str = "lama-first"
+    partition: Path | None = None  # the factored planner's partition.json (None: computed)
+    depth: int | None = None  # the factored planner's depth bound (None: its default)
 
 
 # A runner solves the job and returns the plan file it left inside job.workdir.
@@ -412,9 +415,44 @@ def run_external(job: PlanJob) -> Path:
     return plan
 
 
+# --------------------------------------------------------------------------- the factored planner
+
+_FACTORED_OUTCOMES = {"unsolvable": UnsolvableError, "depth": LimitReachedError}
+
+
+def run_factored(job: PlanJob) -> Path:
+    """Algorithm 4 (cpmp_cli/factored.py) in a child process, under the same wall-clock limit."""
+    label = "the factored planner"
+    plan, status = job.workdir / "plan.out", job.workdir / "status.json"
+    argv = [
+        sys.executable, "-m", "cpmp_cli.factored", str(job.domain), str(job.problem),
+        "--plan", str(plan), "--status", str(status),
+    ]
+    if job.partition is not None:
+        argv += ["--partition", str(Path(job.partition).absolute())]
+    if job.depth is not None:
+        argv += ["--depth", str(job.depth)]
+    finished = _run_limited(argv, job.workdir, job.time_limit, label)
+    try:
+        record = json.loads(status.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        _check_exit(finished, label)
+        raise ToolFailedError(f"{label} exited with code 0 but wrote no status: {finished.last_line()}") from None
+    kind = record.get("status")
+    if kind == "input":
+        raise InputError(record.get("where", str(job.domain)), record.get("detail", record.get("message", "")))
+    if kind in _FACTORED_OUTCOMES:
+        raise _FACTORED_OUTCOMES[kind](record.get("message", kind))
+    if kind != "solved" or not plan.is_file():
+        _check_exit(finished, label)
+        raise ToolFailedError(f"{label} failed: {record.get('message', finished.last_line())}")
+    return plan
+
+
 PLANNERS: dict[str, Runner] = {
     "fd": run_fast_downward,
     "external": run_external,
+    "factored": run_factored,
 }
 
 
@@ -429,6 +467,8 @@ def run_plan(
     command: str | None = None,
     time_limit: float = 300.0,
     fd_alias: str = "lama-first",
+    partition: Path | None = None,
+    depth: int | None = None,
 ) -> PlanResult:
     """Solve the task, validate the plan and write ``out_dir/plan.txt``.
 
@@ -442,7 +482,7 @@ def run_plan(
         raise InputError("--time-limit", f"expected a positive number of seconds, got {time_limit}")
     domain, problem = Path(domain).absolute(), Path(problem).absolute()
     failure_of = _validator(domain, problem)
-    job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias)
+    job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias, partition, depth)
     with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
         start = time.perf_counter()
         plan_file = runner(replace(job, workdir=Path(tmp)))

@@ -14,7 +14,7 @@ from conftest import PHONE_KB, PHONE_SCENE, run_cpmp
 from cpmp_cli.cli import app
 from cpmp_cli.plan import format_plan, read_plan
 
-COMMANDS = ["explore", "extract", "merge", "plan", "decode"]
+COMMANDS = ["explore", "extract", "merge", "partition", "plan", "decode"]
 PHONE_TASKS = ["call_all", "call_all_derived", "call_b", "unlock_only"]
 
 
@@ -56,7 +56,6 @@ def test_top_level_help_lists_exactly_the_built_commands_and_exit_codes():
     assert done.exit_code == 0, done.output
     assert listed_commands(done.output) == COMMANDS
     text = flat(done.output)
-    assert "partition" not in text
     assert "Exit codes:" in text
     for code in ("0 ok", "2 bad command line", "3 input error", "4 unsolvable", "6 replay failed", "70 internal error"):
         assert code in text
@@ -87,10 +86,10 @@ def test_subcommand_help(command, options):
 
 
 def test_unknown_command_is_a_usage_error():
-    done = run_cpmp("partition", "x", check=False)
+    done = run_cpmp("frobnicate", "x", check=False)
     assert done.returncode == 2
     assert "Traceback" not in done.stderr
-    assert "partition" in done.stderr
+    assert "frobnicate" in done.stderr
 
 
 # --------------------------------------------------------------------------- missing inputs

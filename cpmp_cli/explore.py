@@ -27,14 +27,14 @@ import numpy as np
 
 from cpmp_cli import artifacts
 from cpmp_cli.errors import CpmpError, InputError
-from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
 from cpmp_cli.motion import interpolate
 from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 
-# A mode's exploration counts as saturated when no object was touched for the
-# first time during the last quarter of its growth (issue 7 will replace this
-# with an adaptive rule); the exploration is saturated when every mode is and
-# no reachable mode was left unexplored.
+# The saturation rule: a mode's tree stops growing once no new label has
+# appeared for a window of states (by default a quarter of the budget); the
+# exploration is saturated when every mode's tree stopped that way and no
+# reachable mode was left unexplored.
 SATURATION_WINDOW_FRACTION = 0.25
 
 
@@ -49,7 +49,14 @@ class ExploreSettings:
     closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
     connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces
     max_modes: int = 64  # modes explored at most
+    window: int | None = None  # states without a new label that end a mode's growth (None: budget / 4)
+    probe_tries: int = 200  # random starts of the IK search for goals in a zone a mode has not touched
+    probe_goals: int = 3  # IK goals tried with OMPL per such zone
     progress: bool = False
+
+    @property
+    def saturation_window(self) -> int:
+        return self.window if self.window is not None else max(1, int(self.budget * SATURATION_WINDOW_FRACTION))
 
     def check(self) -> None:
         if self.budget < 2:
@@ -60,6 +67,8 @@ class ExploreSettings:
             raise InputError("--seed", f"must be a non-negative integer, got {self.seed}")
         if self.max_modes < 1:
             raise InputError("--max-modes", f"must be at least 1, got {self.max_modes}")
+        if self.window is not None and self.window < 1:
+            raise InputError("--window", f"must be at least 1 state, got {self.window}")
 
 
 @dataclass(frozen=True)
@@ -123,7 +132,8 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
         "edges": int(len(tree.edges)),
         "edges_by_kind": {
             name: int(np.sum(tree.edge_kind == kind))
-            for name, kind in (("tree", EDGE_TREE), ("split", EDGE_SPLIT), ("closure", EDGE_CLOSURE), ("switch", EDGE_SWITCH))
+            for name, kind in (("tree", EDGE_TREE), ("split", EDGE_SPLIT), ("closure", EDGE_CLOSURE),
+                               ("switch", EDGE_SWITCH), ("graft", EDGE_GRAFT))
         },
         "label_changing_edges": int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])),
         "touched": touched,
@@ -135,9 +145,11 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
         "saturated": bool(saturated),
         "stopped_by": "saturation" if saturated else "budget",
         "saturation_rule": (
-            f"every reachable mode was explored, and in each no object was touched for the first "
-            f"time during the last {int(SATURATION_WINDOW_FRACTION * 100)}% of its state budget"
+            f"each mode's tree grows until no new label has appeared for {settings.saturation_window} "
+            f"states (or {settings.budget} states are spent); saturated when every reachable mode's "
+            "tree stopped that way"
         ),
+        "grafts": grown["grafts"],
         "seconds": round(seconds, 3),
         "seconds_by_phase": {k: round(v, 3) for k, v in grown["seconds"].items()},
     }
@@ -179,15 +191,45 @@ def _child_main(scene_yaml: str, settings: ExploreSettings, sender) -> None:
 
 
 def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
-    """Explore every reachable mode breadth-first, then connect the switches (call in a fresh process)."""
+    """Explore every reachable mode breadth-first, then connect the switches (call in a fresh process).
+
+    After the modes known so far are explored, a zone touched in one mode but
+    not in another is sought there too (``_graft_missing_zones``): a path to it
+    can open the way to further modes, so the two alternate until neither finds
+    anything new.
+    """
     from ompl import util as ou
 
-    from cpmp_cli.mode_graph import explore_mode
+    from cpmp_cli.rrt import LabelConnector
 
     ou.RNG.setSeed(int(settings.seed))  # once, before any planner exists
     sim = Simulator(spec)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    graphs, queue, seconds, grafts = {}, [spec.initial_mode], {}, []
+    while True:
+        _explore_queued(sim, spec, settings, graphs, queue, seconds)
+        started = time.perf_counter()
+        new_grafts = _graft_missing_zones(sim, spec, graphs, settings, connector)
+        seconds["graft"] = seconds.get("graft", 0.0) + time.perf_counter() - started
+        grafts += new_grafts
+        for mode in graphs:
+            queue += [m for m in _operable_modes(spec, mode, graphs[mode]) if m not in graphs and m not in queue]
+        if not queue or len(graphs) >= settings.max_modes:
+            break
+    started = time.perf_counter()
+    assembled = _assemble(sim, spec, graphs, settings, connector)
+    seconds["switch"] = time.perf_counter() - started
+    assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
+    assembled["seconds"] = seconds
+    assembled["grafts"] = grafts
+    return assembled
+
+
+def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict) -> None:
+    """Breadth-first over modes: explore each queued mode, queue the modes it can operate into."""
+    from cpmp_cli.mode_graph import explore_mode
+
     home = np.array(spec.home)
-    graphs, queue, seconds = {}, [spec.initial_mode], {}
     while queue and len(graphs) < settings.max_modes:
         mode = queue.pop(0)
         sim.set_mode(mode)
@@ -199,15 +241,53 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
         graphs[mode] = graph
         for phase, spent in graph.seconds.items():
             seconds[phase] = seconds.get(phase, 0.0) + spent
-        for successor in _operable_modes(spec, mode, graph):
-            if successor not in graphs and successor not in queue:
-                queue.append(successor)
-    started = time.perf_counter()
-    assembled = _assemble(sim, spec, graphs, settings)
-    seconds["switch"] = time.perf_counter() - started
-    assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
-    assembled["seconds"] = seconds
-    return assembled
+        queue += [m for m in _operable_modes(spec, mode, graph) if m not in graphs and m not in queue]
+
+
+def _graft_missing_zones(sim, spec: SceneSpec, graphs: dict, settings: ExploreSettings, connector) -> list[dict]:
+    """Seek in each mode the zones its graph has not touched, with OMPL queries toward goals inside them.
+
+    Goals are configurations that touched the zone in another mode and are
+    valid in this one (a door elsewhere changed state), then, failing those,
+    configurations found by damped least squares on MuJoCo's Jacobian
+    (``ik.zone_goals``). Each goal is tried with an RRTConnect query from the
+    nearest vertex of the mode's graph; the first path found is grafted on.
+    """
+    from cpmp_cli import ik
+    from cpmp_cli.mode_graph import graft
+
+    rng = np.random.default_rng(settings.seed)
+    added = []
+    for mode in list(graphs):
+        for bit, name in enumerate(spec.object_names):
+            graph = graphs[mode]
+            if np.any(graph.labels & (1 << bit)):
+                continue
+            sim.set_mode(mode)
+            donors = _valid_donors(sim, graphs, mode, bit)
+            goals = donors[:1] + ik.zone_goals(sim, bit, rng, settings.probe_tries)[: settings.probe_goals]
+            for goal, source in zip(goals, ["donor"] * len(donors[:1]) + ["ik"] * len(goals)):
+                start = int(np.argmin(np.linalg.norm(graph.vertices - goal, axis=1)))
+                waypoints = connector.connect(graph.vertices[start], goal, None)
+                grown = graft(sim, graph, start, waypoints, settings.step) if waypoints is not None else None
+                if grown is not None and np.any(grown.labels & (1 << bit)):
+                    graphs[mode] = grown
+                    added.append({"mode": _mode_tag(spec, mode) or "initial", "object": name, "goal": source,
+                                  "vertices": int(len(grown.vertices) - len(graph.vertices))})
+                    break
+    return added
+
+
+def _valid_donors(sim: Simulator, graphs: dict, mode, bit: int, tries: int = 5000) -> list[np.ndarray]:
+    """Configurations touching zone ``bit`` in other modes' graphs that are collision-free here (at most one)."""
+    for other, graph in graphs.items():
+        if other == mode:
+            continue
+        for v in np.flatnonzero(graph.labels & (1 << bit))[:tries]:
+            q = graph.vertices[v]
+            if not sim.collides(q) and sim.label_mask() & (1 << bit):
+                return [q]
+    return []
 
 
 def _mode_tag(spec: SceneSpec, mode: tuple[str, ...]) -> str:
@@ -249,10 +329,8 @@ def _sweep_is_clear(sim: Simulator, spec: SceneSpec, q: np.ndarray, mode, k: int
     return True
 
 
-def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSettings) -> dict:
+def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSettings, connector) -> dict:
     """One graph over all modes: the mode graphs side by side, joined by switch edges."""
-    from cpmp_cli.rrt import LabelConnector
-
     order = list(graphs)
     offsets = np.cumsum([0] + [len(graphs[m].vertices) for m in order])
     parts = {
@@ -263,7 +341,6 @@ def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSe
         "modes": [np.full(len(graphs[m].vertices), i, dtype=np.int64) for i, m in enumerate(order)],
         "growth": [graphs[m].growth for m in order],
     }
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
     next_id = int(offsets[-1])
     switches = []
     for i, mode in enumerate(order):
@@ -368,11 +445,11 @@ def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> di
     matrix = coo_matrix((np.ones(len(graph.edges)), (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
     around_home = breadth_first_order(matrix, 0, directed=False, return_predecessors=False)
     reached = np.bitwise_or.reduce(graph.labels[around_home]) if len(around_home) else 0
-    last_new = max([0, *graph.first_touch.values()])
     return {
         **_mode_record(spec, mode),
         "states": int(graph.tree_states),
         "reachable": [o for bit, o in enumerate(spec.object_names) if reached & (1 << bit)],
         "first_touch_state": dict(sorted(graph.first_touch.items())),
-        "saturated": bool(last_new <= (1 - SATURATION_WINDOW_FRACTION) * settings.budget),
+        "saturated": bool(graph.saturated),
+        "stopped_by": "saturation" if graph.saturated else "budget",
     }

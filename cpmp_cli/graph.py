@@ -20,6 +20,7 @@ EDGE_TREE = 0  # an edge of OMPL's RRT
 EDGE_SPLIT = 1  # a piece of an RRT edge cut at its sample points
 EDGE_CLOSURE = 2  # a motion that joins two pieces of one label
 EDGE_SWITCH = 3  # the robot holds still while an articulated object changes state (a mode switch)
+EDGE_GRAFT = 4  # a path OMPL planned to a zone that another mode's graph touched
 
 ARRAYS = ("vertices", "edges", "edge_kind", "labels", "modes", "growth")
 

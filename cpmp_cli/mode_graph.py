@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cpmp_cli.graph import EDGE_CLOSURE, EDGE_SPLIT, EDGE_TREE
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_TREE
 from cpmp_cli.motion import interpolate, interpolate_edge
 from cpmp_cli.scene import Simulator
 
@@ -41,6 +41,7 @@ class ModeGraph:
     tree_states: int
     first_touch: dict[str, int]
     seconds: dict[str, float]
+    saturated: bool  # the saturation rule, not the budget, stopped the growth
 
 
 def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
@@ -49,7 +50,7 @@ def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
 
     seconds = {}
     started = time.perf_counter()
-    vertices, parents = rrt.grow_tree(sim, home, settings)
+    vertices, parents, saturated = rrt.grow_tree(sim, home, settings, settings.saturation_window)
     seconds["grow"] = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -73,7 +74,37 @@ def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
         edges = np.concatenate([edges, closure])
         kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
     seconds["close"] = time.perf_counter() - started
-    return ModeGraph(vertices, edges.astype(np.int64), kinds, labels, growth, tree_states, first_touch, seconds)
+    return ModeGraph(vertices, edges.astype(np.int64), kinds, labels, growth, tree_states, first_touch, seconds, saturated)
+
+
+def graft(sim: Simulator, graph: ModeGraph, start: int, waypoints: np.ndarray, step: float) -> ModeGraph | None:
+    """The graph with OMPL's path from vertex ``start`` added as a chain of its sample points.
+
+    Every link of the chain is at most one step long, so its sample points are
+    its two ends, both checked here: the chain is certified by construction.
+    None when a sample point collides (OMPL checked its own points, not ours).
+    """
+    pieces = [interpolate(a, b, step)[1:] for a, b in zip(waypoints, waypoints[1:])]
+    points = np.concatenate(pieces) if pieces else np.empty((0, graph.vertices.shape[1]))
+    if not len(points) or any(sim.collides(p) for p in points):
+        return None
+    n = len(graph.vertices)
+    ids = [start, *range(n, n + len(points))]
+    labels = sim.label_masks(points)
+    first_touch = dict(graph.first_touch)
+    for name, at in _first_touch(labels, np.full(len(points), graph.tree_states), sim.spec.object_names).items():
+        first_touch.setdefault(name, at)
+    return ModeGraph(
+        vertices=np.concatenate([graph.vertices, points]),
+        edges=np.concatenate([graph.edges, np.array(list(zip(ids, ids[1:])), dtype=np.int64)]),
+        edge_kind=np.concatenate([graph.edge_kind, np.full(len(points), EDGE_GRAFT, dtype=np.uint8)]),
+        labels=np.concatenate([graph.labels, labels]),
+        growth=np.concatenate([graph.growth, np.full(len(points), graph.tree_states, dtype=np.int64)]),
+        tree_states=graph.tree_states,
+        first_touch=first_touch,
+        seconds=graph.seconds,
+        saturated=graph.saturated,
+    )
 
 
 def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -22,20 +22,36 @@ class _GrowthRecorder(ob.Goal):
 
     RRT asks the goal about every new tree vertex exactly once, which gives the
     insertion order (and a count for the state budget) without touching OMPL.
+    It also labels each state, to know when the last new label appeared: the
+    saturation rule stops growth once none has for ``window`` states.
     """
 
-    def __init__(self, si, dimension: int, progress_every: int, budget: int):
+    def __init__(self, si, sim, dimension: int, progress_every: int, budget: int):
         super().__init__(si)
+        self.sim = sim
         self.dimension = dimension
         self.states: list[list[float]] = []
         self.progress_every = progress_every
         self.budget = budget
+        self.seen_labels = {sim.label_mask()}  # the label at home (sim was placed there)
+        self.last_new_label = 1  # tree size when a label was first seen
 
     def isSatisfied(self, state, *_):
-        self.states.append(state[0 : self.dimension])
+        values = state[0 : self.dimension]
+        self.states.append(values)
+        self.sim.set_configuration(values)
+        label = self.sim.label_mask()
+        if label not in self.seen_labels:
+            self.seen_labels.add(label)
+            self.last_new_label = len(self.states) + 1
         if self.progress_every and len(self.states) % self.progress_every == 0:
-            print(f"\rexplore: {len(self.states) + 1}/{self.budget} states", end="", file=sys.stderr, flush=True)
+            print(f"\rexplore: {len(self.states) + 1}/{self.budget} states, {len(self.seen_labels)} labels",
+                  end="", file=sys.stderr, flush=True)
         return False
+
+    def done(self, window: int) -> bool:
+        size = len(self.states) + 1
+        return size >= self.budget or size - self.last_new_label >= window
 
 
 def _space_information(sim, step: float):
@@ -63,18 +79,20 @@ def _space_information(sim, step: float):
     return space, si
 
 
-def grow_tree(sim, home: np.ndarray, settings) -> tuple[np.ndarray, np.ndarray]:
-    """Grow an RRT from ``home`` until it holds ``settings.budget`` states.
+def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Grow an RRT from ``home`` until no new label appeared for ``window`` states, or the budget is spent.
 
     The caller seeds OMPL's generator (``ou.RNG.setSeed``) once, before the first tree.
 
-    Returns vertices (n, d) in insertion order (vertex 0 is home) and the parent
-    of each vertex (n,) (parent[0] == 0).
+    Returns vertices (n, d) in insertion order (vertex 0 is home), the parent
+    of each vertex (n,) (parent[0] == 0), and whether the saturation rule (not
+    the budget) stopped the growth.
     """
     dimension = len(home)
     space, si = _space_information(sim, settings.step)
     show = settings.progress and sys.stderr.isatty()
-    recorder = _GrowthRecorder(si, dimension, max(1, settings.budget // 50) if show else 0, settings.budget)
+    sim.set_configuration(home)
+    recorder = _GrowthRecorder(si, sim, dimension, max(1, settings.budget // 50) if show else 0, settings.budget)
     pdef = ob.ProblemDefinition(si)
     start = si.allocState()
     start[0:dimension] = [float(v) for v in home]
@@ -85,14 +103,14 @@ def grow_tree(sim, home: np.ndarray, settings) -> tuple[np.ndarray, np.ndarray]:
     planner.setGoalBias(0.0)  # the goal is never satisfied: sampling it would be wasted
     planner.setProblemDefinition(pdef)
     planner.setup()
-    budget = int(settings.budget)
-    planner.solve(ob.PlannerTerminationCondition(lambda: len(recorder.states) + 1 >= budget))
+    planner.solve(ob.PlannerTerminationCondition(lambda: recorder.done(window)))
     if show:
         print(file=sys.stderr)
     vertices = np.array([list(home), *recorder.states], dtype=np.float64)
+    saturated = len(vertices) < settings.budget
     parents = _parents_in_insertion_order(si, planner, vertices, dimension)
     del planner, pdef, recorder, si, space
-    return vertices, parents
+    return vertices, parents, saturated
 
 
 def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: int) -> np.ndarray:
@@ -140,7 +158,7 @@ class LabelConnector:
             self.checks += 1
             data.qpos[index] = state[0:d]
             mujoco.mj_kinematics(model, data)
-            if sim.label_mask() != self.label:
+            if self.label is not None and sim.label_mask() != self.label:
                 return False
             mujoco.mj_collision(model, data)
             return bool(data.ncon == 0)
@@ -155,9 +173,9 @@ class LabelConnector:
         s[0 : self.dimension] = [float(v) for v in q]
         return s
 
-    def connect(self, start: np.ndarray, goal: np.ndarray, label: int) -> np.ndarray | None:
-        """Waypoints (k, d) from start to goal, every one carrying ``label``; None if not found."""
-        self.label = int(label)
+    def connect(self, start: np.ndarray, goal: np.ndarray, label: int | None) -> np.ndarray | None:
+        """Waypoints (k, d) from start to goal, every one carrying ``label`` (any, if None); None if not found."""
+        self.label = None if label is None else int(label)
         self.checks = 0
         pdef = ob.ProblemDefinition(self.si)
         pdef.setStartAndGoalStates(self._state(start), self._state(goal), 1e-9)

@@ -413,6 +413,14 @@ class Simulator:
                 arms[k] = length + float(np.linalg.norm(model.jnt_pos[j]))
         return arms
 
+    def zone_center(self, bit: int) -> np.ndarray:
+        return self._zone_centers[bit].copy()
+
+    def zone_radius(self, bit: int) -> float:
+        """The radius of the zone's bounding sphere."""
+        size = self._zone_sizes[bit]
+        return float(size[0] if self._zone_spheres[bit] else np.linalg.norm(size))
+
     def zone_distances(self, points: np.ndarray) -> np.ndarray:
         """Distance (n,) from each point (n, 3) to the nearest zone's bounding sphere (negative inside)."""
         if not len(self.zone_sites):

@@ -88,5 +88,6 @@ def test_demo_summary_reads_every_artifact(phone_run):
     from cpmp_cli.summary import summary_lines
 
     lines = summary_lines(phone_run, phone_run / "call_all")
-    assert lines[0].startswith("scene phone: 8000 tree states in 1 mode(s)")
+    states = json.loads((phone_run / "explore.json").read_text())["states"]
+    assert lines[0].startswith(f"scene phone: {states} tree states in 1 mode(s)")
     assert "ok: true" in lines[3] and "goal reached: true" in lines[3]

@@ -19,7 +19,7 @@ def test_report_has_the_promised_keys(phone_run):
     report = json.loads((phone_run / "explore.json").read_text())
     for key in ("states", "edges", "label_changing_edges", "seed", "seconds", "saturated"):
         assert key in report
-    assert report["states"] == SMALL_BUDGET
+    assert report["states"] <= SMALL_BUDGET
     assert report["seed"] == 1
     assert set(report["touched"]) | set(report["unreachable"]) == {
         "key1", "key2", "unlock", "lock", "a", "b", "c", "call"
@@ -96,3 +96,24 @@ def test_help_states_the_real_defaults():
     defaults = ExploreSettings()
     for value in (defaults.budget, defaults.range, defaults.step):
         assert f"(default {value}" in text
+
+
+def test_the_saturation_rule_stops_growth_and_says_so(phone_run):
+    """Growth stops once no new label appeared for a window of states, and only then."""
+    report = json.loads((phone_run / "explore.json").read_text())
+    tree, _ = read_tree(phone_run / "tree.npz")
+    window = SMALL_BUDGET // 4
+    mode = report["modes"][0]
+    assert report["stopped_by"] == mode["stopped_by"]
+    # the tree's own states come first, in growth order: find the last that brought a new label
+    seen, last_new = set(), 0
+    for v in range(report["states"]):
+        label = int(tree.labels[v])
+        if label not in seen:
+            seen.add(label)
+            last_new = int(tree.growth[v]) + 1
+    if report["states"] < SMALL_BUDGET:
+        assert mode["stopped_by"] == "saturation" and report["saturated"] is True
+        assert report["states"] - last_new == window
+    else:
+        assert mode["stopped_by"] == "budget"

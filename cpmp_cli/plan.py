@@ -502,6 +502,9 @@ def _validator(domain: Path, problem: Path) -> Callable[[tuple[str, ...]], str |
     unified-planning's PDDL reader has no ``:derived``, so the ADL flavour is
     checked by cpmp's own reader and step-by-step simulation of the same files.
     """
+    for path in (domain, problem):
+        if not Path(path).is_file():
+            raise InputError(path, "no such file (expected a PDDL file)")
     if ":derived-predicates" in Path(domain).read_text(encoding="utf-8", errors="replace"):
         from cpmp_cli.pddl import simulate
         from cpmp_cli.pddl_read import read_task

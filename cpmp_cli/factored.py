@@ -64,7 +64,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, UnsolvableError
-from cpmp_cli.pddl import StripsAction, StripsTask, simulate
+from cpmp_cli.pddl import StripsAction, StripsTask
 
 DEFAULT_DEPTH = 8
 
@@ -80,6 +80,17 @@ class Analysis:
     never_true: frozenset[str]  # not reachable even in the delete relaxation
     always_true: frozenset[str]  # initially true and never deleted by a reachable action
     groups: tuple[tuple[frozenset[str], bool], ...]  # (members, exactly_one); at most one holds in any case
+
+    @property
+    def groups_of(self) -> dict[str, tuple[int, ...]]:
+        """Proposition -> indices of the groups it belongs to."""
+        if "_groups_of" not in self.__dict__:
+            index: dict[str, list[int]] = defaultdict(list)
+            for gi, (members, _) in enumerate(self.groups):
+                for p in members:
+                    index[p].append(gi)
+            object.__setattr__(self, "_groups_of", {p: tuple(v) for p, v in index.items()})
+        return self.__dict__["_groups_of"]
 
 
 def relaxed_reachable(task: StripsTask) -> tuple[set[str], set[str]]:
@@ -111,16 +122,17 @@ def relaxed_reachable(task: StripsTask) -> tuple[set[str], set[str]]:
     return reached, fired
 
 
-def _at_most_one(group: frozenset[str], actions: Sequence[StripsAction], init: set[str]) -> bool:
-    """By induction over states: no action can make two members true at once."""
+def _at_most_one(group: frozenset[str], adders: Iterable[StripsAction], init: set[str]) -> bool:
+    """By induction over states: no action can make two members true at once.
+
+    ``adders`` are the actions that add some member (no other action can break it).
+    """
     if len(group & init) > 1:
         return False
-    for a in actions:
+    for a in adders:
         added = group.intersection(a.add)
         if len(added) > 1:
             return False
-        if not added:
-            continue
         (g,) = added
         others = group - {g}
         known = group.intersection(a.pre)
@@ -134,16 +146,14 @@ def _at_most_one(group: frozenset[str], actions: Sequence[StripsAction], init: s
     return True
 
 
-def _at_least_one(group: frozenset[str], actions: Sequence[StripsAction], init: set[str]) -> bool:
+def _at_least_one(group: frozenset[str], deleters: Iterable[StripsAction], init: set[str]) -> bool:
+    """No action can make every member false (``deleters`` delete some member)."""
     if not group & init:
         return False
-    for a in actions:
-        if not group.intersection(a.delete):
-            continue
+    for a in deleters:
         if group.intersection(a.add):
             continue
-        kept = group.intersection(a.pre) - set(a.delete)
-        if kept:
+        if group.intersection(a.pre) - set(a.delete):
             continue
         return False
     return True
@@ -166,11 +176,22 @@ def analyse(task: StripsTask) -> Analysis:
     actions = [a for a in task.actions if a.name in fired]
     deleted = {p for a in actions for p in a.delete}
     init = set(task.init)
+    adders: dict[str, list[StripsAction]] = defaultdict(list)
+    deleters: dict[str, list[StripsAction]] = defaultdict(list)
+    for a in actions:
+        for p in a.add:
+            adders[p].append(a)
+        for p in a.delete:
+            deleters[p].append(a)
+
+    def touching(index: dict[str, list[StripsAction]], group: frozenset[str]) -> list[StripsAction]:
+        return list({a.name: a for p in sorted(group) for a in index[p]}.values())
+
     groups = []
     for group in _candidate_groups(task):
         live = frozenset(group & reached)
-        if len(live) > 1 and _at_most_one(live, actions, init):
-            groups.append((live, _at_least_one(live, actions, init)))
+        if len(live) > 1 and _at_most_one(live, touching(adders, live), init):
+            groups.append((live, _at_least_one(live, touching(deleters, live), init)))
     return Analysis(
         frozenset(fired),
         frozenset(set(task.propositions) - reached),
@@ -290,12 +311,17 @@ class _Child:
         self.accepting = msg.accepting
         self.occupied = msg.occupied
         self.initial = msg.initial
+        self._codes: dict[int, int] = {}
         self.trans: dict[tuple[int, int], list[tuple[int, int, int, int, int]]] = {}
         for (q, s), items in msg.trans.items():
             self.trans[(q, self.to_parent(s))] = [(self.to_parent(s2), q2, cost, s, s2) for s2, q2, cost in items]
 
     def to_parent(self, code: int) -> int:
-        return sum(1 << b for i, b in enumerate(self.positions) if code >> i & 1)
+        """The parent's bits for a child S-value code."""
+        bits = self._codes.get(code)
+        if bits is None:
+            bits = self._codes[code] = sum(1 << b for i, b in enumerate(self.positions) if code >> i & 1)
+        return bits
 
 
 # An edge label in a node's local graph: ("a", action index) or ("c", child, class before, s, s', class after).
@@ -341,16 +367,27 @@ class NodeSolver:
         free = [p for p in sep if p not in analysis.always_true and p not in analysis.never_true]
         self.own_groups = []  # (group id, private members' bits) for occupancy
         self.groups = []  # (group id, S members' bits, exactly one in S unless occupied)
-        for gi, (members, exact) in enumerate(analysis.groups):
+        for gi in sorted({gi for p in self.atoms for gi in analysis.groups_of.get(p, ())}):
+            members, exact = analysis.groups[gi]
             pbits = sum(1 << self.index[p] for p in private if p in members)
             if pbits:
                 self.own_groups.append((gi, pbits))
             if any(p in members for p in free):
                 sbits = sum(1 << self.index[p] for p in sep if p in members)
                 self.groups.append((gi, sbits, exact and members <= below))
+        # Enumerate group by group (a group of k members has k + 1 values, not 2^k).
+        choices, used = [], set()
+        for members, _ in sorted(
+            (analysis.groups[gi] for gi, _, _ in self.groups), key=lambda g: (-len(g[0] & set(free)), sorted(g[0]))
+        ):
+            part = [p for p in free if p in members and p not in used]
+            if len(part) > 1:
+                used.update(part)
+                choices.append([0] + [1 << self.index[p] for p in part])
+        choices += [[0, 1 << self.index[p]] for p in free if p not in used]
         values = []
-        for bits in product((0, 1), repeat=len(free)):
-            v = fixed_true | sum(1 << self.index[p] for p, b in zip(free, bits) if b)
+        for combo in product(*choices):
+            v = fixed_true | sum(combo)
             if all(bin(v & g).count("1") <= 1 for _, g, _ in self.groups):
                 values.append(v)
         self.candidates = sorted(values)
@@ -781,11 +818,26 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
             f"no plan within depth {depth}: {len(cut)} node(s) ({', '.join(cut[:5])}"
             f"{', ...' if len(cut) > 5 else ''}) still found new states at the bound; raise --depth"
         )
-    check = simulate(task, steps)
-    if not check.ok:
-        raise AssertionError(f"factored plan does not simulate: {check.failure or 'goal not reached'}")
+    failure = _replay(task, steps)
+    if failure:
+        raise AssertionError(f"the factored plan does not solve the task: {failure}")
     width = max(len(n.propositions) for n in partition.nodes) - 1
     return FactoredPlan(tuple(steps), depth, width, stats, seconds)
+
+
+def _replay(task: StripsTask, steps: Sequence[str]) -> str:
+    """Apply the plan to the whole task; why it fails, or ''. (pddl.simulate's semantics, indexed by name.)"""
+    actions = {a.name: a for a in task.actions}
+    state = set(task.init)
+    for number, name in enumerate(steps, start=1):
+        a = actions[name]
+        if not state.issuperset(a.pre) or state.intersection(a.pre_neg):
+            return f"step {number} ({name}) is not applicable"
+        state.difference_update(a.delete)
+        state.update(a.add)
+    if not state.issuperset(task.goal) or state.intersection(task.goal_neg):
+        return f"the goal does not hold after {len(steps)} steps"
+    return ""
 
 
 # --------------------------------------------------------------------------- subprocess entry point

@@ -77,18 +77,19 @@ class Places:
     place_of: Mapping[str, str]  # proposition -> place; propositions not listed have none
 
 
-def _place_of_region(region: dict) -> str:
+def _place_of_region(region: dict) -> str | None:
+    """A room (an ``in(room)`` label), else the object the region touches, else none."""
     labels = [str(label) for label in region.get("labels", [])]
     for prefix in ("in(", "touching("):
         for label in sorted(labels):
             if label.startswith(prefix) and label.endswith(")"):
                 return label[len(prefix):-1]
-    return "free"
+    return None
 
 
 def load_places(path: Path) -> Places:
-    """Read places from a kb_m.json (each region ``(at r)`` goes to the room ``in(...)``
-    label of r, else to the object it touches, else to ``free``) or from a
+    """Read places from a kb_m.json (each region ``(at r)`` goes to the room of its
+    ``in(...)`` label, else to the object it touches; free space has none) or from a
     ``cpmp.places`` file (``{"places": {"room1": ["at room1", "light1_on", ...]}}``,
     as written by bench/scaling_domains.py)."""
     path = Path(path)
@@ -106,7 +107,9 @@ def load_places(path: Path) -> Places:
         for i, region in enumerate(data.get("regions", [])):
             if not isinstance(region, dict) or not isinstance(region.get("name"), str):
                 raise InputError(f"{path}: regions[{i}]", "expected a region with a name")
-            place_of[f"at {region['name']}"] = _place_of_region(region)
+            where = _place_of_region(region)
+            if where is not None:
+                place_of[f"at {region['name']}"] = where
         return Places(str(path), place_of)
     data = read_json(path, "places")  # names the file and the expected kinds on a mismatch
     places = data.get("places")
@@ -279,14 +282,29 @@ class Partition:
 
 
 def _center(count: int, edges: list[tuple[int, int]], keys: list[tuple]) -> int:
-    """The tree's centre (least eccentricity); ties by the bags' sorted contents."""
-    if count == 1:
-        return 0
-    graph = nx.Graph()
-    graph.add_nodes_from(range(count))
-    graph.add_edges_from(edges)
-    ecc = nx.eccentricity(graph)
-    return min(range(count), key=lambda i: (ecc[i], keys[i]))
+    """The tree's centre (least eccentricity: the middle of a longest path); of two, the smaller bag key."""
+    adj: dict[int, list[int]] = defaultdict(list)
+    for a, b in edges:
+        adj[a].append(b)
+        adj[b].append(a)
+
+    def farthest(start: int) -> tuple[int, dict[int, int]]:
+        parent, queue, last = {start: start}, deque([start]), start
+        while queue:
+            last = queue.popleft()
+            for nxt in sorted(adj[last]):
+                if nxt not in parent:
+                    parent[nxt] = last
+                    queue.append(nxt)
+        return last, parent
+
+    a, _ = farthest(0)
+    b, parent = farthest(a)
+    path = [b]
+    while path[-1] != a:
+        path.append(parent[path[-1]])
+    middle = {path[(len(path) - 1) // 2], path[len(path) // 2]}
+    return min(middle, key=lambda i: keys[i])
 
 
 def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Places | None = None) -> Partition:
@@ -301,11 +319,11 @@ def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Place
         unknown = sorted(set(places.place_of) - set(names))
         if unknown and not set(places.place_of) & set(names):
             raise InputError(places.source, f"none of its propositions are in the domain (e.g. {unknown[0]!r})")
-        place = [places.place_of.get(p) for p in names]
         graph_dict = {v: set() for v in range(len(names))}
         for u, v in edges:
             graph_dict[u].add(v)
             graph_dict[v].add(u)
+        place = [places.place_of.get(p) for p in names]
         pick = _geometry_heuristic(graph_dict, place, heuristic)
         label = f"geometry+{heuristic}"
     elif heuristic == "min-degree":

@@ -1,0 +1,60 @@
+"""Nothing lost: a stage killed at any moment leaves the previous artifacts intact."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+
+import pytest
+
+from conftest import PHONE_SCENE, ROOT, cpmp_executable
+from cpmp_cli.artifacts import write_bytes_atomic
+
+ARTIFACTS = ("tree.npz", "explore.json")
+
+
+@pytest.mark.parametrize("delay", [0.3, 0.9, 1.5, 2.5, 4.0])
+def test_sigkill_during_explore_leaves_the_previous_artifacts(phone_run, tmp_path, delay):
+    for name in ARTIFACTS:
+        shutil.copy(phone_run / name, tmp_path / name)
+    before = {name: (tmp_path / name).read_bytes() for name in ARTIFACTS}
+    child = subprocess.Popen(
+        [*cpmp_executable(), "explore", str(PHONE_SCENE), "--out", str(tmp_path), "--budget", "20000", "--seed", "5"],
+        cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )
+    time.sleep(delay)
+    os.killpg(child.pid, signal.SIGKILL)  # the stage and its explorer child process
+    child.wait()
+    for name in ARTIFACTS:
+        data = (tmp_path / name).read_bytes()
+        # either untouched, or (if the run had finished) completely rewritten and readable
+        assert data == before[name] or child.returncode == 0, name
+    leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
+    if child.returncode != 0:
+        # a kill mid-write may leave a temporary file, never a partial artifact
+        assert all(name.endswith(".tmp") for name in leftovers)
+
+
+def test_the_next_write_removes_leftover_temporary_files(tmp_path):
+    target = tmp_path / "kb_m.json"
+    (tmp_path / ".kb_m.json.abc123.tmp").write_bytes(b"half")
+    write_bytes_atomic(target, b"{}\n")
+    assert target.read_bytes() == b"{}\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["kb_m.json"]
+
+
+def test_a_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
+    target = tmp_path / "plan.txt"
+    target.write_bytes(b"(old)\n")
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "replace", broken_replace)
+    with pytest.raises(OSError):
+        write_bytes_atomic(target, b"(new)\n")
+    assert target.read_bytes() == b"(old)\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["plan.txt"]

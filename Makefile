@@ -1,7 +1,7 @@
 # cpmp: set-up, scenarios and tests. `make demo` and `make test` work on a fresh machine.
 #
 #   make demo                 set up, then run the phone scenario end to end and summarise it
-#   make test                 set up, then run the test suite
+#   make test                 set up, then run the test suite (without the slow sweeps)
 #   make phone                every stage of the phone scene for TASK into build/phone/
 #   make phone JOINTS=7       the same with a generated 7-joint arm, into build/phone-7/
 #   make phone TASK=call_b    another task of kb/phone.tasks.yaml (merge onward only)
@@ -44,15 +44,21 @@ $(INSTALLED): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
+	@# graphviz's dot draws partition.png; without it partition writes partition.dot only.
+	@command -v dot >/dev/null 2>&1 || [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1 || \
+	  { apt-get update -qq && apt-get install -y -qq graphviz; } >/dev/null 2>&1 || true
+	@command -v dot >/dev/null 2>&1 || echo "note: graphviz's dot is not installed: cpmp partition will draw no picture"
 	touch $@
 
+# The slow sweeps (pytest -m slow: hundreds of random tasks against Fast Downward,
+# the glasshouse planned by the factored planner) are left to `pytest -q`.
 test: $(INSTALLED)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not slow"
 
 demo: glasshouse
 	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)
 
-phone: $(PHONE_TASK)/replay.json
+phone: $(PHONE_TASK)/replay.json $(PHONE_TASK)/partition.json
 
 $(BUILD)/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
 	$(BIN)/python scenes/phone/generate.py --joints $* --out $(@D)
@@ -65,6 +71,9 @@ $(PHONE_OUT)/kb_m.json: $(PHONE_OUT)/tree.npz
 
 $(PHONE_TASK)/domain.pddl: $(PHONE_OUT)/kb_m.json kb/phone.yaml kb/phone.tasks.yaml
 	$(CPMP) merge $< --kb kb/phone.yaml --task $(TASK) --out $(PHONE_TASK)
+
+$(PHONE_TASK)/partition.json: $(PHONE_TASK)/domain.pddl
+	$(CPMP) partition $< --out $(PHONE_TASK)
 
 $(PHONE_TASK)/plan.txt: $(PHONE_TASK)/domain.pddl
 	$(CPMP) plan $< --out $(PHONE_TASK)

@@ -9,7 +9,7 @@ import time
 from conftest import ROOT
 
 ARTIFACTS = [
-    "phone/tree.npz", "phone/kb_m.json", "phone/call_all/domain.pddl",
+    "phone/tree.npz", "phone/kb_m.json", "phone/call_all/domain.pddl", "phone/call_all/partition.json",
     "phone/call_all/plan.txt", "phone/call_all/replay.json",
 ]
 

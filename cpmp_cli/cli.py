@@ -13,7 +13,7 @@ from typing import Callable, Optional
 
 import typer
 
-from cpmp_cli.errors import CpmpError, ExitCode
+from cpmp_cli.errors import CpmpError, ExitCode, UnsolvableError
 
 EXIT_CODES_HELP = (
     "Exit codes: 0 ok; 2 bad command line; 3 input error (a file is malformed, "
@@ -194,10 +194,17 @@ def plan(
     problem = problem or domain.with_name("problem.pddl")
     if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
         partition_file = domain.with_name("partition.json")
-    result = run_plan(
-        domain, problem, out or domain.parent, planner=planner, command=command,
-        time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
-    )
+    try:
+        result = run_plan(
+            domain, problem, out or domain.parent, planner=planner, command=command,
+            time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
+        )
+    except UnsolvableError:
+        from cpmp_cli.whynot import explain
+
+        for line in explain(domain, problem):  # the reasons, in terms of the scene
+            _say(f"cpmp plan: why: {line}")
+        raise
     _say(f"plan: {len(result.steps)} steps from {result.planner} in {result.seconds:.2f} s, validated")
 
 

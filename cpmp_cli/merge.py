@@ -175,7 +175,9 @@ def _drop_reason(rule: Rule, kb_m: KbM, produced: set[str]) -> str:
         return ""
     obj = rule.on.obj
     if obj not in kb_m.objects:
-        return f"object {obj} is not in the scene"
+        near = difflib.get_close_matches(obj, list(kb_m.objects), n=1)
+        hint = f" (did you mean {near[0]}?)" if near else ""
+        return f"object {obj} is not in the scene{hint}"
     if obj in kb_m.unreachable:
         return f"{obj} was never touched during exploration"
     near = difflib.get_close_matches(rule.on.text, sorted(produced), n=1)

@@ -74,8 +74,14 @@ def test_same_seed_gives_identical_artifacts(phone_run, tmp_path):
     again = tmp_path / "again"
     run_phone_pipeline(again)
     for name in ("tree.npz", "kb_m.json", "kb_m.pddl", "call_all/domain.pddl", "call_all/problem.pddl",
-                 "call_all/merge.json", "call_all/plan.txt", "call_all/path.json"):
+                 "call_all/merge.json", "call_all/plan.txt", "call_all/path.json", "call_all/replay.json"):
         assert (again / name).read_bytes() == (phone_run / name).read_bytes(), name
+    # explore.json is a report: its wall times differ, everything else must not
+    reports = [_json(folder / "explore.json") for folder in (again, phone_run)]
+    for report in reports:
+        report.pop("seconds")
+        report.pop("seconds_by_phase")
+    assert reports[0] == reports[1]
 
 
 def test_another_seed_gives_another_tree(phone_run, tmp_path):

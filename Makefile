@@ -1,11 +1,12 @@
 # cpmp: set-up, scenarios and tests. `make demo` and `make test` work on a fresh machine.
 #
-#   make demo                 set up, then run the phone scenario end to end and summarise it
+#   make demo                 set up, then run the glasshouse scenario end to end, draw it and summarise it
 #   make test                 set up, then run the test suite (without the slow sweeps)
 #   make phone                every stage of the phone scene for TASK into build/phone/
 #   make phone JOINTS=7       the same with a generated 7-joint arm, into build/phone-7/
 #   make phone TASK=call_b    another task of kb/phone.tasks.yaml (merge onward only)
 #   make glasshouse           every stage of the glasshouse scene for water_and_light into build/glasshouse/
+#   make glasshouse-pictures  its video, key frames, exploration and decomposition pictures
 
 PYTHON ?= python3
 VENV := .venv
@@ -33,7 +34,7 @@ GLASSHOUSE_TASK ?= water_and_light
 GLASSHOUSE_BUDGET ?= 10000
 GH_TASK := $(GLASSHOUSE_OUT)/$(GLASSHOUSE_TASK)
 
-.PHONY: all demo test phone glasshouse setup clean
+.PHONY: all demo test phone glasshouse glasshouse-pictures setup clean
 .DELETE_ON_ERROR:
 
 all: demo
@@ -48,6 +49,10 @@ $(INSTALLED): pyproject.toml
 	@command -v dot >/dev/null 2>&1 || [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1 || \
 	  { apt-get update -qq && apt-get install -y -qq graphviz; } >/dev/null 2>&1 || true
 	@command -v dot >/dev/null 2>&1 || echo "note: graphviz's dot is not installed: cpmp partition will draw no picture"
+	@# cpmp render: MuJoCo renders offscreen with EGL (libEGL + Mesa), else with OSMesa (libosmesa6).
+	@ldconfig -p 2>/dev/null | grep -q 'libOSMesa\.so' || [ "$$(id -u)" != 0 ] || ! command -v apt-get >/dev/null 2>&1 || \
+	  { apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgbm1 libgl1-mesa-dri libosmesa6; } >/dev/null 2>&1 || true
+	@ldconfig -p 2>/dev/null | grep -q 'libEGL\.so\|libOSMesa\.so' || echo "note: neither libEGL nor libOSMesa is installed: cpmp render will fail (exit 7)"
 	touch $@
 
 # The slow sweeps (pytest -m slow: hundreds of random tasks against Fast Downward,
@@ -55,7 +60,7 @@ $(INSTALLED): pyproject.toml
 test: $(INSTALLED)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-demo: glasshouse
+demo: glasshouse glasshouse-pictures
 	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)
 
 phone: $(PHONE_TASK)/replay.json $(PHONE_TASK)/partition.json
@@ -97,6 +102,23 @@ $(GH_TASK)/plan.txt: $(GH_TASK)/domain.pddl
 
 $(GH_TASK)/replay.json: $(GH_TASK)/plan.txt
 	$(CPMP) decode $< --scene scenes/glasshouse --kb-m $(GLASSHOUSE_OUT)/kb_m.json --out $(GH_TASK)
+
+# Pictures of the glasshouse run: the replay (video at twice real time, key frames), the
+# exploration with the decoded path, and the geometry-guided decomposition of the task.
+glasshouse-pictures: $(GH_TASK)/replay.mp4 $(GLASSHOUSE_OUT)/exploration.png $(GH_TASK)/decomposition.png
+
+# decode writes path.json together with replay.json; render writes keyframes.png with the video.
+$(GH_TASK)/replay.mp4: $(GH_TASK)/replay.json
+	$(CPMP) render $(GH_TASK)/path.json --scene scenes/glasshouse --out $(GH_TASK) --rate 2
+
+$(GLASSHOUSE_OUT)/exploration.png: $(GH_TASK)/replay.json
+	$(CPMP) picture $(GLASSHOUSE_OUT)/tree.npz --scene scenes/glasshouse --path $(GH_TASK)/path.json --out $@
+
+$(GH_TASK)/partition.json: $(GH_TASK)/domain.pddl $(GLASSHOUSE_OUT)/kb_m.json
+	$(CPMP) partition $< --out $(GH_TASK) --places $(GLASSHOUSE_OUT)/kb_m.json
+
+$(GH_TASK)/decomposition.png: $(GH_TASK)/partition.json
+	$(CPMP) picture $< --out $@
 
 clean:
 	rm -rf $(BUILD)

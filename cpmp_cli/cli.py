@@ -232,6 +232,116 @@ def decode(
     )
 
 
+def _even_pixels(value: int, name: str) -> int:
+    if value < 16 or value % 2:
+        raise typer.BadParameter(f"expected an even number of pixels, at least 16; got {value}", param_hint=name)
+    return value
+
+
+def _lookat(text: Optional[str]) -> Optional[tuple[float, float, float]]:
+    if text is None:
+        return None
+    try:
+        x, y, z = (float(v) for v in text.split(","))
+    except ValueError:
+        raise typer.BadParameter(f"expected x,y,z in metres, got {text!r}", param_hint="--lookat") from None
+    return (x, y, z)
+
+
+@app.command()
+@_stage
+def render(
+    path_file: Path = typer.Argument(..., metavar="PATH", help="path.json written by decode."),
+    scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for replay.mp4 and keyframes.png (default: the path's)."),
+    width: int = typer.Option(640, help="Frame width in pixels (even)."),
+    height: int = typer.Option(480, help="Frame height in pixels (even)."),
+    fps: float = typer.Option(30.0, min=1.0, max=120.0, help="Frames per second of the video."),
+    rate: float = typer.Option(1.0, min=0.01, help="Playback rate of the path's timed trajectory (2: twice as fast)."),
+    speed: float = typer.Option(3.0, min=0.01, help="A path without a timed trajectory: joint-space speed, rad/s (door joints included)."),
+    hold: float = typer.Option(0.5, min=0.0, help="Seconds the video holds the pose at each step's end."),
+    plane: Optional[str] = typer.Option(None, help="The scene's main plane: xy (seen top-down), yz or xz (default: from the zones)."),
+    azimuth: Optional[float] = typer.Option(None, help="Camera azimuth, degrees (default: chosen from the scene)."),
+    elevation: Optional[float] = typer.Option(None, help="Camera elevation, degrees (negative looks down)."),
+    distance: Optional[float] = typer.Option(None, min=0.01, help="Camera distance from the point it looks at, m."),
+    lookat: Optional[str] = typer.Option(None, help="The point the camera looks at, x,y,z in m."),
+) -> None:
+    """Render the decoded path in MuJoCo (offscreen, EGL or OSMesa): replay.mp4 and keyframes.png."""
+    from cpmp_cli import gl
+
+    if plane is not None and plane not in ("xy", "yz", "xz"):
+        raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
+    settings_args = dict(
+        width=_even_pixels(width, "--width"), height=_even_pixels(height, "--height"), fps=fps, speed=speed,
+        rate=rate, hold=hold, plane=plane, azimuth=azimuth, elevation=elevation, distance=distance, lookat=_lookat(lookat),
+    )
+    backend = gl.choose_backend()  # before anything imports MuJoCo
+    from cpmp_cli.render import RenderSettings, run_render
+
+    result = run_render(path_file, scene, out or path_file.parent, RenderSettings(**settings_args))
+    cam = result.camera
+    _say(
+        f"render: {result.frames} frames ({result.frames / fps:.1f} s at {fps:g} fps, "
+        + (f"the timed trajectory at rate {rate:g}" if result.timed else f"untimed path at {speed:g} rad/s")
+        + f") and {result.keyframe_count} key frames "
+        f"in {result.seconds:.1f} s ({1000 * result.seconds_per_frame:.1f} ms a frame, {backend}); camera azimuth "
+        f"{cam.azimuth:g}, elevation {cam.elevation:g}, distance {cam.distance:.2f}; wrote {result.video} and {result.keyframes}"
+    )
+
+
+@app.command()
+@_stage
+def picture(
+    artifact: Path = typer.Argument(..., help="tree.npz (the exploration) or partition.json (the decomposition)."),
+    scene: Optional[Path] = typer.Option(None, "--scene", help="tree.npz: the scene folder explore was run on."),
+    path_file: Optional[Path] = typer.Option(None, "--path", help="tree.npz: a decoded path.json to draw on top."),
+    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="tree.npz: kb_m.json to check regions against (default: beside the tree, if there)."),
+    plane: Optional[str] = typer.Option(None, help="tree.npz: the plane to project onto, xy, yz or xz (default: from the zones)."),
+    drawer: str = typer.Option("auto", help="partition.json: dot, matplotlib, or auto (dot for small trees when installed)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (default: exploration.png or decomposition.png beside the artifact)."),
+) -> None:
+    """Draw an artifact as a PNG: the exploration, one panel per mode, or the partition's tree."""
+    from cpmp_cli import pictures
+
+    if artifact.suffix == ".npz":
+        if scene is None:
+            raise typer.BadParameter("drawing tree.npz needs the scene", param_hint="--scene")
+        if plane is not None and plane not in ("xy", "yz", "xz"):
+            raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
+        beside = artifact.with_name("kb_m.json")
+        inputs = pictures.ExplorationInputs(
+            tree=artifact, scene=scene, kb_m=kb_m or (beside if beside.is_file() else None), path=path_file, plane=plane,
+        )
+        target = out or artifact.with_name(pictures.EXPLORATION_FILE)
+        panels = pictures.exploration_picture(inputs, target)
+        _say(f"picture: {len(panels)} mode panel(s) of the exploration" + (" with the path" if path_file else "") + f" in {target}")
+        return
+    if drawer not in pictures.DRAWERS:
+        raise typer.BadParameter(f"unknown drawer {drawer!r}; choose one of {list(pictures.DRAWERS)}", param_hint="--drawer")
+    if artifact.suffix != ".json":
+        raise typer.BadParameter(f"{artifact}: expected tree.npz or partition.json", param_hint="ARTIFACT")
+    target = out or artifact.with_name(pictures.DECOMPOSITION_FILE)
+    how = pictures.partition_picture(artifact, target, drawer)
+    _say(f"picture: the decomposition drawn with {how} in {target}")
+
+
+@app.command()
+@_stage
+def show(
+    artifact: Path = typer.Argument(..., help="Any artifact: tree.npz, explore.json, kb_m.json, domain.pddl, problem.pddl, merge.json, partition.json, plan.txt, path.json, replay.json."),
+) -> None:
+    """Summarise an artifact: its counts, and its regions, actions, rules or steps as tables (rich on a terminal)."""
+    import sys
+
+    from cpmp_cli.show import describe, plain_text, print_rich
+
+    report = describe(artifact)
+    if sys.stdout.isatty():
+        print_rich(report)
+    else:
+        typer.echo(plain_text(report), nl=False)
+
+
 def main() -> None:
     """Entry point of the ``cpmp`` console script."""
     app()

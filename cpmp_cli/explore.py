@@ -236,7 +236,9 @@ def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dic
         if sim.collides(home):
             continue  # the home configuration is blocked in this mode: its graph cannot start
         if settings.progress and sys.stderr.isatty():
-            print(f"explore: mode {_mode_tag(spec, mode) or 'initial'}", file=sys.stderr)
+            from cpmp_cli import progress
+
+            progress.mode_started(_mode_tag(spec, mode) or "initial", len(queue))
         graph = explore_mode(sim, home, settings)
         graphs[mode] = graph
         for phase, spent in graph.seconds.items():

@@ -45,8 +45,9 @@ class _GrowthRecorder(ob.Goal):
             self.seen_labels.add(label)
             self.last_new_label = len(self.states) + 1
         if self.progress_every and len(self.states) % self.progress_every == 0:
-            print(f"\rexplore: {len(self.states) + 1}/{self.budget} states, {len(self.seen_labels)} labels",
-                  end="", file=sys.stderr, flush=True)
+            from cpmp_cli import progress
+
+            progress.tree_grew(len(self.states) + 1, self.budget, len(self.seen_labels))
         return False
 
     def done(self, window: int) -> bool:
@@ -105,7 +106,12 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     planner.setup()
     planner.solve(ob.PlannerTerminationCondition(lambda: recorder.done(window)))
     if show:
-        print(file=sys.stderr)
+        from cpmp_cli import progress
+
+        grown = len(recorder.states) + 1
+        progress.tree_grew(grown, settings.budget, len(recorder.seen_labels),
+                           "saturated" if grown < settings.budget else "budget spent")
+        progress.tree_done()
     vertices = np.array([list(home), *recorder.states], dtype=np.float64)
     saturated = len(vertices) < settings.budget
     parents = _parents_in_insertion_order(si, planner, vertices, dimension)

@@ -218,17 +218,20 @@ def decode(
     tree: Optional[Path] = typer.Option(None, "--tree", help="tree.npz (default: beside kb_m.json)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for path.json and replay.json (default: the plan's)."),
 ) -> None:
-    """Turn the plan into a joint-space path on the graph and replay it in MuJoCo."""
+    """Turn the plan into a joint-space path on the graph, smooth and time it, and replay it in MuJoCo."""
     from cpmp_cli.decode import DecodeInputs, run_decode
 
     merge_json = merge_json or plan_file.with_name("merge.json")
     kb_m = kb_m or merge_json.with_name("kb_m.json")
     tree = tree or kb_m.with_name("tree.npz")
     inputs = DecodeInputs(plan=plan_file, merge=merge_json, kb_m=kb_m, tree=tree, scene=scene)
-    replay = run_decode(inputs, out or plan_file.parent)
+    result = run_decode(inputs, out or plan_file.parent)
+    replay, before, after = result.replay, result.smoothing["before"], result.smoothing["after"]
     _say(
         f"decode: {replay['steps']} steps, {replay['states_checked']} states replayed, "
-        f"{replay['collisions']} collisions, {len(replay['events'])} events, ok={str(replay['ok']).lower()}"
+        f"{replay['collisions']} collisions, {len(replay['events'])} events, ok={str(replay['ok']).lower()}; "
+        f"smoothed {before['length']:.2f} -> {after['length']:.2f} rad, "
+        f"timed {before['duration']:.1f} -> {after['duration']:.1f} s"
     )
 
 

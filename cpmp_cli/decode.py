@@ -1,16 +1,25 @@
-"""Stage 5, decode: the paper's LocalPlan, then a replay in MuJoCo that checks it.
+"""Stage 5, decode: the paper's LocalPlan, smoothed and timed, then a replay in MuJoCo that checks it.
 
 Each plan step names a merged action, which names a KB_M action (a move from
 one region to another). The robot walks the shortest graph path inside its
 current region to one of the action's transition edges and crosses it; paths
 inside a region stay inside it, so they cause no label event of their own.
 
-The replay walks the path through every sample point of every edge
-(``motion.interpolate_edge``, the points explore certified) and asks MuJoCo,
-independently of the graph's bookkeeping, whether each point collides and which
-labels hold. It is ``ok`` when nothing collides, the label events seen equal
-those the plan implies, and the knowledge base, driven by the events seen (all
-rules whose precondition holds fire), ends in a state that satisfies the goal.
+Each walk inside a region is then shortened with OMPL's PathSimplifier under a
+checker that keeps the region's labels and mode (``smooth``), and certified
+again at the replay's sample points; a walk that fails keeps its graph edges.
+The transition edges stay exactly as extracted. The whole path is then timed
+under the scene's joint velocity and acceleration limits (``trajectory``).
+
+The replay simulates the timed trajectory sample by sample (the motions'
+sample points, at most one step apart, and the sweeps' object joint values)
+and asks MuJoCo, independently of the graph's bookkeeping, whether each sample
+collides and which labels hold; an object's state changes when its joint
+reaches the state's value. It is ``ok`` when nothing collides, the samples are
+dense and within the limits, the label events seen equal those the plan
+implies, no invariant breaks, and the knowledge base, driven by the events seen
+(all rules whose precondition holds fire), ends in a state that satisfies the
+goal.
 """
 
 from __future__ import annotations
@@ -23,12 +32,14 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from cpmp_cli import artifacts, formula as fm, kb as kbo
+from cpmp_cli import trajectory as tj
 from cpmp_cli.errors import InputError, ReplayFailedError
 from cpmp_cli.extract import events_between, find_regions
 from cpmp_cli.graph import Tree, read_tree
-from cpmp_cli.motion import interpolate_edge
+from cpmp_cli.motion import interpolate
 from cpmp_cli.plan import read_plan
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.scene import SceneSpec, Simulator, load_scene
+from cpmp_cli.smooth import Walk, certify, motion_points, simplify_walks
 
 
 @dataclass(frozen=True)
@@ -146,31 +157,151 @@ def path_record(steps: list[Step], tree: Tree) -> dict:
     }
 
 
-def _segments(step: dict, path: dict):
-    """The step's walk as segments: ('move', points, mode) or ('switch', q, object, values, mode after).
+# ---------------------------------------------------------------- smoothing
 
-    Points come from ``interpolate_edge`` (as explore certified them), without
-    the vertex the segment starts on; a switch holds the robot at ``q`` while
-    the object sweeps through ``values``.
+SMOOTHING_METHOD = (
+    "OMPL PathSimplifier (reduceVertices, collapseCloseVertices, partialShortcutPath) on each walk inside a "
+    "region, valid only where collision-free with the region's labels and mode; certified at the replay's "
+    "sample points; transition edges as extracted"
+)
+
+
+def _length(q: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+
+
+def smooth_path(path: dict, tree: Tree, spec: SceneSpec, sim: Simulator, seed: int) -> dict:
+    """path.json's body with each step's ``waypoints``: its walk inside the region shortened, its crossing as extracted.
+
+    Each step gains ``waypoints`` (configurations), ``waypoint_vertices`` (the
+    graph vertex of each, or None for a configuration the simplifier made) and
+    ``waypoint_modes``; ``smoothing_attempts`` (simplifications tried) and
+    ``smoothing``, what happened to its walk inside the region: ``smoothed``
+    (shorter, and certified at the replay's sample points), ``unchanged``
+    (nothing shorter found), ``rejected`` (no attempt passed certification: the
+    graph walk is kept) or ``none`` (fewer than three waypoints, nothing to
+    shorten).
     """
-    joints = len(path["joints"])
-    q = np.array(step["configurations"], dtype=np.float64).reshape(-1, joints)
-    ids, modes = step["vertices"], step["modes"]
-    for k in range(len(ids) - 1):
-        if modes[k] == modes[k + 1]:
-            points = interpolate_edge(q[k], q[k + 1], ids[k], ids[k + 1], path["step_length"])[1:]
-            yield "move", points, modes[k]
-            continue
-        before, after = path["mode_states"][modes[k]], path["mode_states"][modes[k + 1]]
-        for obj, old, new in zip(path["articulated"], before, after):
-            if old != new:
-                yield "switch", q[k], obj, (old, new), modes[k + 1]
+    joints, step_length = len(path["joints"]), path["step_length"]
+    walks, owners = [], []
+    for index, step in enumerate(path["steps"]):
+        inside = step["vertices"][:-1]
+        if len(inside) >= 3:
+            mode = tuple(path["mode_states"][step["modes"][0]])
+            walks.append(Walk(tree.vertices[inside], tuple(inside), mode, int(tree.labels[inside[0]])))
+            owners.append(index)
+    outcome, attempts = {}, {}
+    for index, walk, (short, tries) in zip(owners, walks, simplify_walks(spec.yaml_path, walks, step_length, seed)):
+        attempts[index] = tries
+        if short is None or not certify(sim, short, walk, step_length):  # certified again here, independently
+            outcome[index] = ("rejected", None)
+        elif _length(short) >= _length(walk.waypoints):
+            outcome[index] = ("unchanged", None)
+        else:
+            outcome[index] = ("smoothed", (short, walk.vertex_ids(short)))
+    steps = []
+    for index, step in enumerate(path["steps"]):
+        q = np.array(step["configurations"], dtype=np.float64).reshape(-1, joints)
+        ids, modes = list(step["vertices"]), list(step["modes"])
+        status, replacement = outcome.get(index, ("none", None))
+        if replacement is not None:
+            short, short_ids = replacement
+            q = np.vstack([short, q[-1:]])
+            ids, modes = short_ids + [ids[-1]], [modes[0]] * len(short) + [modes[-1]]
+        steps.append({**step, "waypoints": q.tolist(), "waypoint_vertices": ids, "waypoint_modes": modes,
+                      "smoothing": status, "smoothing_attempts": attempts.get(index, 0)})
+    counts = {s: sum(1 for o, _ in outcome.values() if o == s) for s in ("smoothed", "unchanged", "rejected")}
+    retried = sum(1 for tries in attempts.values() if tries > 1)
+    smoothing = {"method": SMOOTHING_METHOD, "seed": seed, "walks": len(walks), **counts, "retried": retried}
+    return {**path, "steps": steps, "smoothing": smoothing}
 
 
-def _mode_state_values(kb: kbo.KnowledgeBase, path: dict, mode: int) -> dict[str, bool]:
-    """KB propositions that name an articulated object's state (``door1_open``), as the mode has them."""
+# ---------------------------------------------------------------- timing
+
+
+def motion_pieces(path: dict, spec: SceneSpec, graph: bool = False) -> list:
+    """The path as straight moves and object sweeps: its ``waypoints`` or, with ``graph``, its graph walk."""
+    from cpmp_cli.explore import sweep_values
+
+    joints, step_length = len(path["joints"]), path["step_length"]
+    objects = [_scene_object(spec, name) for name in path["articulated"]]
+    pieces = []
+    for step in path["steps"]:
+        keys = ("configurations", "vertices", "modes") if graph else ("waypoints", "waypoint_vertices", "waypoint_modes")
+        q = np.array(step[keys[0]], dtype=np.float64).reshape(-1, joints)
+        ids, modes = step[keys[1]], step[keys[2]]
+        for k in range(len(q) - 1):
+            if modes[k] == modes[k + 1]:
+                points = motion_points(q[k], q[k + 1], ids[k], ids[k + 1], step_length)
+                pieces.append(tj.Move(step["step"], points, modes[k]))
+                continue
+            before, after = path["mode_states"][modes[k]], path["mode_states"][modes[k + 1]]
+            for i, (obj, old, new) in enumerate(zip(objects, before, after)):
+                if old != new:
+                    values = sweep_values(obj.value(old), obj.value(new), step_length)
+                    pieces.append(tj.Sweep(step["step"], q[k], i, values, modes[k], modes[k + 1]))
+    return pieces
+
+
+def _scene_object(spec: SceneSpec, name: str):
+    return next(o for o in spec.articulated if o.name == name)
+
+
+def timed_path(path: dict, spec: SceneSpec, limits: tj.Limits, graph: bool = False) -> tj.Timed:
+    """The path's waypoints (or, with ``graph``, its graph walk) timed from rest at home, at time 0."""
+    first = path["steps"][0]
+    mode = first["modes"][0]
+    values = [_scene_object(spec, name).value(state) for name, state in zip(path["articulated"], path["mode_states"][mode])]
+    q0 = np.array(first["configurations"][0], dtype=np.float64)
+    return tj.time_parametrize(motion_pieces(path, spec, graph), limits, q0, np.array(values), mode, first["step"])
+
+
+def add_trajectory(path: dict, spec: SceneSpec, limits: tj.Limits) -> dict:
+    """path.json's body with ``limits``, ``trajectory`` (timed samples), step times and before/after figures."""
+    timed = timed_path(path, spec, limits)
+    before = timed_path(path, spec, limits, graph=True).duration if path["steps"] else 0.0
+    samples = [
+        {"t": float(t), "q": q.tolist(), "objects": o.tolist(), "mode": int(m), "step": int(s)}
+        for t, q, o, m, s in zip(timed.t, timed.q, timed.objects, timed.mode, timed.step)
+    ]
+    sweeps = []
+    for sweep in timed.sweeps:
+        obj = path["articulated"][sweep["object"]]
+        sweeps.append({**sweep, "object": obj})
+    ends, clock = {}, 0.0
+    for t, s in zip(timed.t, timed.step):
+        ends[int(s)] = float(t)
+    steps = []
+    for step in path["steps"]:
+        start = clock
+        clock = ends.get(step["step"], clock)
+        steps.append({**step, "t_start": start, "t_end": clock})
+    length_after = sum(_length(np.array(s["waypoints"]).reshape(-1, len(path["joints"]))) for s in path["steps"])
+    smoothing = {
+        **path["smoothing"],
+        "before": {"length": path["length"], "duration": round(before, 6)},
+        "after": {"length": round(length_after, 6), "duration": round(timed.duration, 6)},
+    }
+    trajectory = {
+        "profile": tj.PROFILE, "note": tj.PROFILE_NOTE, "duration": timed.duration, "runs": timed.runs,
+        "samples": samples, "sweeps": sweeps,
+    }
+    return {**path, "steps": steps, "smoothing": smoothing, "limits": limits.record(), "trajectory": trajectory,
+            "duration": round(timed.duration, 6)}
+
+
+# ---------------------------------------------------------------- replay
+
+# An object is in a state when its joint is this close to the state's value.
+STATE_TOLERANCE = 1e-9
+# Consecutive samples may be this much farther apart than the step (rounding of the sample count).
+GAP_SLACK = 1e-6
+
+
+def _object_state_values(kb: kbo.KnowledgeBase, objects: list[str], states) -> dict[str, bool]:
+    """KB propositions that name an articulated object's state (``door1_open``), as the objects have them."""
     out = {}
-    for obj, state in zip(path["articulated"], path["mode_states"][mode]):
+    for obj, state in zip(objects, states):
         for name in kb.proposition_names:
             if name.startswith(f"{obj}_"):
                 out[name] = name == f"{obj}_{state}"
@@ -178,86 +309,116 @@ def _mode_state_values(kb: kbo.KnowledgeBase, path: dict, mode: int) -> dict[str
 
 
 class _Replay:
-    """Counts collisions and collects label and mode events while the path is walked."""
+    """Walks the timed samples in MuJoCo: collisions, gaps, label events and object state changes."""
 
     def __init__(self, sim: Simulator, path: dict):
         self.sim, self.path = sim, path
+        self.objects = [_scene_object(sim.spec, name) for name in path["articulated"]]
         self.collisions, self.checked, self.first_collision = 0, 0, None
-        self.previous = None
+        self.gaps, self.first_gap = 0, None
         self.operated = []
+        self.states: list[str] = []
+        self.states_after: dict[int, tuple[str, ...]] = {}  # per step number, the objects' states at its end
 
-    def _check(self, q, step_number: int) -> int:
+    def run(self, samples: list[dict]) -> dict[int, list[str]]:
+        """The events each step's samples cause, by step number."""
+        events: dict[int, list[str]] = {}
+        if not samples:
+            return events
+        self.states = list(self.path["mode_states"][samples[0]["mode"]])
+        self.sim.set_mode(tuple(self.states))
+        values = [o.value(s) for o, s in zip(self.objects, self.states)]
+        since = [(0, v, samples[0]["t"]) for v in values]  # per object: (sample, value, time) last at its state
+        previous, previous_mask = None, None
+        names = self.sim.spec.object_names
+        for index, sample in enumerate(samples):
+            here = events.setdefault(sample["step"], [])
+            for i, (obj, value) in enumerate(zip(self.objects, sample["objects"])):
+                if value != values[i]:
+                    self.sim.set_object_value(obj.name, value)
+                    values[i] = value
+            if previous is not None:
+                self._check_gap(index, previous, sample)
+            mask = self._check(np.array(sample["q"], dtype=np.float64), sample)
+            if previous_mask is not None and mask != previous_mask:
+                here += events_between(previous_mask, mask, names)
+            previous, previous_mask = sample, mask
+            for i, obj in enumerate(self.objects):
+                state = next((s for s, v in obj.states if abs(v - values[i]) <= STATE_TOLERANCE), None)
+                if state == self.states[i]:
+                    since[i] = (index, values[i], sample["t"])
+                elif state is not None:
+                    start, joint_from, t_start = since[i]
+                    self.operated.append({
+                        "step": sample["step"], "object": obj.name, "from": self.states[i], "to": state,
+                        "joint_from": float(joint_from), "joint_to": float(values[i]), "samples": index - start + 1,
+                        "t_start": t_start, "t_end": sample["t"],
+                    })
+                    here.append(f"{state}({obj.name})")
+                    self.states[i] = state
+                    since[i] = (index, values[i], sample["t"])
+            self.states_after[sample["step"]] = tuple(self.states)
+        return events
+
+    def _check(self, q: np.ndarray, sample: dict) -> int:
         self.checked += 1
         if self.sim.collides(q):
             self.collisions += 1
             if self.first_collision is None:
-                self.first_collision = {"step": step_number, "contacts": [list(p) for p in self.sim.contact_pairs(q)]}
+                self.first_collision = {"step": sample["step"], "t": sample["t"],
+                                        "contacts": [list(p) for p in self.sim.contact_pairs(q)]}
         return self.sim.label_mask()
 
-    def _label_events(self, mask: int) -> list[str]:
-        events = [] if self.previous is None or mask == self.previous else list(
-            events_between(self.previous, mask, self.sim.spec.object_names)
-        )
-        self.previous = mask
-        return events
-
-    def start(self, q, mode: int) -> None:
-        self.sim.set_mode(tuple(self.path["mode_states"][mode]))
-        self.previous = self._check(q, 1)
-
-    def walk(self, step: dict) -> list[str]:
-        events = []
-        for segment in _segments(step, self.path):
-            if segment[0] == "move":
-                _, points, mode = segment
-                for point in points:
-                    events += self._label_events(self._check(point, step["step"]))
-                continue
-            _, q, obj, (old, new), mode_after = segment
-            events += self._sweep(step["step"], q, obj, old, new)
-            self.sim.set_mode(tuple(self.path["mode_states"][mode_after]))
-            events += self._label_events(self._check(q, step["step"]))
-        return events
-
-    def _sweep(self, step_number: int, q, obj: str, old: str, new: str) -> list[str]:
-        from cpmp_cli.explore import sweep_values
-
-        spec_obj = next(o for o in self.sim.spec.articulated if o.name == obj)
-        values = sweep_values(spec_obj.value(old), spec_obj.value(new), self.path["step_length"])
-        events = []
-        for value in values[1:]:
-            self.sim.set_object_value(obj, value)
-            self.sim.set_configuration(q)
-            events += self._label_events(self._check(q, step_number))
-        self.operated.append({"step": step_number, "object": obj, "from": old, "to": new,
-                              "joint_from": float(values[0]), "joint_to": float(values[-1]), "samples": len(values)})
-        return events + [f"{new}({obj})"]
+    def _check_gap(self, index: int, before: dict, after: dict) -> None:
+        """Samples must be at most a step apart (robot and objects) and in time order."""
+        bound = self.path["step_length"] * (1.0 + GAP_SLACK)
+        robot = float(np.linalg.norm(np.subtract(after["q"], before["q"])))
+        objects = float(np.max(np.abs(np.subtract(after["objects"], before["objects"])), initial=0.0))
+        if robot > bound or objects > bound or after["t"] < before["t"]:
+            self.gaps += 1
+            if self.first_gap is None:
+                self.first_gap = {"sample": index, "step": after["step"], "t": after["t"], "robot": robot,
+                                  "objects": objects, "time_order": after["t"] >= before["t"]}
 
 
 def replay(path: dict, sim: Simulator, kb: kbo.KnowledgeBase, task: kbo.Task) -> dict:
-    """Walk every sample point of the path in MuJoCo; compare events; drive the KB."""
+    """Simulate the timed trajectory sample by sample in MuJoCo; compare events; drive the KB; check limits."""
     seen, expected, fired_log, broken = [], [], [], []
     state = task.initial_state(kb)
+    samples = path["trajectory"]["samples"]
     run = _Replay(sim, path)
-    if path["steps"]:
-        first = path["steps"][0]
-        run.start(np.array(first["configurations"][0]), first["modes"][0])
-        state.update(_mode_state_values(kb, path, first["modes"][0]))
+    if samples:
+        state.update(_object_state_values(kb, path["articulated"], path["mode_states"][samples[0]["mode"]]))
+    events_by_step = run.run(samples)
+    objects_now = tuple(path["mode_states"][samples[0]["mode"]]) if samples else ()
     for step in path["steps"]:
-        step_events = run.walk(step)
+        step_events = events_by_step.get(step["step"], [])
         seen.extend(step_events)
         expected.extend(step["events"])
         state, fired = kbo.apply_events(kb, state, step_events)
-        state.update(_mode_state_values(kb, path, step["modes"][-1]))
+        objects_now = run.states_after.get(step["step"], objects_now)
+        state.update(_object_state_values(kb, path["articulated"], objects_now))
         fired_log.append({"step": step["step"], "events": step_events, "fired": list(fired)})
         broken += [{"step": step["step"], "invariant": fm.to_text(kb.invariants[i])} for i in kbo.broken_invariants(kb, state)]
     goal_reached = kb.holds(task.goal, state)
     events_match = seen_in_steps(fired_log, path)
+    limits = tj.scene_limits(sim.spec, sim.lower, sim.upper)
+    ratios = tj.limit_ratios(
+        np.array([s["t"] for s in samples], dtype=np.float64),
+        np.array([s["q"] for s in samples], dtype=np.float64).reshape(len(samples), len(path["joints"])),
+        np.array([s["objects"] for s in samples], dtype=np.float64).reshape(len(samples), len(path["articulated"])),
+        limits,
+    )
+    within = tj.respected(ratios)
     return {
-        "ok": bool(run.collisions == 0 and events_match and goal_reached and not broken),
+        "ok": bool(run.collisions == 0 and run.gaps == 0 and within and events_match and goal_reached and not broken),
         "collisions": run.collisions,
         "first_collision": run.first_collision,
         "states_checked": run.checked,
+        "gaps": run.gaps,
+        "first_gap": run.first_gap,
+        "duration": float(samples[-1]["t"]) if samples else 0.0,
+        "limits": {**{k: round(v, 9) if isinstance(v, float) else v for k, v in ratios.items()}, "respected": within},
         "events": seen,
         "expected_events": expected,
         "events_match": events_match,
@@ -284,8 +445,16 @@ class DecodeInputs:
     scene: Path
 
 
-def run_decode(inputs: DecodeInputs, out_dir: Path) -> dict:
-    """Decode plan.txt into path.json and replay it into replay.json.
+@dataclass(frozen=True)
+class DecodeResult:
+    """What decode wrote: the replay record and the smoothing figures (length and duration before and after)."""
+
+    replay: dict
+    smoothing: dict
+
+
+def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
+    """Decode plan.txt into path.json (smoothed and timed) and replay it into replay.json.
 
     Raises ReplayFailedError (after writing both files) when the replay is not ok.
     """
@@ -293,7 +462,7 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> dict:
     plan = read_plan(inputs.plan)
     merge = artifacts.read_json(inputs.merge, "merge")
     kb_m = artifacts.read_json(inputs.kb_m, "kb_m")
-    tree, _ = read_tree(inputs.tree)
+    tree, meta = read_tree(inputs.tree)
     _check_provenance(inputs, kb_m, merge)
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
@@ -303,17 +472,19 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> dict:
     if merge.get("encoding") == "naive":
         plan, merge = _refine_naive(plan, merge, kb_m, inputs)
     steps = decode_plan(plan, merge, kb_m, tree, inputs)
-    path = path_record(steps, tree)
+    sim = Simulator(spec)
+    # The simplifier's generator is seeded with the exploration's seed: same inputs, same path.
+    seed = int(meta.get("settings", {}).get("seed", 1))
+    path = smooth_path(path_record(steps, tree), tree, spec, sim, seed)
+    path = add_trajectory(path, spec, tj.scene_limits(spec, sim.lower, sim.upper))
     files = {"plan.txt": inputs.plan, "merge.json": inputs.merge, "kb_m.json": inputs.kb_m, "tree.npz": inputs.tree}
+    files = {**files, **spec.input_files}
     artifacts.write_json(out_dir / "path.json", {**artifacts.artifact_header("path", files), **path})
     result = replay(path, Simulator(spec), kb, task)
-    artifacts.write_json(
-        out_dir / "replay.json",
-        {**artifacts.artifact_header("replay", {**files, **spec.input_files}), **result},
-    )
+    artifacts.write_json(out_dir / "replay.json", {**artifacts.artifact_header("replay", files), **result})
     if not result["ok"]:
         raise ReplayFailedError(_failure_line(result, out_dir / "replay.json"))
-    return result
+    return DecodeResult(result, path["smoothing"])
 
 
 def _refine_naive(plan: tuple[str, ...], merge: dict, kb_m: dict, inputs: DecodeInputs) -> tuple[tuple[str, ...], dict]:
@@ -361,7 +532,16 @@ def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:
 def _failure_line(result: dict, where: Path) -> str:
     if result["collisions"]:
         c = result["first_collision"]
-        return f"replay collides at {result['collisions']} states (first in step {c['step']}: {c['contacts']}); see {where}"
+        return (f"replay collides at {result['collisions']} states (first in step {c['step']} at t={c['t']:.3f} s: "
+                f"{c['contacts']}); see {where}")
+    if result["gaps"]:
+        g = result["first_gap"]
+        return (f"replay finds {result['gaps']} gaps between trajectory samples (first in step {g['step']} at "
+                f"t={g['t']:.3f} s: robot {g['robot']:.4f} rad, objects {g['objects']:.4f}); see {where}")
+    if not result["limits"]["respected"]:
+        r = result["limits"]
+        return (f"replay exceeds the limits: velocity x{r['velocity']:.3f}, acceleration x{r['acceleration']:.3f}, "
+                f"operate speed x{r['operate_speed']:.3f} of scene.yaml's; see {where}")
     if not result["events_match"]:
         return f"replay saw events {result['events']} but the plan implies {result['expected_events']}; see {where}"
     if result["invariants_broken"]:

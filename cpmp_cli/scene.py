@@ -20,6 +20,12 @@ from cpmp_cli.errors import InputError
 
 SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
 ROBOT_KEYS = {"joints", "end_effector", "home"}
+# Optional robot keys: the limits decode times the path with (cpmp_cli.trajectory has the defaults).
+ROBOT_LIMIT_KEYS = {
+    "max_velocity": "rad/s, or m/s for a slide joint",
+    "max_acceleration": "rad/s^2, or m/s^2 for a slide joint",
+}
+ROBOT_SPEED_KEY = "operate_speed"  # rad/s (m/s) of an articulated object's joint while the robot operates it
 OBJECT_KINDS = {"switch", "articulated"}
 OBJECT_KEYS = {  # allowed keys -> required?
     "switch": {"kind": True, "zone": True},
@@ -69,6 +75,9 @@ class SceneSpec:
     end_effector: str
     home: tuple[float, ...]
     objects: tuple[SceneObject, ...]  # sorted by name: the bit order of label masks
+    max_velocity: tuple[float, ...] | None = None  # per robot joint, as declared (None: the default)
+    max_acceleration: tuple[float, ...] | None = None
+    operate_speed: float | None = None
 
     @property
     def object_names(self) -> tuple[str, ...]:
@@ -144,7 +153,7 @@ def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
 
 
 def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, ...], str, tuple[float, ...]]:
-    _check_keys(robot, ROBOT_KEYS, ROBOT_KEYS, where, "'robot'")
+    _check_keys(robot, ROBOT_KEYS | set(ROBOT_LIMIT_KEYS) | {ROBOT_SPEED_KEY}, ROBOT_KEYS, where, "'robot'")
     joints = robot["joints"]
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InputError(where, "robot.joints must be a non-empty list of MuJoCo joint names")
@@ -165,6 +174,32 @@ def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple
     if not isinstance(home, list) or len(home) != len(joints) or not all(isinstance(v, (int, float)) for v in home):
         raise InputError(where, f"robot.home must be a list of {len(joints)} numbers, one per joint")
     return tuple(joints), ee, tuple(float(v) for v in home)
+
+
+def _positive(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < float("inf")
+
+
+def _parse_limits(robot: dict, joints: int, where: Path) -> dict:
+    """The optional limits under ``robot:``: a positive number per joint, and one positive operate speed."""
+    out = {}
+    for key, unit in ROBOT_LIMIT_KEYS.items():
+        if key not in robot:
+            continue
+        value = robot[key]
+        if not isinstance(value, list) or len(value) != joints or not all(_positive(v) for v in value):
+            raise InputError(
+                where, f"robot.{key} must be a list of {joints} positive numbers ({unit}), one per joint of "
+                f"robot.joints; found {value!r}"
+            )
+        out[key] = tuple(float(v) for v in value)
+    if ROBOT_SPEED_KEY in robot:
+        value = robot[ROBOT_SPEED_KEY]
+        if not _positive(value):
+            raise InputError(where, f"robot.{ROBOT_SPEED_KEY} must be a positive number (rad/s, or m/s for a slide "
+                             f"joint, of an object's joint while the robot operates it); found {value!r}")
+        out[ROBOT_SPEED_KEY] = float(value)
+    return out
 
 
 def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_joints) -> tuple[SceneObject, ...]:
@@ -235,6 +270,7 @@ def load_scene(path: Path) -> SceneSpec:
     model = load_model(mjcf_path)
     robot = _require_mapping(data["robot"], yaml_path, "robot")
     joints, ee, home = _parse_robot(robot, model, yaml_path)
+    limits = _parse_limits(robot, len(joints), yaml_path)
     objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path, joints)
     spec = SceneSpec(
         name=str(data["name"]),
@@ -244,6 +280,7 @@ def load_scene(path: Path) -> SceneSpec:
         end_effector=ee,
         home=home,
         objects=objects,
+        **limits,
     )
     _check_home(spec, Simulator(spec, model))
     return spec

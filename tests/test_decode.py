@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from conftest import ROOT, run_cpmp
-from cpmp_cli.decode import _kb_and_task, replay
+from cpmp_cli.decode import _kb_and_task, add_trajectory, replay
 from cpmp_cli.graph import read_tree
 from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.trajectory import scene_limits
 
 SCENE = ROOT / "scenes" / "phone"
 
@@ -43,6 +44,11 @@ def test_replay_of_the_decoded_path_is_ok(phone_run):
     assert result["ok"] and result["collisions"] == 0 and result["events_match"]
 
 
+def _retimed(path: dict, sim: Simulator) -> dict:
+    """The path's trajectory made again from its (edited) waypoints."""
+    return add_trajectory(path, sim.spec, scene_limits(sim.spec, sim.lower, sim.upper))
+
+
 def _colliding_configuration(sim: Simulator) -> np.ndarray:
     rng = np.random.default_rng(3)
     while True:
@@ -55,9 +61,10 @@ def test_replay_counts_a_collision_that_the_path_runs_into(phone_run):
     path, kb, task = _load(phone_run)
     sim = Simulator(load_scene(SCENE))
     broken = copy.deepcopy(path)
-    step = next(s for s in broken["steps"] if len(s["vertices"]) > 2)
-    step["configurations"][1] = _colliding_configuration(sim).tolist()
-    result = replay(broken, sim, kb, task)
+    step = next(s for s in broken["steps"] if len(s["waypoints"]) > 2)
+    step["waypoints"][1] = _colliding_configuration(sim).tolist()
+    step["waypoint_vertices"][1] = None
+    result = replay(_retimed(broken, sim), sim, kb, task)
     assert result["collisions"] > 0
     assert result["first_collision"]["step"] == step["step"]
     assert result["first_collision"]["contacts"]
@@ -67,11 +74,13 @@ def test_replay_counts_a_collision_that_the_path_runs_into(phone_run):
 def test_replay_sees_an_unplanned_touch(phone_run):
     tree, _ = read_tree(phone_run / "tree.npz")
     path, kb, task = _load(phone_run)
+    sim = Simulator(load_scene(SCENE))
     broken = copy.deepcopy(path)
-    step = next(s for s in broken["steps"] if len(s["vertices"]) > 2 and not s["events"][0].startswith("released"))
+    step = next(s for s in broken["steps"] if len(s["waypoints"]) > 2 and not s["events"][0].startswith("released"))
     touching = int(np.flatnonzero(tree.labels)[0])
-    step["configurations"][1] = tree.vertices[touching].tolist()
-    result = replay(broken, Simulator(load_scene(SCENE)), kb, task)
+    step["waypoints"][1] = tree.vertices[touching].tolist()
+    step["waypoint_vertices"][1] = touching
+    result = replay(_retimed(broken, sim), sim, kb, task)
     assert result["events"] != result["expected_events"]
     assert result["ok"] is False
 

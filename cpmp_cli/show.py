@@ -280,6 +280,9 @@ def _path(path: Path, report: Report) -> None:
     if "duration" in data:
         line += f", duration {data['duration']:.1f} s"
     report.line(line)
+    after = (data.get("smoothing") or {}).get("after")
+    if isinstance(after, dict) and "length" in after:
+        report.line(f"smoothed: {after['length']:.2f} rad" + (f", {after['duration']:.1f} s" if "duration" in after else ""))
     trajectory = data.get("trajectory")
     if isinstance(trajectory, dict):
         report.line(f"trajectory: {len(trajectory.get('samples', []))} samples, {trajectory.get('profile', '-')} profile, "

@@ -20,6 +20,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PHONE_SCENE = ROOT / "scenes" / "phone"
 PHONE_KB = ROOT / "kb" / "phone.yaml"
 SMALL_BUDGET = 8000
+GLASSHOUSE_SCENE = ROOT / "scenes" / "glasshouse"
+GLASSHOUSE_KB = ROOT / "kb" / "glasshouse.yaml"
+GLASSHOUSE_BUDGET = 7000  # tree states per door mode
 
 
 def cpmp_executable() -> list[str]:
@@ -51,4 +54,17 @@ def phone_run(tmp_path_factory) -> Path:
     """The folder of one complete small phone run (task call_all in ``<folder>/call_all``)."""
     out = tmp_path_factory.mktemp("phone")
     run_phone_pipeline(out)
+    return out
+
+
+@pytest.fixture(scope="session")
+def glasshouse(tmp_path_factory) -> Path:
+    """The folder of one small glasshouse run (seed 1, 7000 states per mode; task water_and_light in ``<folder>/water_and_light``)."""
+    out = tmp_path_factory.mktemp("glasshouse")
+    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", out, "--budget", GLASSHOUSE_BUDGET, "--seed", 1)
+    run_cpmp("extract", out / "tree.npz")
+    task = out / "water_and_light"
+    run_cpmp("merge", out / "kb_m.json", "--kb", GLASSHOUSE_KB, "--task", "water_and_light", "--out", task)
+    run_cpmp("plan", task / "domain.pddl")
+    run_cpmp("decode", task / "plan.txt", "--scene", GLASSHOUSE_SCENE, "--kb-m", out / "kb_m.json")
     return out

@@ -12,30 +12,15 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from conftest import ROOT, run_cpmp
+from conftest import GLASSHOUSE_BUDGET, GLASSHOUSE_KB, GLASSHOUSE_SCENE, run_cpmp
 from cpmp_cli.graph import EDGE_SWITCH, read_tree
 from cpmp_cli.pddl import simulate
 from cpmp_cli.pddl_read import read_task
 from cpmp_cli.plan import read_plan
 from cpmp_cli.scene import Simulator, load_scene
 
-SCENE = ROOT / "scenes" / "glasshouse"
-KB = ROOT / "kb" / "glasshouse.yaml"
-BUDGET = 7000
-
-
-@pytest.fixture(scope="session")
-def glasshouse(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("glasshouse")
-    run_cpmp("explore", SCENE, "--out", out, "--budget", BUDGET, "--seed", 1)
-    run_cpmp("extract", out / "tree.npz")
-    task = out / "water_and_light"
-    run_cpmp("merge", out / "kb_m.json", "--kb", KB, "--task", "water_and_light", "--out", task)
-    run_cpmp("plan", task / "domain.pddl")
-    run_cpmp("decode", task / "plan.txt", "--scene", SCENE, "--kb-m", out / "kb_m.json")
-    return out
+SCENE, KB, BUDGET = GLASSHOUSE_SCENE, GLASSHOUSE_KB, GLASSHOUSE_BUDGET  # the `glasshouse` fixture's (conftest.py)
 
 
 def _json(path: Path) -> dict:

@@ -1,0 +1,13 @@
+stage: decode
+about: "merge.json's recorded goal is not a formula"
+copy: [tree.npz, kb_m.json, call_all/merge.json, call_all/plan.txt, call_all/path.json, call_all/replay.json]
+files:
+- path: '{run}/call_all/merge.json'
+  edits:
+  - json:
+      set:
+      - {path: task_def.goal, value: called_a and}
+args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.json']
+exit: 3
+message: ['{run}/call_all/merge.json', task_def.goal, column 13]
+unchanged: ['{run}']

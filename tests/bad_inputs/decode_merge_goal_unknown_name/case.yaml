@@ -1,0 +1,16 @@
+stage: decode
+about: "merge.json's recorded goal names an unknown proposition"
+copy: [tree.npz, kb_m.json, call_all/merge.json, call_all/plan.txt, call_all/path.json, call_all/replay.json]
+files:
+- path: '{run}/call_all/merge.json'
+  edits:
+  - json:
+      set:
+      - {path: task_def.goal, value: called_z}
+args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.json']
+exit: 3
+message:
+- '{run}/call_all/merge.json'
+- "'called_z'"
+unchanged: ['{run}']
+xfail: "merge.json's task_def.goal is parsed but its names are not checked against the kb: KeyError in the replay, exit 70, after path.json was rewritten"

@@ -1,0 +1,12 @@
+stage: explore
+about: a door state whose joint value is true
+files:
+- {path: '{tmp}/glasshouse', from: '{glasshouse_scene}'}
+- path: '{tmp}/glasshouse/scene.yaml'
+  edits:
+  - replace:
+    - ['states: {closed: 0.0, open: -1.5}', 'states: {closed: 0.0, open: true}']
+args: ['{tmp}/glasshouse', --out, '{out}', --budget, 200]
+exit: 3
+message: ['{tmp}/glasshouse/scene.yaml', objects.door1.states.open, number]
+absent: ['{out}']

@@ -1,0 +1,13 @@
+stage: explore
+about: robot.home holds a YAML boolean where a joint value belongs
+files:
+- {path: '{tmp}/phone', from: '{phone_scene}'}
+- path: '{tmp}/phone/scene.yaml'
+  edits:
+  - replace:
+    - ['home: [0.0, 0.0, 0.0, 0.0, 0.0]', 'home: [true, 0.0, 0.0, 0.0, 0.0]']
+args: ['{tmp}/phone', --out, '{out}', --budget, 200]
+exit: 3
+message: ['{tmp}/phone/scene.yaml', robot.home, 5 numbers]
+absent: ['{out}']
+xfail: robot.home accepts YAML booleans as numbers (isinstance(True, int)); explore runs from home 1.0 rad

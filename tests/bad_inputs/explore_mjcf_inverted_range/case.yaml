@@ -1,0 +1,16 @@
+stage: explore
+about: "a joint range upside down (MuJoCo's autolimits then drops the limit)"
+files:
+- {path: '{tmp}/phone', from: '{phone_scene}'}
+- path: '{tmp}/phone/scene.xml'
+  edits:
+  - replace:
+    - [<joint name="j3" type="hinge" axis="0 1 0" range="-2.2 2.2"/>, <joint name="j3" type="hinge" axis="0 1 0" range="2.2 -2.2"/>]
+args: ['{tmp}/phone', --out, '{out}', --budget, 200]
+exit: 3
+message:
+- '{tmp}/phone/scene.xml'
+- "'j3'"
+- range
+absent: ['{out}']
+xfail: "MuJoCo's autolimits silently drops a range with min > max (jnt_limited = 0), so cpmp treats j3 as an unlimited hinge and explores (exit 0, writes tree.npz)"

@@ -1,0 +1,18 @@
+stage: merge
+about: the propositions mapping declares locked twice
+copy: [kb_m.json]
+files:
+- path: '{tmp}/kb/phone.yaml'
+  from: '{phone_kb}'
+  edits:
+  - replace:
+    - - "  key1_pushed: key1"
+      - "  locked: again\n  key1_pushed: key1"
+- {path: '{tmp}/kb/phone.tasks.yaml', from: '{phone_tasks}'}
+args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, '{out}']
+exit: 3
+message:
+- '{tmp}/kb/phone.yaml'
+- "duplicate key 'locked'"
+- line 14
+absent: ['{out}']

@@ -1,0 +1,16 @@
+stage: merge
+about: kb_m.json without regions
+copy: [kb_m.json]
+files:
+- {path: '{tmp}/kb/phone.yaml', from: '{phone_kb}'}
+- {path: '{tmp}/kb/phone.tasks.yaml', from: '{phone_tasks}'}
+- path: '{run}/kb_m.json'
+  edits:
+  - json:
+      delete: [regions]
+args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, '{out}']
+exit: 3
+message:
+- '{run}/kb_m.json'
+- "'regions'"
+absent: ['{out}']

@@ -1,0 +1,17 @@
+stage: merge
+about: "a task with 'goals' instead of 'goal'"
+copy: [kb_m.json]
+files:
+- {path: '{tmp}/kb/phone.yaml', from: '{phone_kb}'}
+- path: '{tmp}/kb/phone.tasks.yaml'
+  text: |
+    call_all:
+      init: [locked]
+      goals: called_a
+args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, '{out}']
+exit: 3
+message:
+- '{tmp}/kb/phone.tasks.yaml'
+- call_all
+- "'goals'"
+absent: ['{out}']

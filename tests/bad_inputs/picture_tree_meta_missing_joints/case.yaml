@@ -1,0 +1,14 @@
+stage: picture
+about: tree.npz whose meta member lacks the joint names
+copy: [tree.npz]
+files:
+- path: '{run}/tree.npz'
+  edits:
+  - npz:
+      meta_delete: [joints]
+args: ['{run}/tree.npz', --scene, '{phone_scene}', --out, '{out}']
+exit: 3
+message: ['{run}/tree.npz', joints]
+absent: ['{out}']
+unchanged: ['{run}']
+xfail: "read_tree indexes meta['joints'] unchecked: KeyError, exit 70 (as in extract)"

@@ -1,0 +1,12 @@
+stage: plan
+about: problem.pddl cut in half
+copy: [call_all/domain.pddl, call_all/problem.pddl, call_all/merge.json]
+files:
+- path: '{run}/call_all/problem.pddl'
+  edits:
+  - {truncate: 0.5}
+args: ['{run}/call_all/domain.pddl', --out, '{out}']
+exit: 3
+message: ['{run}/call_all/problem.pddl', PDDL]
+absent: ['{out}']
+unchanged: ['{run}']

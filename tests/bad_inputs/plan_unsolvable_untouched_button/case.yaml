@@ -1,0 +1,24 @@
+stage: plan
+about: a goal that needs a button the scene does not have (its rule is dropped)
+copy: [kb_m.json]
+files:
+- path: '{tmp}/kb/phone.yaml'
+  from: '{phone_kb}'
+  edits:
+  - replace:
+    - - "  called_c: number C has been called\n"
+      - "  called_c: number C has been called\n  alarm: the alarm rang\n"
+    - - "axioms:\n"
+      - "  - name: ring\n    on: touching(alarm_button)\n    eff: alarm\naxioms:\n"
+- path: '{tmp}/kb/phone.tasks.yaml'
+  text: |
+    ring:
+      init: [locked]
+      goal: alarm and called_b
+setup:
+- [merge, '{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, ring, --out, '{run}/ring']
+args: ['{run}/ring/domain.pddl', --out, '{out}']
+exit: 4
+message: ['{run}/ring/problem.pddl', unsolvable]
+absent: ['{out}']
+unchanged: ['{run}']

@@ -1,0 +1,11 @@
+stage: show
+about: plan.txt missing its last step
+copy: [call_all/plan.txt]
+files:
+- path: '{run}/call_all/plan.txt'
+  edits:
+  - delete_lines: [-2]
+args: ['{run}/call_all/plan.txt']
+exit: 3
+message: ['{run}/call_all/plan.txt', says 29, has 28]
+unchanged: ['{run}']

@@ -189,6 +189,11 @@ def plan(
         raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)}", param_hint="--planner")
     if planner != "factored" and (partition_file is not None or depth is not None):
         raise typer.BadParameter("--partition and --depth are options of --planner factored", param_hint="--planner")
+    if planner == "fd" and fd_alias != "lama-first":
+        from cpmp_cli.plan import fd_aliases
+
+        if fd_alias not in fd_aliases():
+            raise typer.BadParameter(f"unknown alias {fd_alias!r}; Fast Downward's are {', '.join(fd_aliases())}", param_hint="--fd-alias")
     if depth is not None and depth < 1:
         raise typer.BadParameter(f"expected a positive depth, got {depth}", param_hint="--depth")
     problem = problem or domain.with_name("problem.pddl")

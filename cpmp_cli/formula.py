@@ -176,7 +176,10 @@ def parse(text: str, where: str) -> Formula:
     """Parse ``text``; errors raise InputError(where, ...) with the column."""
     if not isinstance(text, str):
         raise InputError(where, f"expected a formula (a string), found {type(text).__name__}")
-    return _Parser(text, where).parse()
+    try:
+        return _Parser(text, where).parse()
+    except RecursionError:
+        raise InputError(where, f"formula nested too deeply ({len(text)} characters)") from None
 
 
 # --------------------------------------------------------------------------- queries

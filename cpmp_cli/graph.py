@@ -84,25 +84,36 @@ def read_tree(path: Path) -> tuple[Tree, dict]:
     arrays, meta = artifacts.read_npz(path, "tree", ARRAYS)
     n = len(arrays["vertices"])
     edges = arrays["edges"]
+    if arrays["vertices"].ndim != 2 or not np.issubdtype(arrays["vertices"].dtype, np.floating):
+        raise InputError(path, "'vertices' must be an (n, joints) array of floats")
     if edges.ndim != 2 or edges.shape[1:] != (2,) or (len(edges) and (edges.min() < 0 or edges.max() >= n)):
         raise InputError(path, f"'edges' must be (m, 2) vertex ids below {n}")
     if any(arrays[a].shape != (n,) for a in ("labels", "modes", "growth")) or arrays["edge_kind"].shape != (len(edges),):
         raise InputError(path, "array shapes disagree: labels, modes and growth need one entry per vertex")
-    tree = Tree(
-        vertices=arrays["vertices"],
-        edges=edges,
-        edge_kind=arrays["edge_kind"],
-        labels=arrays["labels"],
-        modes=arrays["modes"],
-        growth=arrays["growth"],
-        joints=tuple(meta["joints"]),
-        objects=tuple(meta["objects"]),
-        step=float(meta["step"]),
-        scene=str(meta["scene"]),
-        articulated=tuple(meta["articulated"]),
-        mode_states=tuple(tuple(m) for m in meta["mode_states"]),
-        initial_mode=tuple(meta["initial_mode"]),
-        verbs=tuple(tuple(v) for v in meta["verbs"]),
-        state_names=tuple(tuple(v) for v in meta["state_names"]),
-    )
+    try:
+        tree = Tree(
+            vertices=arrays["vertices"],
+            edges=edges,
+            edge_kind=arrays["edge_kind"],
+            labels=arrays["labels"],
+            modes=arrays["modes"],
+            growth=arrays["growth"],
+            joints=tuple(str(j) for j in meta["joints"]),
+            objects=tuple(str(o) for o in meta["objects"]),
+            step=float(meta["step"]),
+            scene=str(meta["scene"]),
+            articulated=tuple(meta["articulated"]),
+            mode_states=tuple(tuple(m) for m in meta["mode_states"]),
+            initial_mode=tuple(meta["initial_mode"]),
+            verbs=tuple(tuple(v) for v in meta["verbs"]),
+            state_names=tuple(tuple(v) for v in meta["state_names"]),
+        )
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise InputError(path, f"its 'meta' member is malformed ({type(exc).__name__}: {exc}); explore it again") from None
+    if len(tree.joints) != tree.vertices.shape[1]:
+        raise InputError(path, f"{len(tree.joints)} joints in 'meta' but vertices have {tree.vertices.shape[1]} columns")
+    if n and (tree.modes.min() < 0 or tree.modes.max() >= len(tree.mode_states)):
+        raise InputError(path, f"'modes' must be mode ids below {len(tree.mode_states)}")
+    if any(len(m) != len(tree.articulated) for m in tree.mode_states):
+        raise InputError(path, "'meta.mode_states' must give one state per articulated object")
     return tree, meta

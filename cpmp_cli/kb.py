@@ -201,9 +201,11 @@ def _read_yaml(path: Path) -> Any:
         mark = exc.problem_mark or exc.context_mark
         line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
         kind = "" if isinstance(exc, yaml.constructor.ConstructorError) else "YAML syntax error: "
-        raise InputError(path, f"{line}{kind}{exc.problem or exc.context}") from None
+        raise InputError(path, " ".join(f"{line}{kind}{exc.problem or exc.context}".split())) from None
     except yaml.YAMLError as exc:
-        raise InputError(path, f"YAML syntax error: {exc}") from None
+        raise InputError(path, " ".join(f"YAML syntax error: {exc}".split())) from None
+    except RecursionError:
+        raise InputError(path, "nested too deeply to be a knowledge base or tasks file") from None
 
 
 def _check_keys(data: Any, where: str, allowed: Mapping[str, bool], what: str) -> dict:
@@ -403,6 +405,13 @@ def _rules(data: Any, where: str, base: set[str], derived: set[str]) -> tuple[Ru
 
 def load_kb(path: Path) -> KnowledgeBase:
     """Load and validate a KB_O YAML file."""
+    try:
+        return _load_kb(Path(path))
+    except RecursionError:
+        raise InputError(path, "nested too deeply (a formula or list thousands of levels deep)") from None
+
+
+def _load_kb(path: Path) -> KnowledgeBase:
     path = Path(path)
     data = _check_keys(_read_yaml(path), str(path), KB_KEYS, "top-level")
     where = str(path)
@@ -482,6 +491,13 @@ def _check_initial_state(kb: KnowledgeBase, task: Task, where: str) -> None:
 
 def load_tasks(path: Path, kb: KnowledgeBase) -> dict[str, Task]:
     """Load and validate a tasks file against ``kb``; tasks keep their file order."""
+    try:
+        return _load_tasks(Path(path), kb)
+    except RecursionError:
+        raise InputError(path, "nested too deeply (a formula or list thousands of levels deep)") from None
+
+
+def _load_tasks(path: Path, kb: KnowledgeBase) -> dict[str, Task]:
     path = Path(path)
     data = _read_yaml(path)
     if not isinstance(data, dict) or not data:

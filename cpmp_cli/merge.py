@@ -115,7 +115,14 @@ def _move(data: Any, where: str, regions: set[str]) -> Move:
 def load_kb_m(path: Path) -> KbM:
     """Read kb_m.json (format cpmp.kb_m) and check what merge relies on."""
     data = read_json(path, "kb_m")
-    where = str(path)
+    try:
+        return _kb_m_from(data, str(path))
+    except (KeyError, TypeError, AttributeError, ValueError, StopIteration) as exc:
+        # a hand-edited file of the right kind and version but the wrong shape
+        raise InputError(path, f"malformed kb_m.json ({type(exc).__name__}: {exc}); run extract again") from None
+
+
+def _kb_m_from(data: dict, where: str) -> KbM:
     objects = _string_list(_field(data, "objects", where), f"{where}: objects")
     regions = []
     for i, region in enumerate(_field(data, "regions", where)):

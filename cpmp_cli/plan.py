@@ -15,6 +15,7 @@ Planners are looked up in :data:`PLANNERS`; its keys are the CLI's
 
 from __future__ import annotations
 
+import functools
 import importlib.resources
 import json
 import logging
@@ -330,6 +331,13 @@ def _fd_driver() -> Path:
     return Path(str(driver))  # a regular installed package: the resource is a real file
 
 
+@functools.lru_cache(maxsize=1)
+def fd_aliases() -> tuple[str, ...]:
+    """The aliases Fast Downward's driver knows (``--show-aliases``)."""
+    done = subprocess.run([sys.executable, str(_fd_driver()), "--show-aliases"], capture_output=True, text=True, timeout=60)
+    return tuple(sorted(line.strip() for line in done.stdout.splitlines() if line.strip()))
+
+
 def run_fast_downward(job: PlanJob) -> Path:
     """Solve with Fast Downward's driver script; returns the plan file in job.workdir."""
     label = "Fast Downward"
@@ -496,6 +504,15 @@ def run_plan(
     return PlanResult(steps, planner, seconds)
 
 
+def _check_domain_names(domain: Path, problem: Path) -> None:
+    """A problem must name the domain it is given with (planners disagree on what else to do)."""
+    read = lambda p: Path(p).read_text(encoding="utf-8", errors="replace")  # noqa: E731
+    declared = re.search(r"\(\s*domain\s+([^\s()]+)\s*\)", read(domain), re.IGNORECASE)
+    named = re.search(r"\(\s*:domain\s+([^\s()]+)\s*\)", read(problem), re.IGNORECASE)
+    if declared and named and declared[1].lower() != named[1].lower():
+        raise InputError(problem, f"(:domain {named[1]}) but {domain} defines domain {declared[1]}")
+
+
 def _validator(domain: Path, problem: Path) -> Callable[[tuple[str, ...]], str | None]:
     """Why a plan fails (or None), by unified-planning's validator where its reader can.
 
@@ -505,6 +522,7 @@ def _validator(domain: Path, problem: Path) -> Callable[[tuple[str, ...]], str |
     for path in (domain, problem):
         if not Path(path).is_file():
             raise InputError(path, "no such file (expected a PDDL file)")
+    _check_domain_names(domain, problem)
     if ":derived-predicates" in Path(domain).read_text(encoding="utf-8", errors="replace"):
         from cpmp_cli.pddl import simulate
         from cpmp_cli.pddl_read import read_task

@@ -110,7 +110,7 @@ def _require_mapping(value, where: Path, item: str) -> dict:
 
 
 def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, item: str) -> None:
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted(set(data) - allowed, key=str)
     if unknown:
         raise InputError(where, f"unknown key '{unknown[0]}' in {item}; allowed keys: {sorted(allowed)}")
     missing = sorted(required - set(data))
@@ -126,7 +126,9 @@ def _read_yaml(path: Path) -> dict:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" at line {mark.line + 1}" if mark else ""
-        raise InputError(path, f"not valid YAML{line}: {getattr(exc, 'problem', exc)}") from None
+        raise InputError(path, " ".join(f"not valid YAML{line}: {getattr(exc, 'problem', exc)}".split())) from None
+    except RecursionError:
+        raise InputError(path, "nested too deeply to be a scene file") from None
     return _require_mapping(data, path, "the document")
 
 
@@ -171,7 +173,9 @@ def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple
     if ee not in site_names:
         raise InputError(where, f"robot.end_effector: no site '{ee}' in the MJCF.{_closest(str(ee), site_names)}")
     home = robot["home"]
-    if not isinstance(home, list) or len(home) != len(joints) or not all(isinstance(v, (int, float)) for v in home):
+    if not isinstance(home, list) or len(home) != len(joints) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in home
+    ):
         raise InputError(where, f"robot.home must be a list of {len(joints)} numbers, one per joint")
     return tuple(joints), ee, tuple(float(v) for v in home)
 
@@ -328,9 +332,11 @@ class Simulator:
     def _bounds(self, joint_ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
         lower, upper = [], []
         for j in joint_ids:
-            if self.model.jnt_limited[j]:
-                lo, hi = self.model.jnt_range[j]
-            else:  # an unlimited hinge turns freely; one turn covers its C-space
+            lo, hi = self.model.jnt_range[j]
+            if lo > hi:  # MuJoCo quietly drops an inverted range's limit; we refuse it
+                name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                raise InputError(self.spec.mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected lower < upper")
+            if not self.model.jnt_limited[j]:  # an unlimited hinge turns freely; one turn covers its C-space
                 lo, hi = -np.pi, np.pi
             if not lo < hi:
                 name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)

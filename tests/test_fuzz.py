@@ -223,10 +223,6 @@ def test_the_real_files_load(real_kbs):
 # --------------------------------------------------------------------------- scenes
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "scene._check_keys sorts the unknown keys: a document with an int and a str unknown key, "
-    "e.g. {'description': None, 0: None}, raises TypeError (see test_scene_with_unknown_keys_of_mixed_types)"
-))
 @SCENE
 @given(name=st.sampled_from(sorted(SCENES)), document=documents)
 def test_random_documents_as_a_scene(scene_dirs, name, document):
@@ -282,17 +278,12 @@ def test_non_strings_as_formulas(value):
 
 # --------------------------------------------------------------------------- found by fuzzing
 
-RECURSION = pytest.mark.xfail(strict=True, raises=RecursionError, reason="recursive descent: RecursionError, exit 70")
-
-
-@pytest.mark.xfail(strict=True, raises=TypeError, reason="scene._check_keys sorts keys of mixed types")
 def test_scene_with_unknown_keys_of_mixed_types(scene_dirs):
     (scene_dirs["glasshouse"] / "scene.yaml").write_text("description: null\n0: null\n", encoding="utf-8")
     loads_or_input_error(load_scene, scene_dirs["glasshouse"])
 
 
 @pytest.mark.parametrize("text", ["\x08", "name: k\x01\n", "a: \ufffe\n"])
-@pytest.mark.xfail(strict=True, reason="PyYAML's ReaderError text has a newline, so the CLI prints two lines")
 def test_unreadable_character_in_a_kb_is_a_one_line_message(workdir, text):
     path = workdir / "control.yaml"
     path.write_text(text, encoding="utf-8")
@@ -301,14 +292,14 @@ def test_unreadable_character_in_a_kb_is_a_one_line_message(workdir, text):
     assert "\n" not in str(caught.value)
 
 
-@pytest.mark.parametrize("depth", [50, pytest.param(1000, marks=RECURSION)])
+@pytest.mark.parametrize("depth", [50, 1000])
 @pytest.mark.parametrize("shape", ["parentheses", "negations"])
 def test_deeply_nested_formula(shape, depth):
     text = "(" * depth + "p" + ")" * depth if shape == "parentheses" else "not " * depth + "p"
     loads_or_input_error(fm.parse, text, "fuzz")
 
 
-@pytest.mark.parametrize("depth", [50, pytest.param(2000, marks=RECURSION)])
+@pytest.mark.parametrize("depth", [50, 2000])
 @pytest.mark.parametrize("loader", ["kb", "tasks", "scene"])
 def test_deeply_nested_yaml(workdir, real_kbs, scene_dirs, loader, depth):
     text = "[" * depth + "]" * depth + "\n"

@@ -136,6 +136,8 @@ def read_npz(path: Path, kind: str, required: tuple[str, ...]) -> tuple[dict[str
         meta = json.loads(arrays.pop("meta").tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise InputError(path, "the 'meta' member is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise InputError(path, f"the 'meta' member must be a JSON object, found {type(meta).__name__}")
     if meta.get("format") != f"cpmp.{kind}":
         raise InputError(path, f"expected a cpmp.{kind} archive, found format {meta.get('format')!r}")
     if meta.get("version") != FORMAT_VERSION:

@@ -122,7 +122,21 @@ def load_kb_m(path: Path) -> KbM:
         raise InputError(path, f"malformed kb_m.json ({type(exc).__name__}: {exc}); run extract again") from None
 
 
+def _check_kb_m_shape(data: dict, where: str) -> None:
+    """The containers merge walks, with the item named when one has the wrong type."""
+    for key, kind in (("regions", list), ("actions", list), ("articulated", dict)):
+        if key in data and not isinstance(data[key], kind):
+            raise InputError(f"{where}: {key}", f"expected a {kind.__name__}, found {type(data[key]).__name__}")
+    for name, info in data.get("articulated", {}).items():
+        if not isinstance(info, dict) or not isinstance(info.get("states"), list):
+            raise InputError(f"{where}: articulated.{name}", "expected a mapping with a 'states' list")
+    for i, region in enumerate(data.get("regions", [])):
+        if isinstance(region, dict) and not isinstance(region.get("state", {}), dict):
+            raise InputError(f"{where}: regions[{i}].state", "expected a mapping object -> state")
+
+
 def _kb_m_from(data: dict, where: str) -> KbM:
+    _check_kb_m_shape(data, where)
     objects = _string_list(_field(data, "objects", where), f"{where}: objects")
     regions = []
     for i, region in enumerate(_field(data, "regions", where)):

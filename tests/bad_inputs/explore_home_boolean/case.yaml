@@ -10,4 +10,3 @@ args: ['{tmp}/phone', --out, '{out}', --budget, 200]
 exit: 3
 message: ['{tmp}/phone/scene.yaml', robot.home, 5 numbers]
 absent: ['{out}']
-xfail: robot.home accepts YAML booleans as numbers (isinstance(True, int)); explore runs from home 1.0 rad

@@ -13,4 +13,3 @@ message:
 - "'j3'"
 - range
 absent: ['{out}']
-xfail: "MuJoCo's autolimits silently drops a range with min > max (jnt_limited = 0), so cpmp treats j3 as an unlimited hinge and explores (exit 0, writes tree.npz)"

@@ -14,4 +14,3 @@ args: ['{tmp}/phone', --out, '{out}', --budget, 200]
 exit: 3
 message: ['{tmp}/phone/scene.yaml', unknown key, the scene]
 absent: ['{out}']
-xfail: scene._check_keys sorts the unknown keys; an int and a str key together raise TypeError, exit 70

@@ -8,4 +8,3 @@ args: ['{run}/tree.npz', --out, '{tmp}/not_a_folder']
 exit: 3
 message: ['{tmp}/not_a_folder']
 unchanged: ['{run}', '{tmp}']
-xfail: '--out naming an existing file: FileExistsError from mkdir becomes exit 70'

@@ -9,4 +9,3 @@ args: ['{run}/tree.npz']
 exit: 3
 message: ['{run}/tree.npz', meta]
 unchanged: ['{run}']
-xfail: 'read_npz calls meta.get on a JSON list: AttributeError, exit 70'

@@ -10,4 +10,3 @@ args: ['{run}/tree.npz']
 exit: 3
 message: ['{run}/tree.npz', joints]
 unchanged: ['{run}']
-xfail: "read_tree indexes meta['joints'] unchecked: KeyError, exit 70"

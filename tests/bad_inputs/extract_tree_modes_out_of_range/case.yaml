@@ -10,4 +10,3 @@ args: ['{run}/tree.npz']
 exit: 3
 message: ['{run}/tree.npz', modes]
 unchanged: ['{run}']
-xfail: 'vertex modes are not checked against mode_states: IndexError in extract, exit 70'

@@ -12,4 +12,3 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message: ['{tmp}/kb/phone.yaml', 'rules[9].pre']
 absent: ['{out}']
-xfail: 'formula parsing recurses per parenthesis: RecursionError, exit 70'

@@ -12,4 +12,3 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message: ['{tmp}/kb/phone.yaml', '#x0008']
 absent: ['{out}']
-xfail: "kb._read_yaml passes PyYAML's ReaderError text on with its newline: the message takes two lines"

@@ -14,4 +14,3 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message: ['{run}/kb_m.json', articulated, lid]
 absent: ['{out}']
-xfail: "load_kb_m indexes info['states'] of articulated entries unchecked: TypeError, exit 70"

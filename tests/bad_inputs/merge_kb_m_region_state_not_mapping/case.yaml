@@ -13,4 +13,3 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message: ['{run}/kb_m.json', 'regions[0]', state]
 absent: ['{out}']
-xfail: "load_kb_m calls .items() on the home region's state unchecked: AttributeError, exit 70"

@@ -13,4 +13,3 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message: ['{run}/kb_m.json', regions]
 absent: ['{out}']
-xfail: "load_kb_m iterates 'regions' without checking it is a list: TypeError, exit 70"

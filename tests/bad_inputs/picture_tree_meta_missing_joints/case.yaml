@@ -11,4 +11,3 @@ exit: 3
 message: ['{run}/tree.npz', joints]
 absent: ['{out}']
 unchanged: ['{run}']
-xfail: "read_tree indexes meta['joints'] unchecked: KeyError, exit 70 (as in extract)"

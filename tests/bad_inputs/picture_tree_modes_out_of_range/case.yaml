@@ -11,4 +11,3 @@ exit: 3
 message: ['{run}/tree.npz', modes]
 absent: ['{out}']
 unchanged: ['{run}']
-xfail: 'vertex modes are not checked against mode_states: IndexError, exit 70 (as in extract)'

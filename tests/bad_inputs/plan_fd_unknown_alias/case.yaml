@@ -9,4 +9,3 @@ message:
 - "'no-such-alias'"
 absent: ['{out}']
 unchanged: ['{run}']
-xfail: an unknown --fd-alias reaches Fast Downward, whose usage error (its exit 36) becomes exit 7 instead of a bad command line (2)

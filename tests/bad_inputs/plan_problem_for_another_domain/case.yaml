@@ -11,4 +11,3 @@ exit: 3
 message: ['{run}/call_all/problem.pddl', cpmp-glasshouse]
 absent: ['{out}']
 unchanged: ['{run}']
-xfail: "unified-planning's reader ignores the problem's (:domain ...) name; Fast Downward's translator then fails (its exit 31) and cpmp exits 7 with 'INFO Planner time' as the message, naming no file"

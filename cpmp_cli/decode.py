@@ -36,7 +36,6 @@ from cpmp_cli import trajectory as tj
 from cpmp_cli.errors import InputError, ReplayFailedError
 from cpmp_cli.extract import events_between, find_regions
 from cpmp_cli.graph import Tree, read_tree
-from cpmp_cli.motion import interpolate
 from cpmp_cli.plan import read_plan
 from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 from cpmp_cli.smooth import Walk, certify, motion_points, simplify_walks
@@ -248,18 +247,24 @@ def _scene_object(spec: SceneSpec, name: str):
 
 
 def timed_path(path: dict, spec: SceneSpec, limits: tj.Limits, graph: bool = False) -> tj.Timed:
-    """The path's waypoints (or, with ``graph``, its graph walk) timed from rest at home, at time 0."""
-    first = path["steps"][0]
-    mode = first["modes"][0]
-    values = [_scene_object(spec, name).value(state) for name, state in zip(path["articulated"], path["mode_states"][mode])]
-    q0 = np.array(first["configurations"][0], dtype=np.float64)
-    return tj.time_parametrize(motion_pieces(path, spec, graph), limits, q0, np.array(values), mode, first["step"])
+    """The path's waypoints (or, with ``graph``, its graph walk) timed from rest at home, at time 0.
+
+    An empty plan is one sample: the robot at home in the initial mode (mode 0), in no step (0).
+    """
+    if path["steps"]:
+        first = path["steps"][0]
+        mode, q0, step = first["modes"][0], np.array(first["configurations"][0], dtype=np.float64), first["step"]
+    else:
+        mode, q0, step = 0, np.array(spec.home, dtype=np.float64), 0
+    states = path["mode_states"][mode]
+    values = [_scene_object(spec, name).value(state) for name, state in zip(path["articulated"], states)]
+    return tj.time_parametrize(motion_pieces(path, spec, graph), limits, q0, np.array(values), mode, step)
 
 
 def add_trajectory(path: dict, spec: SceneSpec, limits: tj.Limits) -> dict:
     """path.json's body with ``limits``, ``trajectory`` (timed samples), step times and before/after figures."""
     timed = timed_path(path, spec, limits)
-    before = timed_path(path, spec, limits, graph=True).duration if path["steps"] else 0.0
+    before = timed_path(path, spec, limits, graph=True).duration
     samples = [
         {"t": float(t), "q": q.tolist(), "objects": o.tolist(), "mode": int(m), "step": int(s)}
         for t, q, o, m, s in zip(timed.t, timed.q, timed.objects, timed.mode, timed.step)
@@ -276,7 +281,7 @@ def add_trajectory(path: dict, spec: SceneSpec, limits: tj.Limits) -> dict:
         start = clock
         clock = ends.get(step["step"], clock)
         steps.append({**step, "t_start": start, "t_end": clock})
-    length_after = sum(_length(np.array(s["waypoints"]).reshape(-1, len(path["joints"]))) for s in path["steps"])
+    length_after = sum((_length(np.array(s["waypoints"]).reshape(-1, len(path["joints"]))) for s in path["steps"]), 0.0)
     smoothing = {
         **path["smoothing"],
         "before": {"length": path["length"], "duration": round(before, 6)},

@@ -19,28 +19,13 @@ from cpmp_cli.scene import Simulator, load_scene
 
 PHONE = ROOT / "scenes" / "phone"
 GLASSHOUSE = ROOT / "scenes" / "glasshouse"
-GLASSHOUSE_KB = ROOT / "kb" / "glasshouse.yaml"
 SLACK = 1e-6  # relative, for float rounding in the limit checks
 
 
-@pytest.fixture(scope="session")
-def glasshouse_task(tmp_path_factory) -> Path:
-    """The water_and_light folder of a complete glasshouse run.
-
-    Exploring the glasshouse is the expensive part, so the run test_glasshouse
-    made in this session is reused when it is complete; otherwise one is made.
-    """
-    base = tmp_path_factory.getbasetemp()
-    for done in sorted(base.glob("glasshouse*/water_and_light/replay.json")):
-        return done.parent
-    out = tmp_path_factory.mktemp("glasshouse_timed")
-    run_cpmp("explore", GLASSHOUSE, "--out", out, "--budget", 3000, "--seed", 1)
-    run_cpmp("extract", out / "tree.npz")
-    task = out / "water_and_light"
-    run_cpmp("merge", out / "kb_m.json", "--kb", GLASSHOUSE_KB, "--task", "water_and_light", "--out", task)
-    run_cpmp("plan", task / "domain.pddl")
-    run_cpmp("decode", task / "plan.txt", "--scene", GLASSHOUSE, "--kb-m", out / "kb_m.json")
-    return task
+@pytest.fixture
+def glasshouse_task(glasshouse) -> Path:
+    """The water_and_light folder of conftest's glasshouse run."""
+    return glasshouse / "water_and_light"
 
 
 @pytest.fixture(params=["phone", "glasshouse"])
@@ -309,3 +294,16 @@ def test_decode_with_a_bad_limit_exits_3_without_a_traceback(phone_run, tmp_path
     assert done.returncode == 3, done.stderr
     assert "scene.yaml" in done.stderr and "robot.max_velocity" in done.stderr and "5 positive numbers" in done.stderr
     assert "Traceback" not in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_an_empty_plan_is_one_sample_at_home(phone_run, tmp_path):
+    plan = tmp_path / "plan.txt"
+    plan.write_text("")
+    done = run_cpmp("decode", plan, "--scene", PHONE, "--merge", phone_run / "call_all" / "merge.json",
+                    "--kb-m", phone_run / "kb_m.json", "--out", tmp_path, check=False)
+    assert done.returncode == 6 and "goal" in done.stderr and "Traceback" not in done.stderr
+    path = _json(tmp_path / "path.json")
+    assert path["trajectory"]["samples"] == [
+        {"t": 0.0, "q": list(load_scene(PHONE).home), "objects": [], "mode": 0, "step": 0}
+    ]
+    assert path["smoothing"]["after"] == {"length": 0.0, "duration": 0.0}

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -482,8 +483,6 @@ def write_video(target: Path, frames, fps: float) -> int:
 
 def run_render(path_file: Path, scene: Path, out_dir: Path, settings: RenderSettings) -> RenderResult:
     """Read path.json and the scene; write replay.mp4 and keyframes.png into ``out_dir``."""
-    import time
-
     from cpmp_cli.pictures import keyframe_strip
 
     path_file, out_dir = Path(path_file), Path(out_dir)

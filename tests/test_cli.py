@@ -14,7 +14,7 @@ from conftest import PHONE_KB, PHONE_SCENE, run_cpmp
 from cpmp_cli.cli import app
 from cpmp_cli.plan import format_plan, read_plan
 
-COMMANDS = ["explore", "extract", "merge", "partition", "plan", "decode"]
+COMMANDS = ["explore", "extract", "merge", "partition", "plan", "decode", "render", "picture", "show"]
 PHONE_TASKS = ["call_all", "call_all_derived", "call_b", "unlock_only"]
 
 
@@ -74,6 +74,10 @@ def test_no_arguments_shows_help():
         ("merge", ["--kb", "--task", "--tasks", "--flavour", "--out"]),
         ("plan", ["--planner", "--command", "--time-limit", "--fd-alias", "--out"]),
         ("decode", ["--scene", "--merge", "--kb-m", "--tree", "--out"]),
+        ("render", ["--scene", "--out", "--width", "--height", "--fps", "--rate", "--speed", "--hold", "--plane",
+                    "--azimuth", "--elevation", "--distance", "--lookat"]),
+        ("picture", ["--scene", "--path", "--kb-m", "--plane", "--drawer", "--out"]),
+        ("show", ["replay.json", "tree.npz"]),
     ],
 )
 def test_subcommand_help(command, options):

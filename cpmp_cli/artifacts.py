@@ -28,6 +28,9 @@ FORMAT_VERSION = 1
 # keeps archives byte-identical across runs.
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)  # read without changing it
+
 
 def sha256_file(path: Path) -> str:
     """Hex SHA-256 of a file's bytes (recorded as provenance in artifacts)."""
@@ -52,6 +55,7 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         raise InputError(path.parent, "is a file; expected an output folder") from None
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts get the usual permissions
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()

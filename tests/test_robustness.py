@@ -58,3 +58,11 @@ def test_a_failed_write_keeps_the_old_file(tmp_path, monkeypatch):
         write_bytes_atomic(target, b"(new)\n")
     assert target.read_bytes() == b"(old)\n"
     assert [p.name for p in tmp_path.iterdir()] == ["plan.txt"]
+
+
+def test_artifacts_get_the_usual_permissions(tmp_path):
+    target = tmp_path / "plan.txt"
+    write_bytes_atomic(target, b"(a)\n")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask

@@ -55,8 +55,8 @@ $(INSTALLED): pyproject.toml
 	@ldconfig -p 2>/dev/null | grep -q 'libEGL\.so\|libOSMesa\.so' || echo "note: neither libEGL nor libOSMesa is installed: cpmp render will fail (exit 7)"
 	touch $@
 
-# The slow sweeps (pytest -m slow: hundreds of random tasks against Fast Downward,
-# the glasshouse planned by the factored planner) are left to `pytest -q`.
+# The slow sweeps (pytest -m slow: hundreds more random tasks against Fast Downward)
+# are left to `.venv/bin/python -m pytest -q`.
 test: $(INSTALLED)
 	$(BIN)/python -m pytest -q -m "not slow"
 

@@ -342,15 +342,12 @@ def test_factored_and_fast_downward_agree_on_many_more_tasks(task, heuristic, tm
     _agreement(task, heuristic, tmp_path)
 
 
-@pytest.mark.slow
-def test_the_glasshouse_scene_plans_factored_and_replays(tmp_path):
-    """Every stage of the glasshouse (7000 states per door mode), planned by the factored planner."""
-    scene, kb = ROOT / "scenes" / "glasshouse", ROOT / "kb" / "glasshouse.yaml"
-    run_cpmp("explore", scene, "--out", tmp_path, "--budget", 7000, "--seed", 1)
-    run_cpmp("extract", tmp_path / "tree.npz")
+def test_the_glasshouse_plans_factored_and_replays(glasshouse, tmp_path):
+    """The glasshouse (doors as modes, the shower-door interlock), partitioned by its regions."""
     task = tmp_path / "water_and_light"
-    run_cpmp("merge", tmp_path / "kb_m.json", "--kb", kb, "--task", "water_and_light", "--out", task)
-    run_cpmp("partition", task / "domain.pddl")
+    shutil.copytree(glasshouse / "water_and_light", task)
+    (task / "plan.txt").unlink()
+    run_cpmp("partition", task / "domain.pddl", "--places", glasshouse / "kb_m.json")
     run_cpmp("plan", task / "domain.pddl", "--planner", "factored")
-    run_cpmp("decode", task / "plan.txt", "--scene", scene, "--kb-m", tmp_path / "kb_m.json")
+    run_cpmp("decode", task / "plan.txt", "--scene", ROOT / "scenes" / "glasshouse", "--kb-m", glasshouse / "kb_m.json")
     assert json.loads((task / "replay.json").read_text())["ok"] is True

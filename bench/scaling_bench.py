@@ -1,0 +1,321 @@
+#!/usr/bin/env python3
+"""Scaling benchmark: the factored planner, Fast Downward and pyperplan side by side on growing merged domains.
+
+For each family of bench/scaling_domains.py (rooms in a chain, rooms in a binary
+tree, keypads in a row; and the chain's unsolvable ``trapped`` task) and each
+N, the domain is generated and written as PDDL, then every planner runs on the
+same files in the same process tree, one after the other, as a subprocess under
+a wall-clock limit, ``--repeats`` times; the median wall time is reported.
+
+Planners (what runs, exactly):
+
+- ``factored``: ``python -m cpmp_cli.factored`` (what ``cpmp plan --planner factored``
+  runs): read the PDDL, partition (min-fill), Algorithm 4 at depth 8, replay.
+- ``fd``: Fast Downward's driver with alias lama-first (what ``cpmp plan --planner
+  fd`` runs, the paper's NaiveSolution with a general-purpose planner).
+- ``fd-noinv``: the same with the translator's invariant synthesis switched off
+  (``--translate-options --invariant-generation-max-time 0``): on these
+  domains, with hundreds of 0-ary propositions, that synthesis is most of FD's
+  time, so this is FD at its fastest here.
+- ``pyperplan``: ``pyperplan -s gbf -H hff`` (greedy best-first search with h^FF).
+
+Every plan is checked by cpmp's own simulator (cpmp_cli.pddl.simulate) on the
+task; a plan that fails is recorded as ``invalid``. A planner that reaches the
+time limit on a family is not run on that family's larger N (status
+``skipped``). Timings are wall clock, including each process's start-up; nothing
+here asserts on time.
+
+    .venv/bin/python bench/scaling_bench.py                        # N = 2 ... 128, 3 repeats, 100 s limit
+    .venv/bin/python bench/scaling_bench.py --sizes 2 4 8 --repeats 1 --families rooms-chain
+
+Writes into --out (default bench/results/): scaling.csv, scaling.json, scaling.png, scaling.md.
+The generated domains stay in --domains (default build/scaling/<family>-<N>/) for anyone to rerun.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+import scaling_domains  # noqa: E402
+from cpmp_cli.artifacts import sha256_file  # noqa: E402
+from cpmp_cli.errors import LimitReachedError  # noqa: E402
+from cpmp_cli.partition import build_partition  # noqa: E402
+from cpmp_cli.pddl import simulate  # noqa: E402
+from cpmp_cli.pddl_read import read_task  # noqa: E402
+from cpmp_cli.plan import _fd_driver, _run_limited, parse_plan_text  # noqa: E402
+
+FAMILIES = {  # name -> (generator family, task)
+    "rooms-chain": ("rooms-chain", "tour"),
+    "rooms-tree": ("rooms-tree", "tour"),
+    "keypads": ("keypads", "call_all"),
+    "rooms-chain-trapped": ("rooms-chain", "trapped"),
+}
+PLANNERS = ("factored", "fd", "fd-noinv", "pyperplan")
+DEFAULT_SIZES = (2, 4, 8, 16, 32, 64, 128)
+
+
+def say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def git_revision() -> str | None:
+    try:
+        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True)
+    except OSError:
+        return None
+    return done.stdout.strip() or None
+
+
+# --------------------------------------------------------------------------- one run
+
+
+def _argv(planner: str, domain: Path, problem: Path, work: Path, time_limit: float) -> tuple[list[str], Path]:
+    if planner == "factored":
+        plan = work / "plan.txt"
+        return [sys.executable, "-m", "cpmp_cli.factored", str(domain), str(problem), "--plan", str(plan),
+                "--status", str(work / "status.json")], plan
+    if planner in ("fd", "fd-noinv"):
+        plan = work / "sas_plan"
+        argv = [sys.executable, str(_fd_driver()), "--alias", "lama-first",
+                "--overall-time-limit", f"{int(time_limit) + 1}s", "--plan-file", str(plan), str(domain), str(problem)]
+        if planner == "fd-noinv":
+            argv += ["--translate-options", "--invariant-generation-max-time", "0"]
+        return argv, plan
+    if planner == "pyperplan":
+        exe = Path(sys.executable).with_name("pyperplan")
+        local = work / "problem.pddl"
+        shutil.copy(problem, local)
+        return [str(exe), "-s", "gbf", "-H", "hff", str(domain), str(local)], work / "problem.pddl.soln"
+    raise ValueError(planner)
+
+
+def _fd_phases(stdout: str) -> dict:
+    """Fast Downward's own split: translator wall time and search time, from its log."""
+    phases = {}
+    done = re.search(r"^Done! \[[\d.]+s CPU, ([\d.]+)s wall-clock\]", stdout, re.M)
+    search = re.search(r"\] Search time: ([\d.]+)s", stdout)
+    if done:
+        phases["translate_seconds"] = float(done[1])
+    if search:
+        phases["search_seconds"] = float(search[1])
+    return phases
+
+
+def run_once(planner: str, domain: Path, problem: Path, task, time_limit: float) -> dict:
+    """One run in a fresh folder: status, wall seconds, plan length (and FD's phases)."""
+    with tempfile.TemporaryDirectory(prefix=f"cpmp-scaling-{planner}-") as tmp:
+        work = Path(tmp)
+        argv, plan = _argv(planner, domain, problem, work, time_limit)
+        started = time.perf_counter()
+        try:
+            finished = _run_limited(argv, work, time_limit, planner)
+        except LimitReachedError:
+            return {"status": "timeout", "seconds": time.perf_counter() - started}
+        seconds = time.perf_counter() - started
+        record: dict = {"seconds": seconds, "exit_code": finished.returncode}
+        if planner.startswith("fd"):
+            record.update(_fd_phases(finished.stdout))
+        unsolvable = (planner.startswith("fd") and finished.returncode in (10, 11)) or (
+            planner == "factored" and finished.returncode == 4
+        ) or (planner == "pyperplan" and "No solution could be found" in finished.stdout + finished.stderr)
+        if unsolvable:
+            record["status"] = "unsolvable"
+            return record
+        if not plan.is_file():
+            record.update(status="failed", message=finished.last_line()[:200])
+            return record
+        steps = parse_plan_text(plan.read_text(), planner)
+    check = simulate(task, steps)
+    record.update(status="solved" if check.ok else "invalid", plan_length=len(steps))
+    if not check.ok:
+        record["message"] = check.failure or "goal not reached"
+    return record
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+def measure(family: str, sizes: list[int], planners: list[str], repeats: int, time_limit: float, domains: Path) -> list[dict]:
+    generator, task_name = FAMILIES[family]
+    rows = []
+    given_up: set[str] = set()
+    for n in sizes:
+        folder = domains / f"{family}-{n}"
+        paths = scaling_domains.write_instance(scaling_domains.generate(generator, n, task_name), folder)
+        task = read_task(paths[0], paths[1])
+        width = build_partition(task, "min-fill").width
+        base = {
+            "family": family, "n": n, "width": width, "propositions": len(task.propositions),
+            "actions": len(task.actions), "domain_sha256": sha256_file(paths[0]), "problem_sha256": sha256_file(paths[1]),
+        }
+        for planner in planners:
+            if planner in given_up:
+                rows.append({**base, "planner": planner, "status": "skipped", "runs": []})
+                continue
+            runs = []
+            for _ in range(repeats):
+                run = run_once(planner, paths[0], paths[1], task, time_limit)
+                runs.append(run)
+                if run["status"] == "timeout":
+                    given_up.add(planner)
+                    break
+            statuses = sorted({r["status"] for r in runs})
+            status = statuses[0] if len(statuses) == 1 else "mixed:" + "+".join(statuses)
+            done = [r["seconds"] for r in runs if r["status"] in ("solved", "unsolvable")]
+            row = {**base, "planner": planner, "status": status, "runs": runs}
+            if done:
+                row.update(seconds=statistics.median(done), seconds_min=min(done), seconds_max=max(done))
+            lengths = [r["plan_length"] for r in runs if "plan_length" in r]
+            if lengths:
+                row["plan_length"] = lengths[0]
+            for key in ("translate_seconds", "search_seconds"):
+                values = [r[key] for r in runs if key in r]
+                if values:
+                    row[key] = statistics.median(values)
+            rows.append(row)
+            shown = f"{row['seconds']:.2f} s" if "seconds" in row else "-"
+            say(f"{family} N={n} width={width} {planner}: {status} {shown} length={row.get('plan_length', '-')}")
+    return rows
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+CSV_FIELDS = ["family", "n", "width", "propositions", "actions", "planner", "status", "wall_seconds_median",
+              "wall_seconds_min", "wall_seconds_max", "runs", "plan_length", "fd_translate_seconds", "fd_search_seconds"]
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(CSV_FIELDS)
+        for r in rows:
+            fmt = lambda key: f"{r[key]:.3f}" if key in r else ""  # noqa: E731
+            writer.writerow([
+                r["family"], r["n"], r["width"], r["propositions"], r["actions"], r["planner"], r["status"],
+                fmt("seconds"), fmt("seconds_min"), fmt("seconds_max"), len(r["runs"]), r.get("plan_length", ""),
+                fmt("translate_seconds"), fmt("search_seconds"),
+            ])
+
+
+def _cell(row: dict | None, time_limit: float) -> str:
+    if row is None:
+        return ""
+    status = row["status"]
+    if status == "timeout":
+        return f"> {time_limit:g} (limit)"
+    if status == "skipped":
+        return "not run"
+    if "seconds" not in row:
+        return status
+    text = f"{row['seconds']:.2f}"
+    if "plan_length" in row:
+        text += f" ({row['plan_length']})"
+    elif status == "unsolvable":
+        text += " (unsolvable)"
+    if status not in ("solved", "unsolvable"):
+        text += f" {status}"
+    return text
+
+
+def markdown(rows: list[dict], planners: list[str], repeats: int, time_limit: float) -> str:
+    lines = [
+        f"Wall seconds, median of {repeats} runs (plan length); time limit {time_limit:g} s per run; "
+        "'not run': the planner reached the limit at a smaller N of that family.",
+        "",
+    ]
+    for family in dict.fromkeys(r["family"] for r in rows):
+        lines += [f"**{family}**", "", "| N | width | actions | " + " | ".join(planners) + " |",
+                  "|---|---|---|" + "---|" * len(planners)]
+        for n in sorted({r["n"] for r in rows if r["family"] == family}):
+            cells = {r["planner"]: r for r in rows if r["family"] == family and r["n"] == n}
+            first = next(iter(cells.values()))
+            lines.append(f"| {n} | {first['width']} | {first['actions']} | "
+                         + " | ".join(_cell(cells.get(p), time_limit) for p in planners) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot(rows: list[dict], planners: list[str], time_limit: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    families = list(dict.fromkeys(r["family"] for r in rows))
+    fig, axes = plt.subplots(1, len(families), figsize=(4.2 * len(families), 3.8), squeeze=False)
+    markers = {"factored": "o", "fd": "s", "fd-noinv": "^", "pyperplan": "x"}
+    for ax, family in zip(axes[0], families):
+        for planner in planners:
+            pts = sorted((r["n"], r["seconds"]) for r in rows
+                         if r["family"] == family and r["planner"] == planner and "seconds" in r)
+            if pts:
+                ax.plot(*zip(*pts), marker=markers.get(planner, "."), label=planner)
+            out = [r["n"] for r in rows if r["family"] == family and r["planner"] == planner and r["status"] == "timeout"]
+            if out:
+                ax.scatter(out, [time_limit] * len(out), marker="v", color="grey")
+        ax.axhline(time_limit, color="grey", linestyle=":", linewidth=1)
+        ax.set_xscale("log", base=2)
+        ax.set_yscale("log")
+        ax.set_title(family)
+        ax.set_xlabel("N (rooms or keypads)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("wall seconds (median)")
+    axes[0][-1].legend(fontsize=8)
+    fig.suptitle("Planning time against domain size at bounded treewidth (grey: time limit)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--families", nargs="+", choices=sorted(FAMILIES), default=list(FAMILIES))
+    parser.add_argument("--sizes", nargs="+", type=int, default=list(DEFAULT_SIZES))
+    parser.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--time-limit", type=float, default=100.0)
+    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    parser.add_argument("--domains", type=Path, default=ROOT / "build" / "scaling")
+    args = parser.parse_args()
+    started = time.time()
+    rows = []
+    for family in args.families:
+        rows += measure(family, sorted(args.sizes), args.planners, args.repeats, args.time_limit, args.domains)
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, args.out / "scaling.csv")
+    record = {
+        "settings": {"families": args.families, "sizes": sorted(args.sizes), "planners": args.planners,
+                     "repeats": args.repeats, "time_limit": args.time_limit, "factored_depth": 8,
+                     "git": git_revision(), "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                     "wall_seconds": round(time.time() - started, 1)},
+        "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
+        "rows": rows,
+    }
+    (args.out / "scaling.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    plot(rows, args.planners, args.time_limit, args.out / "scaling.png")
+    table = markdown(rows, args.planners, args.repeats, args.time_limit)
+    (args.out / "scaling.md").write_text(table + "\n")
+    print(table)
+
+
+if __name__ == "__main__":
+    main()

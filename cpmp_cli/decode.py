@@ -88,10 +88,12 @@ class _RegionWalker:
         return walk[::-1] + [w]
 
 
-def _crossings(action: dict, tree: Tree) -> list[tuple[int, int]]:
+def _crossings(action: dict, tree: Tree, where: Path) -> list[tuple[int, int]]:
     """(source vertex, target vertex) of each edge the KB_M action was extracted from."""
     out = []
     for edge_id, forward in action["edges"]:
+        if not 0 <= int(edge_id) < len(tree.edges):
+            raise InputError(where, f"action '{action['name']}' names edge {edge_id}; the tree has {len(tree.edges)}")
         a, b = (int(v) for v in tree.edges[edge_id])
         out.append((a, b) if forward else (b, a))
     return sorted(out)
@@ -120,7 +122,7 @@ def decode_plan(plan: tuple[str, ...], merge: dict, kb_m: dict, tree: Tree, inpu
         here = names[region_of[current]]
         if here != action["from"]:
             raise InputError(plan_path, f"step {index + 1}: '{name}' starts in {action['from']} but the robot is in {here}")
-        walk = walker.to_transition(current, _crossings(action, tree))
+        walk = walker.to_transition(current, _crossings(action, tree, inputs.kb_m))
         if not walk:
             raise InputError(plan_path, f"step {index + 1}: no graph path inside {here} reaches '{kb_m_name}'")
         steps.append(Step(index, name, kb_m_name, action["from"], action["to"], tuple(action["events"]), tuple(walk)))
@@ -468,10 +470,12 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     merge = artifacts.read_json(inputs.merge, "merge")
     kb_m = artifacts.read_json(inputs.kb_m, "kb_m")
     tree, meta = read_tree(inputs.tree)
+    _check_merge_shape(merge, inputs.merge)
     _check_provenance(inputs, kb_m, merge)
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
+    _check_scene(spec, meta, inputs.tree)
     kb, task = _kb_and_task(merge, str(inputs.merge))
 
     if merge.get("encoding") == "naive":
@@ -523,7 +527,27 @@ def _kb_and_task(merge: dict, where: str) -> tuple[kbo.KnowledgeBase, kbo.Task]:
     kb = kbo.kb_from_json(merge["kb"], where)
     task_def = merge["task_def"]
     goal = fm.parse(task_def["goal"], f"{where}: task_def.goal")
+    known = set(kb.proposition_names) | set(kb.derived_names)
+    unknown = sorted(fm.props(goal) - known) + sorted(set(task_def["init"]) - set(kb.proposition_names))
+    if unknown:
+        raise InputError(f"{where}: task_def", f"names {unknown[0]!r}, which the recorded kb does not have; merge again")
     return kb, kbo.Task(merge["task"], task_def.get("description", ""), tuple(sorted(task_def["init"])), goal)
+
+
+def _check_merge_shape(merge: dict, where: Path) -> None:
+    """The parts of merge.json decode reads, each of the type it expects."""
+    for key, kind in (("inputs", dict), ("kb", dict), ("actions", dict), ("rules", list), ("task_def", dict), ("task", str)):
+        if not isinstance(merge.get(key), kind):
+            found = type(merge[key]).__name__ if key in merge else "nothing"
+            raise InputError(where, f"'{key}' must be a {kind.__name__}, found {found}; merge again")
+
+
+def _check_scene(spec, meta: dict, tree_path: Path) -> None:
+    """Refuse a scene whose files changed since exploration: the graph's certificates would not hold."""
+    recorded = meta.get("inputs", {})
+    for name, path in spec.input_files.items():
+        if name in recorded and recorded[name] != artifacts.sha256_file(path):
+            raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
 
 
 def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:

@@ -19,4 +19,3 @@ args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.
 exit: 3
 message: ['{run}/kb_m.json', '99999999']
 unchanged: ['{run}']
-xfail: "decode indexes tree.edges with kb_m.json's edge ids unchecked: IndexError, exit 70"

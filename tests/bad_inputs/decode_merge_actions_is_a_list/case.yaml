@@ -12,4 +12,3 @@ args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.
 exit: 3
 message: ['{run}/call_all/merge.json', actions]
 unchanged: ['{run}']
-xfail: "decode indexes merge['actions'][name] without checking it is a mapping: TypeError, exit 70"

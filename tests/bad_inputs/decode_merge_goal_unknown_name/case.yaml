@@ -13,4 +13,3 @@ message:
 - '{run}/call_all/merge.json'
 - "'called_z'"
 unchanged: ['{run}']
-xfail: "merge.json's task_def.goal is parsed but its names are not checked against the kb: KeyError in the replay, exit 70, after path.json was rewritten"

@@ -10,4 +10,3 @@ args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.
 exit: 3
 message: ['{run}/call_all/merge.json', inputs]
 unchanged: ['{run}']
-xfail: "_check_provenance indexes record['inputs'] unchecked: KeyError, exit 70"

@@ -10,4 +10,3 @@ args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.
 exit: 3
 message: ['{run}/call_all/merge.json', kb]
 unchanged: ['{run}']
-xfail: "_kb_and_task indexes merge['kb'] outside kb_from_json's guard: KeyError, exit 70"

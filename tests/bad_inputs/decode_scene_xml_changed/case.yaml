@@ -11,4 +11,3 @@ args: ['{run}/call_all/plan.txt', --scene, '{tmp}/phone', --kb-m, '{run}/kb_m.js
 exit: 3
 message: ['{run}/tree.npz', scene.xml]
 unchanged: ['{run}']
-xfail: decode does not compare the scene.yaml/scene.xml hashes tree.npz records with the scene given; a scene edited after exploration is reported as a collision (exit 6, path.json and replay.json rewritten)

@@ -472,6 +472,7 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     tree, meta = read_tree(inputs.tree)
     _check_merge_shape(merge, inputs.merge)
     _check_provenance(inputs, kb_m, merge)
+    _check_plan_provenance(inputs, merge)
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
@@ -548,6 +549,19 @@ def _check_scene(spec, meta: dict, tree_path: Path) -> None:
     for name, path in spec.input_files.items():
         if name in recorded and recorded[name] != artifacts.sha256_file(path):
             raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
+
+
+def _check_plan_provenance(inputs: DecodeInputs, merge: dict) -> None:
+    """A plan cpmp wrote names the PDDL files it solves; they must be the ones this merge.json made."""
+    from cpmp_cli.plan import read_provenance
+
+    planned = read_provenance(inputs.plan)
+    made = merge.get("outputs")
+    if planned is None or not isinstance(made, dict):
+        return  # another planner's plan, or an older merge.json: nothing to compare
+    for name in ("domain.pddl", "problem.pddl"):
+        if planned[name] != made.get(name):
+            raise InputError(inputs.plan, f"was planned for another {name} than the one {inputs.merge} made; plan again")
 
 
 def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:

@@ -13,6 +13,7 @@ them; negative literals get complement propositions ``not_<p>``.
 from __future__ import annotations
 
 import difflib
+import hashlib
 import itertools
 import re
 from dataclasses import dataclass
@@ -563,6 +564,11 @@ def run_merge(
         record["naive_moves"] = target_events(kb_m)
     # Render everything before writing anything, so a failure leaves no partial output.
     domain, problem = domain_text(compiled.strips), problem_text(compiled.strips)
+    # What merge wrote, so that decode can tell a plan for these files from another.
+    record["outputs"] = {
+        "domain.pddl": hashlib.sha256(domain.encode("utf-8")).hexdigest(),
+        "problem.pddl": hashlib.sha256(problem.encode("utf-8")).hexdigest(),
+    }
     out_dir = Path(out_dir)
     paths = out_dir / "domain.pddl", out_dir / "problem.pddl", out_dir / "merge.json"
     write_text_atomic(paths[0], domain)

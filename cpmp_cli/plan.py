@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
-from cpmp_cli.artifacts import write_text_atomic
+from cpmp_cli.artifacts import sha256_file, write_text_atomic
 from cpmp_cli.errors import InputError, LimitReachedError, ToolFailedError, UnsolvableError
 
 if TYPE_CHECKING:  # unified-planning takes ~1 s to import; load it only when validating
@@ -137,6 +137,23 @@ def format_plan(steps: tuple[str, ...]) -> str:
     lines = [f"({step})" for step in steps]
     lines.append(f"; cost = {len(steps)} (unit cost)")
     return "\n".join(lines) + "\n"
+
+
+_PROVENANCE = re.compile(r";\s*cpmp: planned for domain\.pddl sha256=(?P<domain>[0-9a-f]{64}) problem\.pddl sha256=(?P<problem>[0-9a-f]{64})")
+
+
+def provenance_line(domain: Path, problem: Path) -> str:
+    """A comment that ties plan.txt to the files it solves (planners ignore comments)."""
+    return f"; cpmp: planned for domain.pddl sha256={sha256_file(domain)} problem.pddl sha256={sha256_file(problem)}\n"
+
+
+def read_provenance(path: Path) -> dict[str, str] | None:
+    """The hashes :func:`provenance_line` wrote into a plan file, or None (another tool's plan)."""
+    for line in Path(path).read_text(encoding="utf-8", errors="replace").splitlines():
+        match = _PROVENANCE.fullmatch(line.strip())
+        if match:
+            return {"domain.pddl": match["domain"], "problem.pddl": match["problem"]}
+    return None
 
 
 # --------------------------------------------------------------------------- validation
@@ -499,7 +516,7 @@ def run_plan(
     failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")
-    write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, format_plan(steps))
+    write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, provenance_line(domain, problem) + format_plan(steps))
     log.info("planner %s: %d steps in %.2f s, validated", planner, len(steps), seconds)
     return PlanResult(steps, planner, seconds)
 

@@ -98,3 +98,18 @@ def test_a_plan_that_stops_short_fails_replay_with_its_exit_code(phone_run, tmp_
     replay_record = json.loads((tmp_path / "replay.json").read_text())
     assert replay_record["ok"] is False and replay_record["goal_reached"] is False
     assert replay_record["events_match"] is True
+
+
+def test_decode_refuses_a_plan_made_for_other_pddl_files(phone_run, tmp_path):
+    plan = (phone_run / "call_all" / "plan.txt").read_text()
+    assert plan.startswith("; cpmp: planned for domain.pddl sha256=")
+    other = tmp_path / "plan.txt"
+    recorded = plan.split("sha256=")[1][:64]
+    other.write_text(plan.replace(recorded, "0" * 64, 1))
+    done = run_cpmp(
+        "decode", other, "--scene", SCENE, "--merge", phone_run / "call_all" / "merge.json",
+        "--kb-m", phone_run / "kb_m.json", "--out", tmp_path, check=False,
+    )
+    assert done.returncode == 3
+    assert str(other) in done.stderr and "another domain.pddl" in done.stderr
+    assert not (tmp_path / "path.json").exists()

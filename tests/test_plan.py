@@ -107,7 +107,11 @@ def pyperplan_command(tmp_path: Path) -> str:
     return f"{wrapper} {{domain}} {{problem}} {{plan}}"
 
 
-PLANNER_OPTIONS = {"fd": lambda tmp_path: {}, "external": lambda tmp_path: {"command": pyperplan_command(tmp_path)}}
+PLANNER_OPTIONS = {
+    "fd": lambda tmp_path: {},
+    "external": lambda tmp_path: {"command": pyperplan_command(tmp_path)},
+    "factored": lambda tmp_path: {},  # partition computed on the fly (min-fill)
+}
 
 
 def test_every_registered_planner_has_a_test():
@@ -120,7 +124,9 @@ def test_planner_solves_corridor_and_plan_replays(planner, tmp_path):
     result = run_plan(domain, problem, tmp_path / "out", planner=planner, **PLANNER_OPTIONS[planner](tmp_path))
     written = tmp_path / "out" / "plan.txt"
     assert result.planner == planner and result.seconds > 0
-    assert read_plan(written) == result.steps == CORRIDOR_PLAN  # both planners find the optimum here
+    assert read_plan(written) == result.steps
+    if planner != "factored":  # fd and pyperplan find the optimum here; factored plans need only be valid
+        assert result.steps == CORRIDOR_PLAN
     assert written.read_text().splitlines()[-1] == "; cost = 5 (unit cost)"
     validate_plan(domain, problem, result.steps)
     assert simulate(domain, problem, result.steps)
@@ -134,7 +140,8 @@ def test_simulator_rejects_a_wrong_plan():
 def test_goal_already_holding_gives_an_empty_plan(tmp_path):
     result = run_plan(*task("goal-holds"), tmp_path)
     assert result.steps == ()
-    assert (tmp_path / "plan.txt").read_text() == "; cost = 0 (unit cost)\n"
+    lines = (tmp_path / "plan.txt").read_text().splitlines()
+    assert lines[0].startswith("; cpmp: planned for domain.pddl sha256=") and lines[1:] == ["; cost = 0 (unit cost)"]
     assert read_plan(tmp_path / "plan.txt") == ()
 
 
@@ -318,5 +325,5 @@ def test_unparsable_pddl_is_an_input_error_naming_the_file(tmp_path):
 
 
 def test_unknown_planner_names_the_choices(tmp_path):
-    with pytest.raises(InputError, match=r"--planner.*\['external', 'fd'\]"):
+    with pytest.raises(InputError, match=r"--planner.*\['external', 'factored', 'fd'\]"):
         run_plan(*task("corridor"), tmp_path, planner="nope")

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cpmp
+from conftest import PHONE_KB, ROOT, SMALL_BUDGET, run_cpmp
 from cpmp_cli import trajectory as tj
 from cpmp_cli.decode import _kb_and_task, add_trajectory, replay
 from cpmp_cli.errors import InputError
@@ -191,14 +191,21 @@ def test_the_timed_trajectory_keeps_every_default_joint_limit(run):
 
 
 def test_declared_limits_are_kept_and_reported(phone_run, tmp_path):
+    """Limits declared in scene.yaml before exploring (decode refuses a scene.yaml changed since)."""
     vmax, amax = [0.4, 0.6, 0.8, 1.0, 1.2], [0.5, 1.0, 1.5, 2.0, 2.5]
     scene = _scene_copy(PHONE, tmp_path, f"  max_velocity: {vmax}\n  max_acceleration: {amax}\n")
-    path, replayed = _decode(phone_run / "call_all", scene, tmp_path / "out")
+    out = tmp_path / "run"
+    run_cpmp("explore", scene, "--out", out, "--budget", SMALL_BUDGET, "--seed", 1)
+    run_cpmp("extract", out / "tree.npz")
+    run_cpmp("merge", out / "kb_m.json", "--kb", PHONE_KB, "--task", "call_all", "--out", out / "call_all")
+    run_cpmp("plan", out / "call_all" / "domain.pddl")
+    path, replayed = _decode(out / "call_all", scene, out / "call_all")
     assert replayed["ok"] and replayed["limits"]["respected"]
     assert path["limits"]["declared"] == ["max_velocity", "max_acceleration"]
     assert path["limits"]["max_velocity"] == vmax and path["limits"]["max_acceleration"] == amax
     v, a = _velocities_and_accelerations(path["trajectory"]["samples"])
     assert np.all(np.abs(v) <= np.array(vmax) * (1 + SLACK)) and np.all(np.abs(a) <= np.array(amax) * (1 + SLACK))
+    # the limits change the timing, not the geometry: the same waypoints as with the defaults
     default = _json(phone_run / "call_all" / "path.json")
     assert path["duration"] != default["duration"]
     assert path["steps"] and [s["waypoints"] for s in path["steps"]] == [s["waypoints"] for s in default["steps"]]
@@ -206,9 +213,12 @@ def test_declared_limits_are_kept_and_reported(phone_run, tmp_path):
 
 def test_a_door_sweep_takes_its_declared_time_while_the_robot_holds_still(glasshouse_task, tmp_path):
     speed = 0.75
-    scene = _scene_copy(GLASSHOUSE, tmp_path, f"  operate_speed: {speed}\n")
-    path, replayed = _decode(glasshouse_task, scene, tmp_path / "out")
-    assert replayed["ok"]
+    spec = load_scene(_scene_copy(GLASSHOUSE, tmp_path, f"  operate_speed: {speed}\n"))
+    sim = Simulator(spec)
+    kb, goal = _kb_and_task(_json(glasshouse_task / "merge.json"), "merge.json")
+    path = add_trajectory(_json(glasshouse_task / "path.json"), spec, tj.scene_limits(spec, sim.lower, sim.upper))
+    replayed = replay(path, sim, kb, goal)
+    assert replayed["ok"] and path["limits"]["declared"] == ["operate_speed"]
     sweeps = path["trajectory"]["sweeps"]
     assert sweeps and [o["step"] for o in replayed["operated"]] == [s["step"] for s in sweeps]
     samples = path["trajectory"]["samples"]
@@ -221,7 +231,9 @@ def test_a_door_sweep_takes_its_declared_time_while_the_robot_holds_still(glassh
         assert len({tuple(s["q"]) for s in during}) == 1, "the robot moved during the sweep"
         door = [s["objects"][index.index(sweep["object"])] for s in during]
         assert door[0] == sweep["joint_from"] and door[-1] == sweep["joint_to"]
+    # as decode wrote it, with the default speed
     default = _json(glasshouse_task / "path.json")["trajectory"]["sweeps"]
+    assert len(default) == len(sweeps)
     for sweep in default:
         assert sweep["t_end"] - sweep["t_start"] == pytest.approx(1.5 / tj.DEFAULT_OPERATE_SPEED, abs=1e-9)
 

@@ -516,7 +516,8 @@ def run_plan(
     failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")
-    write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, provenance_line(domain, problem) + format_plan(steps))
+    # The provenance comment goes last: plan.txt's first lines stay the IPC plan planners write.
+    write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, format_plan(steps) + provenance_line(domain, problem))
     log.info("planner %s: %d steps in %.2f s, validated", planner, len(steps), seconds)
     return PlanResult(steps, planner, seconds)
 

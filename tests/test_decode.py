@@ -102,7 +102,7 @@ def test_a_plan_that_stops_short_fails_replay_with_its_exit_code(phone_run, tmp_
 
 def test_decode_refuses_a_plan_made_for_other_pddl_files(phone_run, tmp_path):
     plan = (phone_run / "call_all" / "plan.txt").read_text()
-    assert plan.startswith("; cpmp: planned for domain.pddl sha256=")
+    assert plan.splitlines()[-1].startswith("; cpmp: planned for domain.pddl sha256=")
     other = tmp_path / "plan.txt"
     recorded = plan.split("sha256=")[1][:64]
     other.write_text(plan.replace(recorded, "0" * 64, 1))

@@ -127,7 +127,7 @@ def test_planner_solves_corridor_and_plan_replays(planner, tmp_path):
     assert read_plan(written) == result.steps
     if planner != "factored":  # fd and pyperplan find the optimum here; factored plans need only be valid
         assert result.steps == CORRIDOR_PLAN
-    assert written.read_text().splitlines()[-1] == "; cost = 5 (unit cost)"
+    assert written.read_text().splitlines()[-2] == "; cost = 5 (unit cost)"
     validate_plan(domain, problem, result.steps)
     assert simulate(domain, problem, result.steps)
     assert sorted(os.listdir(tmp_path / "out")) == ["plan.txt"]
@@ -141,7 +141,7 @@ def test_goal_already_holding_gives_an_empty_plan(tmp_path):
     result = run_plan(*task("goal-holds"), tmp_path)
     assert result.steps == ()
     lines = (tmp_path / "plan.txt").read_text().splitlines()
-    assert lines[0].startswith("; cpmp: planned for domain.pddl sha256=") and lines[1:] == ["; cost = 0 (unit cost)"]
+    assert lines[0] == "; cost = 0 (unit cost)" and lines[1].startswith("; cpmp: planned for domain.pddl sha256=")
     assert read_plan(tmp_path / "plan.txt") == ()
 
 

@@ -7,5 +7,5 @@ files:
   - {truncate: 0.5}
 args: ['{run}/call_all/plan.txt', --scene, '{phone_scene}', --kb-m, '{run}/kb_m.json']
 exit: 3
-message: ['{run}/call_all/plan.txt', line 15]
+message: ['{run}/call_all/plan.txt', "expected '(action"]
 unchanged: ['{run}']

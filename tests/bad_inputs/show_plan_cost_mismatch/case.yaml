@@ -4,7 +4,7 @@ copy: [call_all/plan.txt]
 files:
 - path: '{run}/call_all/plan.txt'
   edits:
-  - delete_lines: [-2]
+  - delete_lines: [-3]  # the last step: the cost line and the provenance comment follow it
 args: ['{run}/call_all/plan.txt']
 exit: 3
 message: ['{run}/call_all/plan.txt', says 29, has 28]

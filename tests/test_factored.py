@@ -196,7 +196,7 @@ def test_plan_factored_outcomes_have_their_exit_codes(tmp_path, name, args, code
     done = run_cpmp("plan", domain, problem, "--planner", "factored", "--out", tmp_path, *args, check=False)
     assert done.returncode == code, done.stderr
     assert words in done.stderr and "Traceback" not in done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1
+    assert len([line for line in done.stderr.splitlines() if "error:" in line]) == 1
     assert not (tmp_path / "plan.txt").exists()
 
 

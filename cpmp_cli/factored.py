@@ -54,7 +54,6 @@ from __future__ import annotations
 
 import argparse
 import heapq
-import json
 import sys
 import time
 from collections import defaultdict, deque
@@ -333,7 +332,7 @@ class NodeSolver:
 
     def __init__(
         self, node: TreeNode, kids: list["NodeSolver"], analysis: Analysis, goal: tuple[set[str], set[str]],
-        depth: int, below: set[str],
+        depth: int, below: set[str], init: set[str],
     ):
         self.node = node
         sep = sorted(node.separator())
@@ -350,6 +349,7 @@ class NodeSolver:
         self.goal_pos = bit(p for p in gpos if p in private)
         self.goal_neg = bit(p for p in gneg if p in private)
         self._environment(analysis, sep, private, below)
+        self.init_private = bit(init) & self.pmask
         self.message: Message | None = None
 
     # ----------------------------------------------------------------- what the parent may set
@@ -457,7 +457,6 @@ class NodeSolver:
         self.occ_of_x: list[int] = []
         self.starts: dict[tuple[int, int], int] = {}
         self.x0 = self._x(self.init_private, init_cs)
-        level_of = [0]
         frontier = [self.x0]
         levels = 0
         while frontier and levels < self.depth:
@@ -481,7 +480,6 @@ class NodeSolver:
                     if new:
                         queue.append(tid)
             frontier = list(range(seen_x, len(self.xs)))
-            level_of += [levels] * len(frontier)
         self.cut = bool(frontier)
         self.levels = levels
         self.has_starts = [False] * len(self.xs)
@@ -489,13 +487,6 @@ class NodeSolver:
             self.has_starts[x] = True
         self._minimise()
         return self._message()
-
-    @property
-    def init_private(self) -> int:
-        return self._init_private
-
-    def set_init(self, init: set[str]) -> None:
-        self._init_private = sum(1 << self.index[p] for p in init if p in self.index) & self.pmask
 
     def _x(self, priv: int, cs: tuple[int, ...]) -> int:
         key = (priv, cs)
@@ -571,7 +562,7 @@ class NodeSolver:
     def _minimise(self) -> None:
         comp, comps = self._sccs()
         succ_comps = [sorted({comp[t] for m in members for t, _, _ in self.succ[m]} - {c}) for c, members in enumerate(comps)]
-        accepting = [self.accepting_state(priv | 0, cs) for priv, cs in self.xs]
+        accepting = [self.accepting_state(priv, cs) for priv, cs in self.xs]
         key0 = [(accepting[x], self.has_starts[x], self.occ_of_x[x]) for x in range(len(self.xs))]
         block = self._renumber(key0)
         starts_of: dict[int, list[tuple[int, int]]] = defaultdict(list)
@@ -797,8 +788,7 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
         below[node.id] = set(node.atoms).union(*(below[c.id] for c in node.children))
         kids = [solvers[c.id] for c in node.children]
         cls = RootSolver if node is root else NodeSolver
-        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, below[node.id])
-        solver.set_init(init)
+        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, below[node.id], init)
         if node is not root:
             solver.build()
         solvers[node.id] = solver

@@ -66,6 +66,9 @@ from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, Unsolvable
 from cpmp_cli.pddl import StripsAction, StripsTask
 
 DEFAULT_DEPTH = 8
+# Beyond these a node is too wide to search: the outcome is "no plan within the limits" (exit 5).
+MAX_SEPARATOR_VALUES = 1 << 16
+MAX_LOCAL_STATES = 2_000_000
 
 
 # --------------------------------------------------------------------------- task analysis
@@ -385,6 +388,14 @@ class NodeSolver:
                 used.update(part)
                 choices.append([0] + [1 << self.index[p] for p in part])
         choices += [[0, 1 << self.index[p]] for p in free if p not in used]
+        count = 1
+        for choice in choices:
+            count *= len(choice)
+        if count > MAX_SEPARATOR_VALUES:
+            raise LimitReachedError(
+                f"node {self.node.id} shares {len(sep)} propositions with its parent ({count} possible values,"
+                f" more than {MAX_SEPARATOR_VALUES}): this partition is too wide for the factored planner"
+            )
         values = []
         for combo in product(*choices):
             v = fixed_true | sum(combo)
@@ -503,6 +514,11 @@ class NodeSolver:
         if nid is not None:
             return nid, False
         nid = self.node_id[key] = len(self.nodes)
+        if nid >= MAX_LOCAL_STATES:
+            raise LimitReachedError(
+                f"node {self.node.id} reached {MAX_LOCAL_STATES} local states (bag of {len(self.atoms)}"
+                f" propositions, {len(self.kids)} children): too wide for the factored planner"
+            )
         self.nodes.append(key)
         self.succ.append([])
         self.x_of_node.append(self._x(v & self.pmask, cs))

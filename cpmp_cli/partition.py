@@ -332,7 +332,7 @@ def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Place
     else:
         pick = min_fill_in_heuristic
         label = heuristic
-    bags_i, tree_i = _contract(*elimination_tree(len(names), edges, pick))
+    bags_i, tree_i = _contract(*elimination_tree(len(names), edges, pick)) if names else ([frozenset()], [])
     bags = [tuple(sorted(names[v] for v in bag)) for bag in bags_i]
     return _assemble(task, bags, tree_i, label, places)
 

@@ -171,6 +171,23 @@ def test_reshaped_trees_stay_tree_decompositions(domains):
         assert len(tops) == 1, prop  # the holders are one connected subtree
 
 
+def test_a_separator_too_wide_to_enumerate_is_a_limit_not_a_hang():
+    from cpmp_cli.partition import Node, Partition
+
+    props = [f"p{i:02d}" for i in range(17)]
+    sets = [StripsAction(f"set-{p}", (), (p,), ()) for p in props]
+    ends = [StripsAction("finish", tuple(props), ("done",), ()), StripsAction("then", ("done",), ("done2",), ())]
+    child = tuple(sorted(props + ["done", "done2"]))
+    task = StripsTask("wide", "p", child, tuple(sorted(sets + ends, key=lambda a: a.name)), (), ("done2",))
+    partition = Partition(
+        (Node("n0", tuple(props), tuple(a.name for a in sets), None), Node("n1", child, ("finish", "then"), None)),
+        (("n0", "n1"),), "by hand",
+    )
+    check_partition(partition, task, "by hand")
+    with pytest.raises(LimitReachedError, match="node n1 shares 17 propositions.*too wide"):
+        fp.factored_plan(task, partition)
+
+
 # --------------------------------------------------------------------------- the plan command
 
 

@@ -267,11 +267,12 @@ def plot(rows: list[dict], planners: list[str], time_limit: float, path: Path) -
         for planner in planners:
             pts = sorted((r["n"], r["seconds"]) for r in rows
                          if r["family"] == family and r["planner"] == planner and "seconds" in r)
+            colour = f"C{planners.index(planner)}"
             if pts:
-                ax.plot(*zip(*pts), marker=markers.get(planner, "."), label=planner)
+                ax.plot(*zip(*pts), marker=markers.get(planner, "."), label=planner, color=colour)
             out = [r["n"] for r in rows if r["family"] == family and r["planner"] == planner and r["status"] == "timeout"]
-            if out:
-                ax.scatter(out, [time_limit] * len(out), marker="v", color="grey")
+            if out:  # reached the limit: drawn on the limit line, in the planner's colour
+                ax.scatter(out, [time_limit] * len(out), marker="v", color=colour, zorder=3)
         ax.axhline(time_limit, color="grey", linestyle=":", linewidth=1)
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
@@ -280,7 +281,7 @@ def plot(rows: list[dict], planners: list[str], time_limit: float, path: Path) -
         ax.grid(True, which="both", alpha=0.3)
     axes[0][0].set_ylabel("wall seconds (median)")
     axes[0][-1].legend(fontsize=8)
-    fig.suptitle("Planning time against domain size at bounded treewidth (grey: time limit)")
+    fig.suptitle("Planning time against domain size at bounded treewidth (dotted: time limit; v: reached it)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

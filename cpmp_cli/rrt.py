@@ -55,7 +55,12 @@ class _GrowthRecorder(ob.Goal):
         return size >= self.budget or size - self.last_new_label >= window
 
 
-def _space_information(sim, step: float):
+def joint_space_information(sim, step: float, is_valid):
+    """OMPL's SpaceInformation over the robot's joint ranges with ``is_valid`` as its checker.
+
+    ``is_valid`` must return a Python bool. Motions are checked every ``step``
+    radians: OMPL's resolution is a fraction of the space's extent.
+    """
     dimension = len(sim.lower)
     space = ob.RealVectorStateSpace(dimension)
     bounds = ob.RealVectorBounds(dimension)
@@ -64,8 +69,17 @@ def _space_information(sim, step: float):
         bounds.setHigh(i, float(hi))
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
-    model, data, index = sim.model, sim.data, sim.qpos_index
+    si.setStateValidityChecker(is_valid)
+    si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
+    si.setup()
+    return space, si
+
+
+def _space_information(sim, step: float):
     import mujoco
+
+    dimension = len(sim.lower)
+    model, data, index = sim.model, sim.data, sim.qpos_index
 
     def is_valid(state) -> bool:
         data.qpos[index] = state[0:dimension]
@@ -73,11 +87,7 @@ def _space_information(sim, step: float):
         mujoco.mj_collision(model, data)
         return bool(data.ncon == 0)  # OMPL needs a Python bool, not numpy's
 
-    si.setStateValidityChecker(is_valid)
-    # OMPL's resolution is a fraction of the space's extent; we think in radians.
-    si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-    si.setup()
-    return space, si
+    return joint_space_information(sim, step, is_valid)
 
 
 def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -151,13 +161,6 @@ class LabelConnector:
         self.max_checks = max_checks
         self.label = 0
         self.checks = 0
-        space = ob.RealVectorStateSpace(self.dimension)
-        bounds = ob.RealVectorBounds(self.dimension)
-        for i, (lo, hi) in enumerate(zip(sim.lower, sim.upper)):
-            bounds.setLow(i, float(lo))
-            bounds.setHigh(i, float(hi))
-        space.setBounds(bounds)
-        si = ob.SpaceInformation(space)
         model, data, index, d = sim.model, sim.data, sim.qpos_index, self.dimension
 
         def is_valid(state) -> bool:
@@ -169,10 +172,7 @@ class LabelConnector:
             mujoco.mj_collision(model, data)
             return bool(data.ncon == 0)
 
-        si.setStateValidityChecker(is_valid)
-        si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-        si.setup()
-        self.space, self.si = space, si
+        self.space, self.si = joint_space_information(sim, step, is_valid)
 
     def _state(self, q):
         s = self.si.allocState()

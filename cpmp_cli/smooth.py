@@ -92,7 +92,7 @@ class RegionSimplifier:
 
     def __init__(self, sim: Simulator, step: float):
         import mujoco
-        from ompl import base as ob
+        from cpmp_cli.rrt import joint_space_information
         from ompl import geometric as og
 
         self.sim = sim
@@ -100,13 +100,6 @@ class RegionSimplifier:
         # The checker reads the label from this box, not from self: a closure over
         # self would make a cycle through OMPL's objects that outlives the process.
         self._label = label = [0]
-        space = ob.RealVectorStateSpace(d)
-        bounds = ob.RealVectorBounds(d)
-        for i, (lo, hi) in enumerate(zip(sim.lower, sim.upper)):
-            bounds.setLow(i, float(lo))
-            bounds.setHigh(i, float(hi))
-        space.setBounds(bounds)
-        si = ob.SpaceInformation(space)
         model, data, index = sim.model, sim.data, sim.qpos_index
 
         def is_valid(state) -> bool:
@@ -117,11 +110,8 @@ class RegionSimplifier:
             mujoco.mj_collision(model, data)
             return bool(data.ncon == 0)  # OMPL needs a Python bool
 
-        si.setStateValidityChecker(is_valid)
-        si.setStateValidityCheckingResolution(step / space.getMaximumExtent())
-        si.setup()
-        self.space, self.si = space, si
-        self.simplifier = og.PathSimplifier(si)
+        self.space, self.si = joint_space_information(sim, step, is_valid)
+        self.simplifier = og.PathSimplifier(self.si)
         self._og = og
 
     def _state(self, q):

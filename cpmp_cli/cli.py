@@ -82,11 +82,21 @@ def explore(
     seed: int = typer.Option(1, help="Seed of OMPL's random generator."),
     range_: Optional[float] = typer.Option(None, "--range", help="RRT's maximum extension in joint space, rad (default 0.3)."),
     step: Optional[float] = typer.Option(None, help="Collision and label sampling step along motions, rad (default 0.02)."),
+    sampling: str = typer.Option(
+        "uniform", help="uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in zones not touched yet."
+    ),
+    window: Optional[int] = typer.Option(
+        None, help="States without a new label that end a mode's growth (default: budget/4 uniform, budget/10 adaptive)."
+    ),
+    space: str = typer.Option("c", help="c: grow a tree in C-space; ef: grow a graph over end-effector cells (paper §5)."),
+    resolution: Optional[float] = typer.Option(None, help="--space ef: edge of a workspace cell, m (default 0.05)."),
+    workers: int = typer.Option(1, help="Processes exploring modes side by side; the artifacts do not depend on it."),
 ) -> None:
     """Grow OMPL's RRT in the scene with MuJoCo collision checking; label every vertex."""
     from cpmp_cli.explore import ExploreSettings, run_explore
 
-    given = {"budget": budget, "range": range_, "step": step}
+    given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,
+             "space": space, "resolution": resolution, "workers": workers}
     settings = ExploreSettings(seed=seed, progress=True, **{k: v for k, v in given.items() if v is not None})
     result = run_explore(scene, out, settings)
     report = result.report

@@ -36,6 +36,11 @@ from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 # exploration is saturated when every mode's tree stopped that way and no
 # reachable mode was left unexplored.
 SATURATION_WINDOW_FRACTION = 0.25
+# Adaptive growth seeks every zone with IK goals first and only then counts the
+# window, so a shorter one suffices: the zones were sought, not waited for.
+ADAPTIVE_WINDOW_FRACTION = 0.1
+SAMPLINGS = ("uniform", "adaptive")
+SPACES = ("c", "ef")
 
 
 @dataclass(frozen=True)
@@ -52,11 +57,19 @@ class ExploreSettings:
     window: int | None = None  # states without a new label that end a mode's growth (None: budget / 4)
     probe_tries: int = 200  # random starts of the IK search for goals in a zone a mode has not touched
     probe_goals: int = 3  # IK goals tried with OMPL per such zone
+    sampling: str = "uniform"  # uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in untouched zones
+    zone_bias: float = 0.2  # adaptive: the share of RRT's samples that are zone goals
+    space: str = "c"  # c: grow in C-space (RRT); ef: grow over end-effector cells (paper section 5)
+    resolution: float = 0.05  # ef: edge of a workspace cell, metres
+    workers: int = 1  # processes that explore modes side by side (artifacts do not depend on it)
     progress: bool = False
 
     @property
     def saturation_window(self) -> int:
-        return self.window if self.window is not None else max(1, int(self.budget * SATURATION_WINDOW_FRACTION))
+        if self.window is not None:
+            return self.window
+        fraction = ADAPTIVE_WINDOW_FRACTION if self.sampling == "adaptive" else SATURATION_WINDOW_FRACTION
+        return max(1, int(self.budget * fraction))
 
     def check(self) -> None:
         if self.budget < 2:
@@ -69,6 +82,16 @@ class ExploreSettings:
             raise InputError("--max-modes", f"must be at least 1, got {self.max_modes}")
         if self.window is not None and self.window < 1:
             raise InputError("--window", f"must be at least 1 state, got {self.window}")
+        if self.sampling not in SAMPLINGS:
+            raise InputError("--sampling", f"must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
+        if not 0 < self.zone_bias < 1:
+            raise InputError("--zone-bias", f"must be in (0, 1), got {self.zone_bias}")
+        if self.space not in SPACES:
+            raise InputError("--space", f"must be one of {', '.join(SPACES)}, got {self.space!r}")
+        if not self.resolution > 0:
+            raise InputError("--resolution", f"must be a positive length in metres, got {self.resolution}")
+        if self.workers < 1:
+            raise InputError("--workers", f"must be at least 1, got {self.workers}")
 
 
 @dataclass(frozen=True)
@@ -114,6 +137,7 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
 def _settings_record(settings: ExploreSettings) -> dict:
     record = asdict(settings)
     record.pop("progress")
+    record.pop("workers")  # how many processes explored does not change what they found
     return record
 
 
@@ -454,4 +478,5 @@ def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> di
         "first_touch_state": dict(sorted(graph.first_touch.items())),
         "saturated": bool(graph.saturated),
         "stopped_by": "saturation" if graph.saturated else "budget",
+        "explorer": graph.stats,
     }

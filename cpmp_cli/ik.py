@@ -40,8 +40,11 @@ def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -
     return q
 
 
-def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int) -> list[np.ndarray]:
-    """Collision-free configurations with the end-effector in zone ``bit`` (mode as set), from ``tries`` starts."""
+def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, wanted: int | None = None) -> list[np.ndarray]:
+    """Collision-free configurations with the end-effector in zone ``bit`` (mode as set), from ``tries`` starts.
+
+    Stops early once ``wanted`` are found.
+    """
     target = sim.zone_center(bit)
     tolerance = 0.5 * sim.zone_radius(bit)
     found = []
@@ -49,4 +52,6 @@ def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int) -
         q = solve(sim, rng.uniform(sim.lower, sim.upper), target, tolerance)
         if not sim.collides(q) and sim.label_mask() & (1 << bit):
             found.append(q)
+            if wanted is not None and len(found) >= wanted:
+                break
     return found

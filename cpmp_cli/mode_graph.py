@@ -20,7 +20,7 @@ is made ready for extraction and decoding:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,23 +42,36 @@ class ModeGraph:
     first_touch: dict[str, int]
     seconds: dict[str, float]
     saturated: bool  # the saturation rule, not the budget, stopped the growth
+    stats: dict = field(default_factory=dict)  # what the explorer that grew it reports about its work
 
 
 def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
     """Grow, label, certify and close the graph of the mode ``sim`` is in (OMPL seeded already)."""
+    if settings.space == "ef":
+        from cpmp_cli.ef_space import explore_mode_ef
+
+        return explore_mode_ef(sim, home, settings)
     from cpmp_cli import rrt
 
-    seconds = {}
     started = time.perf_counter()
-    vertices, parents, saturated = rrt.grow_tree(sim, home, settings, settings.saturation_window)
-    seconds["grow"] = time.perf_counter() - started
+    vertices, parents, saturated, stats = rrt.grow_tree(sim, home, settings, settings.saturation_window)
+    seconds = {"grow": time.perf_counter() - started}
+    edges = np.stack([parents[1:], np.arange(1, len(vertices))], axis=1)
+    return finish_mode_graph(sim, vertices, edges, len(vertices), saturated, settings, seconds, stats)
 
+
+def finish_mode_graph(sim: Simulator, vertices: np.ndarray, edges: np.ndarray, tree_states: int, saturated: bool,
+                      settings, seconds: dict, stats: dict | None = None) -> ModeGraph:
+    """Label, certify and close a grown graph (vertex 0 home, edges checked motions) into a mode's graph.
+
+    Any explorer's output goes through here, so every mode graph obeys the same
+    contract whoever grew it: every edge changes labels at most once, at its end,
+    and the pieces of a label are joined where motions allow.
+    """
     started = time.perf_counter()
     labels, ee = _label_vertices(sim, vertices)
     objects = sim.spec.object_names
     first_touch = _first_touch(labels, np.arange(len(vertices)), objects)
-    tree_states = len(vertices)
-    edges = np.stack([parents[1:], np.arange(1, len(vertices))], axis=1)
     vertices, edges, kinds, labels, growth = _certify_edges(sim, vertices, edges, labels, ee, settings.step)
     for name, at in _first_touch(labels, growth, objects).items():
         first_touch[name] = min(first_touch.get(name, at), at)
@@ -74,7 +87,8 @@ def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
         edges = np.concatenate([edges, closure])
         kinds = np.concatenate([kinds, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)])
     seconds["close"] = time.perf_counter() - started
-    return ModeGraph(vertices, edges.astype(np.int64), kinds, labels, growth, tree_states, first_touch, seconds, saturated)
+    return ModeGraph(vertices, edges.astype(np.int64), kinds, labels, growth, tree_states, first_touch, seconds,
+                     saturated, dict(stats or {}))
 
 
 def graft(sim: Simulator, graph: ModeGraph, start: int, waypoints: np.ndarray, step: float) -> ModeGraph | None:
@@ -104,6 +118,7 @@ def graft(sim: Simulator, graph: ModeGraph, start: int, waypoints: np.ndarray, s
         first_touch=first_touch,
         seconds=graph.seconds,
         saturated=graph.saturated,
+        stats=graph.stats,
     )
 
 

@@ -17,42 +17,140 @@ from ompl import util as ou
 ou.setLogLevel(ou.LOG_WARN)
 
 
-class _GrowthRecorder(ob.Goal):
-    """A goal that is never satisfied and records each state RRT adds, in order.
+def reseed(seed: int) -> None:
+    """Seed OMPL's generator of seeds before a task creates its planners.
 
-    RRT asks the goal about every new tree vertex exactly once, which gives the
+    Every OMPL object draws its own generator's seed from this one when it is
+    made, so a task that builds its planners after ``reseed(s)`` samples the same
+    states whatever ran in the process before it. OMPL warns that reseeding after
+    the first use is not deterministic: that holds for objects made before the
+    call, which no task keeps. Seed 0 asks OMPL for a random seed, so it is avoided.
+    """
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) % (2**31 - 1) or 1)
+    ou.setLogLevel(ou.LOG_WARN)
+
+
+class _Growth:
+    """The states RRT adds, in insertion order, kept in numpy arrays, and the saturation rule.
+
+    RRT asks its goal about every new tree vertex exactly once, which gives the
     insertion order (and a count for the state budget) without touching OMPL.
-    It also labels each state, to know when the last new label appeared: the
-    saturation rule stops growth once none has for ``window`` states.
+    Each state is labelled on arrival, to know when the last new label appeared:
+    growth stops once none has for ``window`` states. Rows live in arrays that
+    double when full: Python lists of floats cost ~10x the memory at 1M states.
     """
 
-    def __init__(self, si, sim, dimension: int, progress_every: int, budget: int):
-        super().__init__(si)
+    def __init__(self, sim, home: np.ndarray, budget: int, window: int, progress_every: int):
         self.sim = sim
-        self.dimension = dimension
-        self.states: list[list[float]] = []
-        self.progress_every = progress_every
-        self.budget = budget
-        self.seen_labels = {sim.label_mask()}  # the label at home (sim was placed there)
+        self.dimension = len(home)
+        self.states = np.empty((min(budget, 4096), self.dimension))
+        self.labels = np.empty(min(budget, 4096), dtype=np.int64)
+        self.states[0] = home
+        sim.set_configuration(home)
+        self.labels[0] = sim.label_mask()
+        self.size = 1
+        self.budget, self.window, self.progress_every = budget, window, progress_every
+        self.seen_labels = {int(self.labels[0])}
+        self.seen_bits = int(self.labels[0])
         self.last_new_label = 1  # tree size when a label was first seen
 
-    def isSatisfied(self, state, *_):
+    def add(self, state) -> int:
+        """Record a new tree vertex; returns its label."""
+        if self.size == len(self.states):
+            grown = min(self.budget, 2 * len(self.states))
+            self.states = np.resize(self.states, (grown, self.dimension))
+            self.labels = np.resize(self.labels, grown)
         values = state[0 : self.dimension]
-        self.states.append(values)
+        self.states[self.size] = values
         self.sim.set_configuration(values)
         label = self.sim.label_mask()
+        self.labels[self.size] = label
+        self.size += 1
         if label not in self.seen_labels:
             self.seen_labels.add(label)
-            self.last_new_label = len(self.states) + 1
-        if self.progress_every and len(self.states) % self.progress_every == 0:
+            self.seen_bits |= label
+            self.last_new_label = self.size
+        if self.progress_every and self.size % self.progress_every == 0:
             from cpmp_cli import progress
 
-            progress.tree_grew(len(self.states) + 1, self.budget, len(self.seen_labels))
+            progress.tree_grew(self.size, self.budget, len(self.seen_labels))
+        return label
+
+    def done(self, searching: bool = False) -> bool:
+        """The budget is spent, or no new label appeared for a window of states (and no zone is being sought)."""
+        return self.size >= self.budget or (not searching and self.size - self.last_new_label >= self.window)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.states[: self.size].copy(), self.labels[: self.size].copy()
+
+
+class _UniformRecorder(ob.Goal):
+    """A goal that is never satisfied: RRT grows uniformly and reports each new vertex to it."""
+
+    def __init__(self, si, growth: _Growth):
+        super().__init__(si)
+        self.growth = growth
+
+    def isSatisfied(self, state, *_):
+        self.growth.add(state)
         return False
 
-    def done(self, window: int) -> bool:
-        size = len(self.states) + 1
-        return size >= self.budget or size - self.last_new_label >= window
+    def searching(self) -> bool:
+        return False
+
+
+class _ZoneGoals(ob.GoalSampleableRegion):
+    """A never-satisfied goal whose samples are IK configurations inside zones the tree has not touched.
+
+    RRT draws a goal sample with probability ``zone_bias`` and extends its
+    nearest vertex toward it, so growth leans toward the interaction zones and
+    stays uniform otherwise. A zone's goals retire when any vertex touches it;
+    a goal retires after ``patience`` draws (an obstacle may hide it from the
+    tree), and then the zone's next goal is drawn. With no goal left, RRT is
+    the uniform baseline again (``maxSampleCount`` 0).
+    """
+
+    def __init__(self, si, growth: _Growth, goals: dict[int, list[np.ndarray]], patience: int):
+        super().__init__(si)
+        self.growth = growth
+        self.goals = {bit: list(qs) for bit, qs in goals.items() if qs and not growth.seen_bits & (1 << bit)}
+        self.draws = {bit: 0 for bit in self.goals}
+        self.patience = patience
+        self.order = sorted(self.goals)
+        self.turn = 0
+        self.drawn = 0
+        self.reached: list[int] = []
+
+    def distanceGoal(self, state):
+        label = self.growth.add(state)
+        for bit in [b for b in self.goals if label & (1 << b)]:
+            self.reached.append(bit)
+            self._retire_zone(bit)
+        return float("inf")
+
+    def _retire_zone(self, bit: int) -> None:
+        del self.goals[bit], self.draws[bit]
+        self.order.remove(bit)
+
+    def sampleGoal(self, state):
+        bit = self.order[self.turn % len(self.order)]
+        self.turn += 1
+        self.drawn += 1
+        goal = self.goals[bit][0]
+        state[0 : len(goal)] = goal.tolist()
+        self.draws[bit] += 1
+        if self.draws[bit] >= self.patience:  # this goal had its chances: the zone's next one, if any
+            self.draws[bit] = 0
+            self.goals[bit].pop(0)
+            if not self.goals[bit]:
+                self._retire_zone(bit)
+
+    def maxSampleCount(self):
+        return len(self.order)
+
+    def searching(self) -> bool:
+        return bool(self.order)
 
 
 def joint_space_information(sim, step: float, is_valid):
@@ -75,35 +173,56 @@ def joint_space_information(sim, step: float, is_valid):
     return space, si
 
 
-def _space_information(sim, step: float):
-    import mujoco
+class CollisionChecker:
+    """MuJoCo's collision test of a robot configuration, counting its calls (OMPL's validity checker)."""
 
-    dimension = len(sim.lower)
-    model, data, index = sim.model, sim.data, sim.qpos_index
+    def __init__(self, sim):
+        import mujoco
 
-    def is_valid(state) -> bool:
-        data.qpos[index] = state[0:dimension]
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_collision(model, data)
-        return bool(data.ncon == 0)  # OMPL needs a Python bool, not numpy's
+        self.checks = 0
+        model, data = sim.model, sim.data
+        dimension = len(sim.lower)
+        index = sim.qpos_index
+        first = int(index[0])
+        contiguous = bool(np.all(index == np.arange(first, first + dimension)))
+        qpos = data.qpos
+        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
 
-    return joint_space_information(sim, step, is_valid)
+        def is_valid(state) -> bool:
+            self.checks += 1
+            if contiguous:  # a slice assignment is cheaper than fancy indexing
+                qpos[first : first + dimension] = state[0:dimension]
+            else:
+                qpos[index] = state[0:dimension]
+            kinematics(model, data)
+            collision(model, data)
+            return data.ncon == 0  # ncon is a Python int, so the comparison is a Python bool
+
+        self.is_valid = is_valid
 
 
-def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool]:
+def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool, dict]:
     """Grow an RRT from ``home`` until no new label appeared for ``window`` states, or the budget is spent.
 
-    The caller seeds OMPL's generator (``ou.RNG.setSeed``) once, before the first tree.
+    The caller seeds OMPL (``reseed``) before. With ``settings.sampling ==
+    "adaptive"`` growth is biased toward IK goals inside the zones not touched
+    yet (``_ZoneGoals``); otherwise it is OMPL's uniform RRT.
 
     Returns vertices (n, d) in insertion order (vertex 0 is home), the parent
-    of each vertex (n,) (parent[0] == 0), and whether the saturation rule (not
-    the budget) stopped the growth.
+    of each vertex (n,) (parent[0] == 0), whether the saturation rule (not
+    the budget) stopped the growth, and counts of the work done.
     """
     dimension = len(home)
-    space, si = _space_information(sim, settings.step)
+    checker = CollisionChecker(sim)
+    space, si = joint_space_information(sim, settings.step, checker.is_valid)
     show = settings.progress and sys.stderr.isatty()
-    sim.set_configuration(home)
-    recorder = _GrowthRecorder(si, sim, dimension, max(1, settings.budget // 50) if show else 0, settings.budget)
+    growth = _Growth(sim, home, settings.budget, window, max(1, settings.budget // 50) if show else 0)
+    stats: dict = {"sampling": settings.sampling}
+    if settings.sampling == "adaptive":
+        recorder = _ZoneGoals(si, growth, _zone_goals(sim, settings), ADAPTIVE_PATIENCE)
+        stats["zones_with_goals"] = len(recorder.order)
+    else:
+        recorder = _UniformRecorder(si, growth)
     pdef = ob.ProblemDefinition(si)
     start = si.allocState()
     start[0:dimension] = [float(v) for v in home]
@@ -111,37 +230,66 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     pdef.setGoal(recorder)
     planner = og.RRT(si)
     planner.setRange(float(settings.range))
-    planner.setGoalBias(0.0)  # the goal is never satisfied: sampling it would be wasted
+    planner.setGoalBias(settings.zone_bias if settings.sampling == "adaptive" else 0.0)
     planner.setProblemDefinition(pdef)
     planner.setup()
-    planner.solve(ob.PlannerTerminationCondition(lambda: recorder.done(window)))
+    planner.solve(ob.PlannerTerminationCondition(lambda: growth.done(recorder.searching())))
     if show:
         from cpmp_cli import progress
 
-        grown = len(recorder.states) + 1
-        progress.tree_grew(grown, settings.budget, len(recorder.seen_labels),
-                           "saturated" if grown < settings.budget else "budget spent")
+        progress.tree_grew(growth.size, settings.budget, len(growth.seen_labels),
+                           "saturated" if growth.size < settings.budget else "budget spent")
         progress.tree_done()
-    vertices = np.array([list(home), *recorder.states], dtype=np.float64)
+    vertices, _ = growth.arrays()
     saturated = len(vertices) < settings.budget
+    stats["validity_checks"] = int(checker.checks)
+    if settings.sampling == "adaptive":
+        stats["zone_goal_draws"] = int(recorder.drawn)
+        stats["zones_reached_by_goals"] = len(recorder.reached)
+    del growth
     parents = _parents_in_insertion_order(si, planner, vertices, dimension)
     del planner, pdef, recorder, si, space
-    return vertices, parents, saturated
+    return vertices, parents, saturated, stats
+
+
+ADAPTIVE_PATIENCE = 40  # draws of one zone goal before the next (40 x range 0.3 rad crosses any joint range)
+
+
+def _zone_goals(sim, settings) -> dict[int, list[np.ndarray]]:
+    """Up to ``probe_goals`` collision-free IK configurations in each zone, from a generator seeded by the task."""
+    from cpmp_cli import ik
+
+    rng = np.random.default_rng(settings.seed)
+    return {
+        bit: ik.zone_goals(sim, bit, rng, settings.probe_tries, wanted=settings.probe_goals)
+        for bit in range(len(sim.spec.object_names))
+    }
 
 
 def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: int) -> np.ndarray:
-    """Map OMPL's PlannerData (its own vertex order) onto insertion order."""
+    """Map OMPL's PlannerData (its own vertex order) onto insertion order.
+
+    States are matched by value through a sort of both arrays (RRT's states are
+    distinct), which needs no Python object per state at a million states.
+    """
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
-    position = {v.tobytes(): i for i, v in enumerate(vertices)}
-    ompl_to_ours = np.empty(data.numVertices(), dtype=np.int64)
-    for k in range(data.numVertices()):
-        state = np.array(data.getVertex(k).getState()[0:dimension], dtype=np.float64)
-        ompl_to_ours[k] = position[state.tobytes()]
+    count = data.numVertices()
+    theirs = np.empty((count, dimension))
+    for k in range(count):
+        theirs[k] = data.getVertex(k).getState()[0:dimension]
+    ours_sorted = np.lexsort(vertices.T[::-1])
+    theirs_sorted = np.lexsort(theirs.T[::-1])
+    if not np.array_equal(vertices[ours_sorted], theirs[theirs_sorted]):
+        raise RuntimeError("OMPL's tree and the recorded states disagree")
+    ompl_to_ours = np.empty(count, dtype=np.int64)
+    ompl_to_ours[theirs_sorted] = ours_sorted
+    del theirs
     parents = np.zeros(len(vertices), dtype=np.int64)
-    for k in range(data.numVertices()):
-        for child in data.getEdges(k):
-            parents[ompl_to_ours[child]] = ompl_to_ours[k]
+    for k in range(count):
+        children = data.getEdges(k)
+        if len(children):
+            parents[ompl_to_ours[np.asarray(children, dtype=np.int64)]] = ompl_to_ours[k]
     return parents
 
 

@@ -10,23 +10,27 @@ one state to the other; the sweep must be collision-free, and the
 configuration is connected into the new mode's graph by an OMPL RRTConnect
 query that keeps its labels.
 
-OMPL's random generator can only be seeded once per process, so the work runs
-in a fresh child process: the same seed gives the same graph whoever calls.
+Each mode's exploration and each zone search is a task seeded from the run's
+seed and the task's own key (``task_seed``; ``rrt.reseed``), so a task's
+graph does not depend on which process ran it or what ran before:
+``--workers N`` explores modes side by side (``processes.TaskPool``) and
+writes the same bytes as one worker. The work runs in a fresh child process
+(``processes.run_in_fresh_process``), so OMPL or MuJoCo crashing is an error
+line, not a dead command.
 """
 
 from __future__ import annotations
 
-import multiprocessing
+import hashlib
 import sys
 import time
-import traceback
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from cpmp_cli import artifacts
-from cpmp_cli.errors import CpmpError, InputError
+from cpmp_cli import artifacts, processes
+from cpmp_cli.errors import InputError
 from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
 from cpmp_cli.motion import interpolate
 from cpmp_cli.scene import SceneSpec, Simulator, load_scene
@@ -106,7 +110,7 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     settings.check()
     spec = load_scene(scene_path)
     started = time.perf_counter()
-    grown = _run_isolated(spec.yaml_path, settings)
+    grown = processes.run_in_fresh_process("the explorer", spec.yaml_path, _coordinate, str(spec.yaml_path), settings)
     seconds = time.perf_counter() - started
     tree = Tree(
         vertices=grown["vertices"],
@@ -179,68 +183,74 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
     }
 
 
-# ---------------------------------------------------------------- child process
+# ---------------------------------------------------------------- processes and tasks
 
 
-def _run_isolated(scene_yaml: Path, settings: ExploreSettings) -> dict:
-    """Run :func:`grow_graph` in a fresh spawned process and return its arrays."""
-    context = multiprocessing.get_context("spawn")
-    receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_child_main, args=(str(scene_yaml), settings, sender), daemon=True)
-    child.start()
-    sender.close()
-    try:
-        message = receiver.recv()
-    except EOFError:
-        child.join()
-        raise CpmpError(f"the explorer process died (exit code {child.exitcode}); rerun with --debug") from None
-    child.join()
-    if message[0] == "error":
-        _, kind, text, trace = message
-        if kind == "InputError":
-            raise InputError(scene_yaml, text)
-        raise CpmpError(f"the explorer failed: {kind}: {text}\n{trace}")
-    return message[1]
+def _coordinate(scene_yaml: str, settings: ExploreSettings) -> dict:
+    """The explorer's own process: :func:`grow_graph` on the scene (run by ``processes.run_in_fresh_process``)."""
+    return grow_graph(load_scene(Path(scene_yaml)), settings)
 
 
-def _child_main(scene_yaml: str, settings: ExploreSettings, sender) -> None:
-    try:
-        spec = load_scene(Path(scene_yaml))
-        sender.send(("ok", grow_graph(spec, settings)))
-    except Exception as exc:  # reported to the parent, which maps it to an exit code
-        detail = exc.detail if isinstance(exc, InputError) else str(exc)
-        sender.send(("error", type(exc).__name__, detail, traceback.format_exc()))
-    finally:
-        sender.close()
+def _worker_context(scene_yaml: str) -> tuple:
+    """What every exploration task works with in a worker: the scene and a simulator of it."""
+    spec = load_scene(Path(scene_yaml))
+    return spec, Simulator(spec)
+
+
+def task_seed(seed: int, *key) -> int:
+    """The seed of one task (a mode's exploration, a zone search), from the run's seed and the task's key.
+
+    Tasks seeded by their keys give the same graphs whichever worker runs them
+    and in whatever order, which is what makes ``--workers`` safe.
+    """
+    digest = hashlib.sha256(repr((int(seed), *key)).encode()).digest()
+    return int.from_bytes(digest[:4], "big") % (2**31 - 2) + 1
+
+
+def _explore_mode_task(context: tuple, mode: tuple[str, ...], settings: ExploreSettings):
+    """One mode's graph (``mode_graph.explore_mode``), or None when the home configuration collides there."""
+    from cpmp_cli import rrt
+    from cpmp_cli.mode_graph import explore_mode
+
+    spec, sim = context
+    home = np.array(spec.home)
+    sim.set_mode(mode)
+    if sim.collides(home):
+        return None  # the home configuration is blocked in this mode: its graph cannot start
+    seed = task_seed(settings.seed, "mode", mode)
+    rrt.reseed(seed)
+    return explore_mode(sim, home, replace(settings, seed=seed))
 
 
 def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
-    """Explore every reachable mode breadth-first, then connect the switches (call in a fresh process).
+    """Explore every reachable mode breadth-first, then connect the switches.
 
     After the modes known so far are explored, a zone touched in one mode but
     not in another is sought there too (``_graft_missing_zones``): a path to it
     can open the way to further modes, so the two alternate until neither finds
-    anything new.
+    anything new. Modes and zone searches are tasks of a ``TaskPool``.
     """
-    from ompl import util as ou
-
+    from cpmp_cli import rrt
     from cpmp_cli.rrt import LabelConnector
 
-    ou.RNG.setSeed(int(settings.seed))  # once, before any planner exists
     sim = Simulator(spec)
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
-    graphs, queue, seconds, grafts = {}, [spec.initial_mode], {}, []
-    while True:
-        _explore_queued(sim, spec, settings, graphs, queue, seconds)
-        started = time.perf_counter()
-        new_grafts = _graft_missing_zones(sim, spec, graphs, settings, connector)
-        seconds["graft"] = seconds.get("graft", 0.0) + time.perf_counter() - started
-        grafts += new_grafts
-        for mode in graphs:
-            queue += [m for m in _operable_modes(spec, mode, graphs[mode]) if m not in graphs and m not in queue]
-        if not queue or len(graphs) >= settings.max_modes:
-            break
+    graphs, queue, seconds, grafts, tried = {}, [spec.initial_mode], {}, [], {}
+    task_settings = replace(settings, progress=settings.progress and settings.workers == 1)
+    with processes.TaskPool(settings.workers, _worker_context, (str(spec.yaml_path),), (spec, sim),
+                            "the explorer", spec.yaml_path) as pool:
+        tasks = _ModeTasks(pool, spec, task_settings)
+        for round_ in range(settings.max_modes + 1):
+            _explore_queued(spec, settings, graphs, queue, seconds, tasks)
+            started = time.perf_counter()
+            grafts += _graft_missing_zones(pool, sim, spec, graphs, task_settings, tried, round_)
+            seconds["graft"] = seconds.get("graft", 0.0) + time.perf_counter() - started
+            for mode in graphs:
+                queue += [m for m in _operable_modes(spec, mode, graphs[mode]) if m not in graphs and m not in queue]
+            if not queue or len(graphs) >= settings.max_modes:
+                break
     started = time.perf_counter()
+    rrt.reseed(task_seed(settings.seed, "switches"))
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
     assembled = _assemble(sim, spec, graphs, settings, connector)
     seconds["switch"] = time.perf_counter() - started
     assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
@@ -249,29 +259,96 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
     return assembled
 
 
-def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict) -> None:
-    """Breadth-first over modes: explore each queued mode, queue the modes it can operate into."""
-    from cpmp_cli.mode_graph import explore_mode
+class _ModeTasks:
+    """Each mode's exploration as a pool task, asked for in breadth-first order.
 
-    home = np.array(spec.home)
+    With more than one worker, workers left idle by the breadth-first queue
+    explore modes one operation away from the known ones ahead of time
+    (speculatively): a mode's graph depends only on the mode and the seed, so
+    a graph made early is the one the queue would have made, and one never
+    reached is dropped.
+    """
+
+    def __init__(self, pool: processes.TaskPool, spec: SceneSpec, settings: ExploreSettings):
+        self.pool, self.spec, self.settings = pool, spec, settings
+        self.ids: dict[tuple, int] = {}
+
+    def request(self, mode: tuple[str, ...]) -> None:
+        if mode not in self.ids and len(self.ids) < self.settings.max_modes * 2:
+            self.ids[mode] = self.pool.submit(_explore_mode_task, mode, self.settings)
+
+    def keep_workers_busy(self, known: list[tuple[str, ...]]) -> None:
+        for mode in known:
+            self.request(mode)
+        if self.pool.workers < 2:
+            return
+        for mode in list(self.ids):
+            for neighbour in _neighbour_modes(self.spec, mode):
+                if self.pool.outstanding() >= self.pool.workers:
+                    return
+                self.request(neighbour)
+
+    def graph(self, mode: tuple[str, ...]):
+        self.request(mode)
+        return self.pool.result(self.ids[mode])
+
+
+def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...]) -> list[tuple[str, ...]]:
+    """Modes that differ from ``mode`` in one articulated object's state (reachable or not)."""
+    return [mode[:k] + (state,) + mode[k + 1 :] for k, obj in enumerate(spec.articulated)
+            for state in obj.state_names if state != mode[k]]
+
+
+def _explore_queued(spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict,
+                    tasks: _ModeTasks) -> None:
+    """Breadth-first over modes: take each queued mode's graph, queue the modes it can operate into."""
     while queue and len(graphs) < settings.max_modes:
+        tasks.keep_workers_busy(queue)
         mode = queue.pop(0)
-        sim.set_mode(mode)
-        if sim.collides(home):
-            continue  # the home configuration is blocked in this mode: its graph cannot start
         if settings.progress and sys.stderr.isatty():
             from cpmp_cli import progress
 
             progress.mode_started(_mode_tag(spec, mode) or "initial", len(queue))
-        graph = explore_mode(sim, home, settings)
+        graph = tasks.graph(mode)
+        if graph is None:
+            continue
         graphs[mode] = graph
         for phase, spent in graph.seconds.items():
             seconds[phase] = seconds.get(phase, 0.0) + spent
         queue += [m for m in _operable_modes(spec, mode, graph) if m not in graphs and m not in queue]
 
 
-def _graft_missing_zones(sim, spec: SceneSpec, graphs: dict, settings: ExploreSettings, connector) -> list[dict]:
-    """Seek in each mode the zones its graph has not touched, with OMPL queries toward goals inside them.
+def _graft_missing_zones(pool, sim, spec: SceneSpec, graphs: dict, settings: ExploreSettings, tried: dict,
+                         round_: int) -> list[dict]:
+    """Seek in each mode the zones its graph has not touched, one pool task per mode.
+
+    A (mode, zone) pair is sought once, and again only when a donor (below)
+    has appeared since. Donors are taken from the graphs as they were before
+    this round, so the tasks are independent of each other.
+    """
+    jobs = []
+    for mode in list(graphs):
+        sim.set_mode(mode)
+        wanted = {}
+        for bit in range(len(spec.object_names)):
+            if np.any(graphs[mode].labels & (1 << bit)):
+                continue
+            donors = _valid_donors(sim, graphs, mode, bit)
+            if (mode, bit) in tried and (tried[(mode, bit)] or not donors):
+                continue  # sought before, with nothing new to start from
+            tried[(mode, bit)] = bool(donors)
+            wanted[bit] = donors
+        if wanted:
+            jobs.append((mode, pool.submit(_graft_task, mode, graphs[mode], wanted, settings, round_)))
+    added = []
+    for mode, job in jobs:
+        graphs[mode], records = pool.result(job)
+        added += records
+    return added
+
+
+def _graft_task(context: tuple, mode: tuple[str, ...], graph, wanted: dict, settings: ExploreSettings, round_: int):
+    """Graft onto one mode's graph a path into each zone of ``wanted`` ({bit: donors}) that OMPL finds.
 
     Goals are configurations that touched the zone in another mode and are
     valid in this one (a door elsewhere changed state), then, failing those,
@@ -279,29 +356,29 @@ def _graft_missing_zones(sim, spec: SceneSpec, graphs: dict, settings: ExploreSe
     (``ik.zone_goals``). Each goal is tried with an RRTConnect query from the
     nearest vertex of the mode's graph; the first path found is grafted on.
     """
-    from cpmp_cli import ik
+    from cpmp_cli import ik, rrt
     from cpmp_cli.mode_graph import graft
+    from cpmp_cli.rrt import LabelConnector
 
-    rng = np.random.default_rng(settings.seed)
-    added = []
-    for mode in list(graphs):
-        for bit, name in enumerate(spec.object_names):
-            graph = graphs[mode]
-            if np.any(graph.labels & (1 << bit)):
-                continue
-            sim.set_mode(mode)
-            donors = _valid_donors(sim, graphs, mode, bit)
-            goals = donors[:1] + ik.zone_goals(sim, bit, rng, settings.probe_tries)[: settings.probe_goals]
-            for goal, source in zip(goals, ["donor"] * len(donors[:1]) + ["ik"] * len(goals)):
-                start = int(np.argmin(np.linalg.norm(graph.vertices - goal, axis=1)))
-                waypoints = connector.connect(graph.vertices[start], goal, None)
-                grown = graft(sim, graph, start, waypoints, settings.step) if waypoints is not None else None
-                if grown is not None and np.any(grown.labels & (1 << bit)):
-                    graphs[mode] = grown
-                    added.append({"mode": _mode_tag(spec, mode) or "initial", "object": name, "goal": source,
-                                  "vertices": int(len(grown.vertices) - len(graph.vertices))})
-                    break
-    return added
+    spec, sim = context
+    sim.set_mode(mode)
+    seed = task_seed(settings.seed, "graft", mode, round_)
+    rrt.reseed(seed)
+    rng = np.random.default_rng(seed)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    records = []
+    for bit, donors in sorted(wanted.items()):
+        goals = donors[:1] + ik.zone_goals(sim, bit, rng, settings.probe_tries, wanted=settings.probe_goals)
+        for goal, source in zip(goals, ["donor"] * len(donors[:1]) + ["ik"] * len(goals)):
+            start = int(np.argmin(np.linalg.norm(graph.vertices - goal, axis=1)))
+            waypoints = connector.connect(graph.vertices[start], goal, None)
+            grown = graft(sim, graph, start, waypoints, settings.step) if waypoints is not None else None
+            if grown is not None and np.any(grown.labels & (1 << bit)):
+                records.append({"mode": _mode_tag(spec, mode) or "initial", "object": spec.object_names[bit],
+                                "goal": source, "vertices": int(len(grown.vertices) - len(graph.vertices))})
+                graph = grown
+                break
+    return graph, records
 
 
 def _valid_donors(sim: Simulator, graphs: dict, mode, bit: int, tries: int = 5000) -> list[np.ndarray]:

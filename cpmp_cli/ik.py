@@ -40,18 +40,73 @@ def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -
     return q
 
 
+def zone_goal(sim: Simulator, bit: int, rng: np.random.Generator, tries: int) -> tuple[np.ndarray | None, int]:
+    """One collision-free configuration with the end-effector in zone ``bit`` (mode as set), and the tries it took.
+
+    None (after ``tries`` tries) when no start led into the zone.
+    """
+    target = sim.zone_center(bit)
+    tolerance = 0.5 * sim.zone_radius(bit)
+    for used in range(1, tries + 1):
+        q = solve(sim, rng.uniform(sim.lower, sim.upper), target, tolerance)
+        if not sim.collides(q) and sim.label_mask() & (1 << bit):
+            return q, used
+    return None, tries
+
+
 def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, wanted: int | None = None) -> list[np.ndarray]:
     """Collision-free configurations with the end-effector in zone ``bit`` (mode as set), from ``tries`` starts.
 
     Stops early once ``wanted`` are found.
     """
-    target = sim.zone_center(bit)
-    tolerance = 0.5 * sim.zone_radius(bit)
     found = []
-    for _ in range(tries):
-        q = solve(sim, rng.uniform(sim.lower, sim.upper), target, tolerance)
-        if not sim.collides(q) and sim.label_mask() & (1 << bit):
+    while tries > 0 and (wanted is None or len(found) < wanted):
+        q, used = zone_goal(sim, bit, rng, tries)
+        tries -= used
+        if q is not None:
             found.append(q)
-            if wanted is not None and len(found) >= wanted:
-                break
     return found
+
+
+def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
+               iterations: int, rest: np.ndarray | None = None, rest_gain: float = 0.0) -> np.ndarray:
+    """A configuration near ``q`` whose end-effector approaches ``target``: damped least squares, short steps.
+
+    Unlike :func:`solve` (which starts anywhere and may jump), each step is at
+    most ``max_step`` radians (its norm), so the result stays on the posture
+    branch of ``q``: the EF-Space explorer reaches a neighbouring cell with a
+    small joint motion, which is what the paper's neighbourhood condition asks.
+    DLS gives the least-norm joint motion for a redundant arm. Stops within
+    ``tolerance`` of the target, when a step stalls (the target is out of
+    reach, the closest reachable point found), or after ``iterations`` steps.
+    With ``rest``, each step also moves ``rest_gain`` of the way toward that
+    posture within the Jacobian's null space, so the configuration found for
+    a point depends little on the path that led there. On return the simulator holds the returned configuration.
+    """
+    model, data, site = sim.model, sim.data, sim.ee_site
+    dof = model.jnt_dofadr[[model.joint(j).id for j in sim.spec.joints]]
+    jacp = np.zeros((3, model.nv))
+    damping = DAMPING**2 * np.eye(3)
+    q = np.array(q, dtype=np.float64)
+    sim.set_configuration(q)
+    for _ in range(iterations):
+        error = target - data.site_xpos[site]
+        if error @ error <= tolerance * tolerance:
+            break
+        mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
+        mujoco.mj_jacSite(model, data, jacp, None, site)
+        jac = jacp[:, dof]
+        pseudo = jac.T @ np.linalg.inv(jac @ jac.T + damping)  # (joints, 3)
+        step = pseudo @ error
+        if rest is not None:  # drift toward the rest posture in the null space, not moving the end-effector
+            pull = rest_gain * (rest - q)
+            step += pull - pseudo @ (jac @ pull)
+        norm = float(np.sqrt(step @ step))
+        if norm > max_step:
+            step *= max_step / norm
+        moved = np.clip(q + step, sim.lower, sim.upper)
+        if np.max(np.abs(moved - q)) < 1e-7:
+            break  # no progress: a joint limit or the edge of the reachable workspace
+        q = moved
+        sim.set_configuration(q)
+    return q

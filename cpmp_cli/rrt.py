@@ -105,46 +105,72 @@ class _ZoneGoals(ob.GoalSampleableRegion):
 
     RRT draws a goal sample with probability ``zone_bias`` and extends its
     nearest vertex toward it, so growth leans toward the interaction zones and
-    stays uniform otherwise. A zone's goals retire when any vertex touches it;
-    a goal retires after ``patience`` draws (an obstacle may hide it from the
-    tree), and then the zone's next goal is drawn. With no goal left, RRT is
-    the uniform baseline again (``maxSampleCount`` 0).
+    stays uniform otherwise. Zones take turns. A zone's goal is made when first
+    needed (damped least squares, ``ik.zone_goal``, at most ``tries`` starts
+    per zone over the whole growth); it is drawn at most ``patience`` times (an
+    obstacle may hide it from the tree), then the zone's next goal is made, up
+    to ``goals`` of them. A zone retires when any vertex touches it or its goals
+    or tries run out; with none left, RRT is the uniform baseline again
+    (``maxSampleCount`` 0).
     """
 
-    def __init__(self, si, growth: _Growth, goals: dict[int, list[np.ndarray]], patience: int):
+    def __init__(self, si, sim, growth: _Growth, settings, patience: int):
         super().__init__(si)
-        self.growth = growth
-        self.goals = {bit: list(qs) for bit, qs in goals.items() if qs and not growth.seen_bits & (1 << bit)}
-        self.draws = {bit: 0 for bit in self.goals}
-        self.patience = patience
-        self.order = sorted(self.goals)
+        self.sim, self.growth, self.patience = sim, growth, patience
+        self.rng = np.random.default_rng(settings.seed)
+        self.goals_per_zone, self.tries = settings.probe_goals, settings.probe_tries
+        self.order = [b for b in range(len(sim.spec.object_names)) if not growth.seen_bits & (1 << b)]
+        self.current: dict[int, np.ndarray | None] = {b: None for b in self.order}
+        self.draws = {b: 0 for b in self.order}
+        self.made = {b: 0 for b in self.order}
+        self.tries_left = {b: self.tries for b in self.order}
         self.turn = 0
         self.drawn = 0
         self.reached: list[int] = []
+        self.given_up: list[int] = []
 
     def distanceGoal(self, state):
         label = self.growth.add(state)
-        for bit in [b for b in self.goals if label & (1 << b)]:
+        for bit in [b for b in self.order if label & (1 << b)]:
             self.reached.append(bit)
-            self._retire_zone(bit)
+            self._retire(bit)
         return float("inf")
 
-    def _retire_zone(self, bit: int) -> None:
-        del self.goals[bit], self.draws[bit]
+    def _retire(self, bit: int) -> None:
         self.order.remove(bit)
+        del self.current[bit], self.draws[bit], self.made[bit], self.tries_left[bit]
+
+    def _goal(self, bit: int) -> np.ndarray | None:
+        """The zone's goal to draw now, making the next one if the last had its chances; None: give the zone up."""
+        from cpmp_cli import ik
+
+        if self.current[bit] is not None and self.draws[bit] < self.patience:
+            return self.current[bit]
+        self.current[bit], self.draws[bit] = None, 0
+        if self.made[bit] >= self.goals_per_zone or self.tries_left[bit] <= 0:
+            return None
+        q, used = ik.zone_goal(self.sim, bit, self.rng, self.tries_left[bit])
+        self.tries_left[bit] -= used
+        if q is not None:
+            self.made[bit] += 1
+            self.current[bit] = q
+        return q
 
     def sampleGoal(self, state):
-        bit = self.order[self.turn % len(self.order)]
-        self.turn += 1
-        self.drawn += 1
-        goal = self.goals[bit][0]
-        state[0 : len(goal)] = goal.tolist()
-        self.draws[bit] += 1
-        if self.draws[bit] >= self.patience:  # this goal had its chances: the zone's next one, if any
-            self.draws[bit] = 0
-            self.goals[bit].pop(0)
-            if not self.goals[bit]:
-                self._retire_zone(bit)
+        while self.order:
+            bit = self.order[self.turn % len(self.order)]
+            self.turn += 1
+            goal = self._goal(bit)
+            if goal is None:
+                self.given_up.append(bit)
+                self._retire(bit)
+                continue
+            self.draws[bit] += 1
+            self.drawn += 1
+            state[0 : len(goal)] = goal.tolist()
+            return
+        # Every zone retired between RRT's check and this call: a uniform sample, as RRT would have drawn.
+        state[0 : len(self.sim.lower)] = self.rng.uniform(self.sim.lower, self.sim.upper).tolist()
 
     def maxSampleCount(self):
         return len(self.order)
@@ -174,31 +200,31 @@ def joint_space_information(sim, step: float, is_valid):
 
 
 class CollisionChecker:
-    """MuJoCo's collision test of a robot configuration, counting its calls (OMPL's validity checker)."""
+    """MuJoCo's collision test of a robot configuration, counting its calls (OMPL's validity checker).
+
+    This runs for every state OMPL checks, so it is written for speed: the
+    function is generated with one assignment per joint (``qpos[7] = state[2]``),
+    which costs ~0.45 us for four joints where slicing the OMPL state into a
+    list and assigning that costs ~1.3 us; MuJoCo's own check is 3-8 us.
+    """
 
     def __init__(self, sim):
         import mujoco
 
         self.checks = 0
-        model, data = sim.model, sim.data
-        dimension = len(sim.lower)
-        index = sim.qpos_index
-        first = int(index[0])
-        contiguous = bool(np.all(index == np.arange(first, first + dimension)))
-        qpos = data.qpos
-        kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
-
-        def is_valid(state) -> bool:
-            self.checks += 1
-            if contiguous:  # a slice assignment is cheaper than fancy indexing
-                qpos[first : first + dimension] = state[0:dimension]
-            else:
-                qpos[index] = state[0:dimension]
-            kinematics(model, data)
-            collision(model, data)
-            return data.ncon == 0  # ncon is a Python int, so the comparison is a Python bool
-
-        self.is_valid = is_valid
+        lines = [f"    qpos[{int(at)}] = state[{i}]\n" for i, at in enumerate(sim.qpos_index)]
+        source = (
+            "def is_valid(state):\n"
+            "    counter.checks += 1\n"
+            + "".join(lines)
+            + "    kinematics(model, data)\n"
+            "    collision(model, data)\n"
+            "    return data.ncon == 0\n"  # a Python int compared: a Python bool, as OMPL needs
+        )
+        scope = {"counter": self, "qpos": sim.data.qpos, "model": sim.model, "data": sim.data,
+                 "kinematics": mujoco.mj_kinematics, "collision": mujoco.mj_collision}
+        exec(compile(source, "<cpmp collision checker>", "exec"), scope)
+        self.is_valid = scope["is_valid"]
 
 
 def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool, dict]:
@@ -219,8 +245,8 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     growth = _Growth(sim, home, settings.budget, window, max(1, settings.budget // 50) if show else 0)
     stats: dict = {"sampling": settings.sampling}
     if settings.sampling == "adaptive":
-        recorder = _ZoneGoals(si, growth, _zone_goals(sim, settings), ADAPTIVE_PATIENCE)
-        stats["zones_with_goals"] = len(recorder.order)
+        recorder = _ZoneGoals(si, sim, growth, settings, ADAPTIVE_PATIENCE)
+        stats["zones_sought"] = len(recorder.order)
     else:
         recorder = _UniformRecorder(si, growth)
     pdef = ob.ProblemDefinition(si)
@@ -245,7 +271,8 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     stats["validity_checks"] = int(checker.checks)
     if settings.sampling == "adaptive":
         stats["zone_goal_draws"] = int(recorder.drawn)
-        stats["zones_reached_by_goals"] = len(recorder.reached)
+        stats["zones_reached"] = len(recorder.reached)
+        stats["zones_given_up"] = len(recorder.given_up)
     del growth
     parents = _parents_in_insertion_order(si, planner, vertices, dimension)
     del planner, pdef, recorder, si, space
@@ -253,17 +280,6 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
 
 
 ADAPTIVE_PATIENCE = 40  # draws of one zone goal before the next (40 x range 0.3 rad crosses any joint range)
-
-
-def _zone_goals(sim, settings) -> dict[int, list[np.ndarray]]:
-    """Up to ``probe_goals`` collision-free IK configurations in each zone, from a generator seeded by the task."""
-    from cpmp_cli import ik
-
-    rng = np.random.default_rng(settings.seed)
-    return {
-        bit: ik.zone_goals(sim, bit, rng, settings.probe_tries, wanted=settings.probe_goals)
-        for bit in range(len(sim.spec.object_names))
-    }
 
 
 def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: int) -> np.ndarray:

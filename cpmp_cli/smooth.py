@@ -24,14 +24,12 @@ simplified walks, bit for bit.
 from __future__ import annotations
 
 import gc
-import multiprocessing
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from cpmp_cli.errors import CpmpError, InputError
+from cpmp_cli import processes
 from cpmp_cli.motion import interpolate, interpolate_edge
 from cpmp_cli.scene import Simulator, load_scene
 
@@ -157,38 +155,17 @@ def simplify_walks(scene_yaml: Path, walks: list[Walk], step: float, seed: int) 
     """
     if not walks:
         return []
-    context = multiprocessing.get_context("spawn")
-    receiver, sender = context.Pipe(duplex=False)
-    child = context.Process(target=_child_main, args=(str(scene_yaml), walks, step, seed, sender), daemon=True)
-    child.start()
-    sender.close()
-    try:
-        message = receiver.recv()
-    except EOFError:
-        child.join()
-        raise CpmpError(f"the path simplifier process died (exit code {child.exitcode}); rerun with --debug") from None
-    child.join()
-    if message[0] == "error":
-        _, kind, text, trace = message
-        if kind == "InputError":
-            raise InputError(scene_yaml, text)
-        raise CpmpError(f"the path simplifier failed: {kind}: {text}\n{trace}")
-    return message[1]
+    return processes.run_in_fresh_process("the path simplifier", Path(scene_yaml), _simplify_in_child,
+                                          str(scene_yaml), walks, step, seed)
 
 
-def _child_main(scene_yaml: str, walks: list[Walk], step: float, seed: int, sender) -> None:
-    try:
-        from ompl import util as ou
+def _simplify_in_child(scene_yaml: str, walks: list[Walk], step: float, seed: int) -> list:
+    from ompl import util as ou
 
-        ou.setLogLevel(ou.LOG_WARN)
-        ou.RNG.setSeed(int(seed))  # once, before the simplifier (and its generator) exists
-        simplifier = RegionSimplifier(Simulator(load_scene(Path(scene_yaml))), step)
-        simplified = [simplifier.certified(w, step) for w in walks]
-        del simplifier  # OMPL's objects go before the interpreter's exit (no "leaked instance" lines)
-        gc.collect()
-        sender.send(("ok", simplified))
-    except Exception as exc:  # reported to the parent, which maps it to an exit code
-        detail = exc.detail if isinstance(exc, InputError) else str(exc)
-        sender.send(("error", type(exc).__name__, detail, traceback.format_exc()))
-    finally:
-        sender.close()
+    ou.setLogLevel(ou.LOG_WARN)
+    ou.RNG.setSeed(int(seed))  # once, before the simplifier (and its generator) exists
+    simplifier = RegionSimplifier(Simulator(load_scene(Path(scene_yaml))), step)
+    simplified = [simplifier.certified(w, step) for w in walks]
+    del simplifier  # OMPL's objects go before the interpreter's exit (no "leaked instance" lines)
+    gc.collect()
+    return simplified

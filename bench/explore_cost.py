@@ -1,0 +1,190 @@
+#!/usr/bin/env python3
+"""The explorer's cost per collision-checked state against MuJoCo's own, in one process.
+
+For each scene and explorer, repeated ``--repeats`` times, alternating:
+
+1. **explorer**: ``rrt.grow_tree`` exactly as ``cpmp explore`` runs it (OMPL's
+   RRT, the Python validity checker, the labelling recorder, the parent
+   mapping), timed; its validity checks counted;
+2. **recording**: the same growth again from the same task seed (``rrt.reseed``
+   makes it repeat exactly), with a checker that also keeps every state it is
+   asked about, to know *which* states the explorer checked;
+3. **plain loop**: ``mj_kinematics`` + ``mj_collision`` over those states, the
+   least any explorer using MuJoCo can spend on them, timed.
+
+The ratio explorer / plain loop is what OMPL, the Python crossing and our
+bookkeeping add on top of MuJoCo per state. Medians over repeats; the
+machine is shared, so read ratios (measured side by side), not absolute times.
+
+    .venv/bin/python bench/explore_cost.py                 # phone 5 and 9 joints, glasshouse; uniform and adaptive
+    .venv/bin/python bench/explore_cost.py --repeats 3 --budget 10000
+
+Writes bench/results/explore_cost.{csv,json,md,png}. Nothing here asserts on time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cpmp_cli import rrt  # noqa: E402
+from cpmp_cli.explore import ExploreSettings, task_seed  # noqa: E402
+from cpmp_cli.scene import Simulator, load_scene  # noqa: E402
+
+DEFAULT_OUT = ROOT / "bench" / "results"
+
+
+class _RecordingChecker(rrt.CollisionChecker):
+    """The explorer's checker that also keeps a copy of every state it is asked about."""
+
+    def __init__(self, sim):
+        super().__init__(sim)
+        checked = self.checked = []
+        inner = self.is_valid
+
+        def is_valid(state) -> bool:
+            checked.append(state[0 : len(sim.lower)])
+            return inner(state)
+
+        self.is_valid = is_valid
+
+
+def _grow(sim, home, settings, seed, recording: bool):
+    """One growth from ``seed``; (seconds, validity checks, checked states or None)."""
+    original = rrt.CollisionChecker
+    made = []
+
+    def factory(s):
+        checker = (_RecordingChecker if recording else original)(s)
+        made.append(checker)
+        return checker
+
+    rrt.CollisionChecker = factory
+    try:
+        rrt.reseed(seed)
+        started = time.perf_counter()
+        vertices, _, _, stats = rrt.grow_tree(sim, home, settings, settings.saturation_window)
+        seconds = time.perf_counter() - started
+    finally:
+        rrt.CollisionChecker = original
+    states = np.array(made[0].checked) if recording else None
+    return seconds, stats["validity_checks"], len(vertices), states
+
+
+def _plain_loop(sim, states: np.ndarray) -> float:
+    """Seconds for MuJoCo alone to check ``states`` (the same calls the checker makes, nothing else)."""
+    import mujoco
+
+    model, data = sim.model, sim.data
+    first, dimension = int(sim.qpos_index[0]), states.shape[1]
+    qpos = data.qpos
+    free = 0
+    started = time.perf_counter()
+    for row in states:
+        qpos[first : first + dimension] = row
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        free += data.ncon == 0
+    return time.perf_counter() - started
+
+
+def _scenes(workdir: Path) -> dict[str, Path]:
+    generator = ROOT / "scenes" / "phone" / "generate.py"
+    nine = workdir / "phone-9"
+    subprocess.run([sys.executable, str(generator), "--joints", "9", "--out", str(nine)], check=True,
+                   stdout=subprocess.DEVNULL)
+    return {"phone-5": ROOT / "scenes" / "phone", "phone-9": nine, "glasshouse": ROOT / "scenes" / "glasshouse"}
+
+
+def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) -> dict:
+    spec = load_scene(scene)
+    sim = Simulator(spec)
+    home = np.array(spec.home)
+    seed = task_seed(1, "mode", spec.initial_mode)
+    settings = ExploreSettings(budget=budget, sampling=sampling, seed=seed)
+    rows = []
+    for _ in range(repeats):
+        seconds, checks, size, _ = _grow(sim, home, settings, seed, recording=False)
+        _, checks_again, _, states = _grow(sim, home, settings, seed, recording=True)
+        if checks_again != checks or len(states) != checks:
+            raise RuntimeError(f"{name}: the recording run checked {checks_again} states, the timed one {checks}")
+        plain = _plain_loop(sim, states)
+        rows.append({"explorer_s": seconds, "plain_s": plain, "checks": checks, "tree_states": size})
+    explorer = statistics.median(r["explorer_s"] for r in rows)
+    plain = statistics.median(r["plain_s"] for r in rows)
+    checks = rows[0]["checks"]
+    return {
+        "scene": name, "sampling": sampling, "joints": len(spec.joints), "tree_states": rows[0]["tree_states"],
+        "validity_checks": checks, "repeats": repeats,
+        "explorer_us_per_check": round(1e6 * explorer / checks, 3),
+        "plain_us_per_check": round(1e6 * plain / checks, 3),
+        "ratio_median": round(statistics.median(r["explorer_s"] / r["plain_s"] for r in rows), 3),
+        "ratio_max": round(max(r["explorer_s"] / r["plain_s"] for r in rows), 3),
+    }
+
+
+def _table(results: list[dict]) -> str:
+    head = ("| scene | sampling | joints | tree states | validity checks | explorer µs/check | "
+            "MuJoCo loop µs/check | ratio (median) | ratio (max) |\n|---|---|---|---|---|---|---|---|---|\n")
+    return head + "".join(
+        f"| {r['scene']} | {r['sampling']} | {r['joints']} | {r['tree_states']} | {r['validity_checks']} | "
+        f"{r['explorer_us_per_check']} | {r['plain_us_per_check']} | {r['ratio_median']} | {r['ratio_max']} |\n"
+        for r in results)
+
+
+def _plot(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [f"{r['scene']}\n{r['sampling']}" for r in results]
+    x = np.arange(len(results))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.bar(x - 0.2, [r["explorer_us_per_check"] for r in results], 0.4, label="explorer (OMPL RRT + checker + recorder)")
+    ax.bar(x + 0.2, [r["plain_us_per_check"] for r in results], 0.4, label="plain mj_kinematics + mj_collision loop")
+    for i, r in enumerate(results):
+        ax.text(i, r["explorer_us_per_check"], f"×{r['ratio_median']}", ha="center", va="bottom")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("µs per collision-checked state (median)")
+    ax.set_title("Explorer cost per state vs MuJoCo's own (same states, same process)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--budget", type=int, default=20000)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        results = [measure(name, scene, sampling, args.budget, args.repeats)
+                   for name, scene in _scenes(Path(tmp)).items() for sampling in ("uniform", "adaptive")]
+    with open(args.out / "explore_cost.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(results[0]))
+        writer.writeheader()
+        writer.writerows(results)
+    (args.out / "explore_cost.json").write_text(json.dumps({"budget": args.budget, "results": results}, indent=2) + "\n")
+    table = _table(results)
+    (args.out / "explore_cost.md").write_text(table)
+    _plot(results, args.out / "explore_cost.png")
+    print(table)
+
+
+if __name__ == "__main__":
+    main()

@@ -235,3 +235,15 @@ def _commented_domain(record: dict) -> str:
             lines.append(f"  ; events: {' '.join(events[name])}")
         lines.append(line)
     return "\n".join(lines) + "\n"
+
+
+def action_signatures(kb_m: dict) -> set[str]:
+    """Each KB_M action as what it does, whichever piece of a region it joins: ``mode[labels] -> mode[labels]``.
+
+    Two explorations find "the same actions" when these sets are equal: a zone
+    reached in postures that no motion inside the zone joins is two regions
+    (``touch_c``, ``touch_c_2``) in one run and one in another, and that is a
+    difference in how the graph was grown, not in what the robot can do.
+    """
+    regions = {r["name"]: f"{r['mode']}[{','.join(sorted(r['labels']))}]" for r in kb_m["regions"]}
+    return {f"{regions[a['from']]} -> {regions[a['to']]}" for a in kb_m["actions"]}

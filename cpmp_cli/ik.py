@@ -69,7 +69,7 @@ def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, w
 
 
 def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
-               iterations: int, rest: np.ndarray | None = None, rest_gain: float = 0.0) -> np.ndarray:
+               iterations: int) -> np.ndarray:
     """A configuration near ``q`` whose end-effector approaches ``target``: damped least squares, short steps.
 
     Unlike :func:`solve` (which starts anywhere and may jump), each step is at
@@ -79,9 +79,7 @@ def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: flo
     DLS gives the least-norm joint motion for a redundant arm. Stops within
     ``tolerance`` of the target, when a step stalls (the target is out of
     reach, the closest reachable point found), or after ``iterations`` steps.
-    With ``rest``, each step also moves ``rest_gain`` of the way toward that
-    posture within the Jacobian's null space, so the configuration found for
-    a point depends little on the path that led there. On return the simulator holds the returned configuration.
+    On return the simulator holds the returned configuration.
     """
     model, data, site = sim.model, sim.data, sim.ee_site
     dof = model.jnt_dofadr[[model.joint(j).id for j in sim.spec.joints]]
@@ -96,11 +94,7 @@ def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: flo
         mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
         mujoco.mj_jacSite(model, data, jacp, None, site)
         jac = jacp[:, dof]
-        pseudo = jac.T @ np.linalg.inv(jac @ jac.T + damping)  # (joints, 3)
-        step = pseudo @ error
-        if rest is not None:  # drift toward the rest posture in the null space, not moving the end-effector
-            pull = rest_gain * (rest - q)
-            step += pull - pseudo @ (jac @ pull)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + damping, error)
         norm = float(np.sqrt(step @ step))
         if norm > max_step:
             step *= max_step / norm

@@ -1,0 +1,502 @@
+#!/usr/bin/env python3
+"""The paper's §7 experiment as a table: the phone scene with 2..9 joints, uniform and adaptive.
+
+For every joint count, explorer (``--sampling uniform`` and ``adaptive``) and
+seed, runs explore -> extract -> merge -> plan -> decode for task ``call_all``
+through the installed ``cpmp`` console script, one subprocess per stage in a
+temporary folder, and records what §7 reports (tree states to saturation,
+label-changing edges, actions, buttons) with whether ``call_all`` was planned
+and replayed. Per joint count one *reference* run, uniform with the paper's
+80000 states as budget and a saturation window of 40000, says which actions
+there are to find: each run's action signatures (``extract.action_signatures``:
+what an action does, whichever piece of a region it joins) are compared with
+the reference's.
+
+    .venv/bin/python bench/joint_sweep.py                          # joints 2..9, seeds 1 2 3 (about 20 min)
+    .venv/bin/python bench/joint_sweep.py --joints 3 5 --seeds 1   # a quick look
+
+Writes into --out (default bench/results/):
+
+    joint_sweep.csv   one row per run (reference runs too): counts, seconds, exit codes
+    joint_sweep.json  settings, machine, every run with its signatures, medians per joints x explorer
+    joint_sweep.md    the tables (printed to stdout): the sweep, and 5 joints beside the paper
+    joint_sweep.png   states to saturation vs joints (median, min-max bars), and explore's wall seconds
+
+A stage that exits non-zero is recorded with its exit code (README's table: 4
+is an unsolvable task, e.g. a button out of reach) and the stages after it are
+skipped for that run; the sweep carries on. Timings are wall clock on a shared
+machine, each stage's including its process start-up; nothing here asserts on
+time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import importlib.util
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Optional
+
+from cpmp_cli.extract import action_signatures
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+
+
+def _load_sibling(name: str):
+    """A module of this folder by its path (bench/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_stages = _load_sibling("phone_stages")  # the shared helpers of the phone benchmarks
+cpmp_command, fmt, git_revision, median, read_json, run_stage, say = (
+    _stages.cpmp_command, _stages.fmt, _stages.git_revision, _stages.median,
+    _stages.read_json, _stages.run_stage, _stages.say,
+)
+
+PHONE_SCENE = ROOT / "scenes" / "phone"
+GENERATOR = PHONE_SCENE / "generate.py"
+PHONE_KB = ROOT / "kb" / "phone.yaml"
+DEFAULT_OUT = ROOT / "bench" / "results"
+COMMITTED_JOINTS = 5  # scenes/phone is the 5-joint arm
+JOINTS = tuple(range(2, 10))
+SAMPLERS = ("uniform", "adaptive")
+TASK = "call_all"
+STAGES = ("explore", "extract", "merge", "plan", "decode")
+REFERENCE = "reference"  # the sampler column of a reference run
+# The issue's goal for the 5-joint arm: every reachable button's action within a tenth of the paper's states.
+GOAL_JOINTS, GOAL_STATES = 5, 8000
+# What §7 reports for its 5-joint arm (no timings, no other joint counts).
+PAPER = {"tree_states": 80000, "label_changing_edges": 33, "actions": 8, "buttons": 8}
+EXPLORER_STATS = ("validity_checks", "zone_goal_draws", "zones_reached", "zones_given_up")
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What one sweep runs: ``budget``/``window`` None leave cpmp's defaults (not passed)."""
+
+    joints: tuple[int, ...] = JOINTS
+    seeds: tuple[int, ...] = (1, 2, 3)
+    samplers: tuple[str, ...] = SAMPLERS
+    budget: Optional[int] = None
+    window: Optional[int] = None
+    reference_budget: int = 80000
+    reference_window: int = 40000
+    reference_seed: int = 1
+
+    def __post_init__(self):
+        bad = [j for j in self.joints if not 2 <= j <= 9]
+        if bad:
+            raise ValueError(f"joints must be 2..9 (generate.py's range), not {bad}")
+        unknown = [s for s in self.samplers if s not in SAMPLERS]
+        if unknown:
+            raise ValueError(f"unknown sampler(s) {unknown}; valid: {list(SAMPLERS)}")
+
+
+# --------------------------------------------------------------------------- running
+
+
+def prepare_scene(joints: int, work: Path) -> Path:
+    """The committed scene for 5 joints; otherwise one generated into the work folder."""
+    if joints == COMMITTED_JOINTS:
+        return PHONE_SCENE
+    scene = work / f"scene_{joints}j"
+    done = subprocess.run([sys.executable, str(GENERATOR), "--joints", str(joints), "--out", str(scene)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(f"joint_sweep: generating a {joints}-joint scene failed "
+                         f"(exit {done.returncode}):\n{done.stderr.strip()}")
+    return scene
+
+
+def stage_commands(run_dir: Path, scene: Path, seed: int, sampler: str,
+                   budget: Optional[int], window: Optional[int]) -> dict[str, list[str]]:
+    """Every stage's command line, chained as `make phone` chains them."""
+    task_dir = run_dir / TASK
+    explore = ["explore", str(scene), "--out", str(run_dir), "--seed", str(seed), "--sampling", sampler]
+    if budget is not None:
+        explore += ["--budget", str(budget)]
+    if window is not None:
+        explore += ["--window", str(window)]
+    return {
+        "explore": explore,
+        "extract": ["extract", str(run_dir / "tree.npz"), "--out", str(run_dir)],
+        "merge": ["merge", str(run_dir / "kb_m.json"), "--kb", str(PHONE_KB), "--task", TASK,
+                  "--out", str(task_dir)],
+        "plan": ["plan", str(task_dir / "domain.pddl"), "--out", str(task_dir)],
+        "decode": ["decode", str(task_dir / "plan.txt"), "--scene", str(scene),
+                   "--kb-m", str(run_dir / "kb_m.json"), "--out", str(task_dir)],
+    }
+
+
+def run_pipeline(run_dir: Path, scene: Path, joints: int, sampler: str, seed: int,
+                 budget: Optional[int], window: Optional[int], reference: bool = False) -> dict:
+    """One run of every stage; a failing stage is recorded and skips the ones after it.
+
+    ``reference`` only names the run (sampler column ``reference``); it explores with ``sampler``.
+    """
+    run_dir.mkdir(parents=True)
+    stages: dict[str, dict] = {}
+    failed = None
+    for stage, args in stage_commands(run_dir, scene, seed, sampler, budget, window).items():
+        if failed is not None:
+            stages[stage] = {"seconds": None, "exit_code": None, "skipped_after": failed}
+            continue
+        seconds, code, last = run_stage(args, run_dir, run_dir / f"{stage}.stderr.txt")
+        stages[stage] = {"seconds": round(seconds, 3), "exit_code": code, "message": last[-1] if last else ""}
+        if code != 0:
+            stages[stage]["stderr_tail"] = last
+            failed = stage
+    run = {"joints": joints, "sampler": REFERENCE if reference else sampler, "seed": seed,
+           "budget_given": budget, "window_given": window, "stages": stages}
+    run.update(read_run(run_dir))
+    explored = stages["explore"]["seconds"]
+    run["explore_seconds"] = explored
+    run["total_seconds"] = round(sum(s["seconds"] for s in stages.values() if s["seconds"] is not None), 3)
+    run["plan_exit"] = stages["plan"]["exit_code"]
+    run["call_all_planned"] = run["plan_exit"] == 0
+    run["replay_ok"] = run.pop("replay_ok_reported") is True and stages["decode"]["exit_code"] == 0
+    codes = " ".join(f"{s}={stages[s]['exit_code']}" for s in STAGES if stages[s]["exit_code"] not in (0, None))
+    say(f"  {joints}j {run['sampler']:9s} seed {seed}: {fmt(run['states'])} states "
+        f"({run['stopped_by']}), {fmt(run['touched'])}/{fmt(run['buttons'])} buttons, "
+        f"{fmt(run['actions'])} actions ({fmt(run['signature_count'])} signatures), "
+        f"explore {fmt(explored, 1)} s, total {run['total_seconds']:.1f} s"
+        + (f", exit {codes}" if codes else "") + f", replay ok {run['replay_ok']}")
+    return run
+
+
+def read_run(run_dir: Path) -> dict:
+    """A run's counts from the artifacts its stages wrote (None where a stage did not write)."""
+    explore = read_json(run_dir / "explore.json") or {}
+    kb_m = read_json(run_dir / "kb_m.json")
+    replay = read_json(run_dir / TASK / "replay.json") or {}
+    touched, unreachable = explore.get("touched"), explore.get("unreachable")
+    first = explore.get("first_touch_state") or {}
+    modes = explore.get("modes") or []
+    stats = {key: sum((m.get("explorer") or {}).get(key) or 0 for m in modes) if modes else None
+             for key in EXPLORER_STATS}
+    signatures = sorted(action_signatures(kb_m)) if kb_m is not None else None
+    return {
+        "budget": (explore.get("settings") or {}).get("budget"),
+        "states": explore.get("states"),
+        "saturated": explore.get("saturated"),
+        "stopped_by": explore.get("stopped_by"),
+        "explore_seconds_reported": explore.get("seconds"),
+        "buttons": len(touched) + len(unreachable) if touched is not None and unreachable is not None else None,
+        "touched": len(touched) if touched is not None else None,
+        "touched_names": touched,
+        "unreachable_names": unreachable,
+        "last_first_touch_state": max(first.values()) if first else None,
+        "label_changing_edges": explore.get("label_changing_edges"),
+        "actions": len(kb_m["actions"]) if kb_m is not None else None,
+        "signature_count": len(signatures) if signatures is not None else None,
+        "signatures": signatures,
+        **stats,
+        "replay_ok_reported": replay.get("ok"),
+    }
+
+
+def compare_with_reference(run: dict, reference: Optional[dict]) -> None:
+    """Set the run's same_actions / lacking / extra against its joint count's reference run."""
+    mine = run.get("signatures")
+    theirs = reference.get("signatures") if reference else None
+    if mine is None or theirs is None:
+        run.update(same_actions=None, signatures_lacking=None, signatures_extra=None, goal_met=None)
+        return
+    run["signatures_lacking"] = sorted(set(theirs) - set(mine))
+    run["signatures_extra"] = sorted(set(mine) - set(theirs))
+    run["same_actions"] = not run["signatures_lacking"] and not run["signatures_extra"]
+    run["goal_met"] = run["same_actions"] and run["states"] is not None and run["states"] <= GOAL_STATES
+
+
+def sweep(settings: SweepSettings, work: Path) -> list[dict]:
+    """Every run of the sweep in ``work``: per joint count its reference, then samplers x seeds."""
+    runs = []
+    for joints in settings.joints:
+        scene = prepare_scene(joints, work)
+        say(f"joint_sweep: {joints} joints, scene {scene}")
+        reference = run_pipeline(work / f"{joints}j_reference", scene, joints, "uniform",
+                                 settings.reference_seed, settings.reference_budget,
+                                 settings.reference_window, reference=True)
+        compare_with_reference(reference, reference)
+        runs.append(reference)
+        for sampler in settings.samplers:
+            for seed in settings.seeds:
+                run = run_pipeline(work / f"{joints}j_{sampler}_{seed}", scene, joints, sampler, seed,
+                                   settings.budget, settings.window)
+                compare_with_reference(run, reference)
+                runs.append(run)
+    return runs
+
+
+# --------------------------------------------------------------------------- summarising
+
+
+def _count(runs: list[dict], key: str) -> int:
+    return sum(1 for run in runs if run.get(key) is True)
+
+
+def summarise(runs: list[dict]) -> list[dict]:
+    """Per joints x sampler (reference included): medians, min and max over seeds, and counts of yes."""
+    groups: dict[tuple[int, str], list[dict]] = {}
+    for run in runs:
+        groups.setdefault((run["joints"], run["sampler"]), []).append(run)
+    blocks = []
+    for (joints, sampler), group in sorted(groups.items(), key=lambda g: (g[0][0], _sampler_order(g[0][1]))):
+        block: dict[str, Any] = {"joints": joints, "sampler": sampler, "seeds": [r["seed"] for r in group]}
+        for key in ("states", "touched", "buttons", "label_changing_edges", "actions", "signature_count",
+                    "last_first_touch_state", "explore_seconds", "total_seconds", *EXPLORER_STATS):
+            values = [r[key] for r in group if isinstance(r.get(key), (int, float))]
+            block[key] = median(values)
+            block[f"{key}_min"] = min(values) if values else None
+            block[f"{key}_max"] = max(values) if values else None
+        for key in ("saturated", "same_actions", "goal_met", "call_all_planned", "replay_ok"):
+            block[key] = _count(group, key)
+        block["plan_exits"] = sorted({r["plan_exit"] for r in group if r["plan_exit"] is not None})
+        block["never_touched"] = sorted({o for r in group for o in (r.get("unreachable_names") or [])})
+        block["lacking"] = sorted({s for r in group for s in (r.get("signatures_lacking") or [])})
+        block["extra"] = sorted({s for r in group for s in (r.get("signatures_extra") or [])})
+        failed = [f"seed {r['seed']} {s} exit {r['stages'][s]['exit_code']}"
+                  for r in group for s in STAGES if r["stages"][s]["exit_code"] not in (0, None)]
+        block["failures"] = failed
+        blocks.append(block)
+    return blocks
+
+
+def _sampler_order(sampler: str) -> int:
+    return (*SAMPLERS, REFERENCE).index(sampler)
+
+
+def _spread(block: dict, key: str, digits: int = 1) -> str:
+    value, lo, hi = block[key], block[f"{key}_min"], block[f"{key}_max"]
+    if value is None:
+        return "—"
+    text = fmt(value, digits)
+    return text if lo == hi else f"{text} ({fmt(lo, digits)}–{fmt(hi, digits)})"
+
+
+def markdown(result: dict) -> str:
+    """The sweep table (one row per joints x explorer) and the 5-joint arm beside the paper."""
+    blocks, settings = result["summary"], result["settings"]
+    budget = "cpmp's default budget (20000)" if settings["budget"] is None else f"budget {settings['budget']}"
+    window = ("cpmp's default window (budget/4 uniform, budget/10 adaptive)" if settings["window"] is None
+              else f"window {settings['window']}")
+    lines = [
+        f"Phone scene, task {TASK}, seeds {' '.join(map(str, settings['seeds']))} per explorer, "
+        f"{budget}, {window}; "
+        f"reference: one uniform run per joint count, seed {settings['reference_seed']}, "
+        f"budget {settings['reference_budget']}, window {settings['reference_window']}. "
+        "Medians over seeds, min–max in parentheses; `n/k` counts seeds.",
+        "",
+        "| joints | explorer | buttons touched | states to saturation | saturated | label-changing edges "
+        "| actions (signatures) | same actions as reference | call_all planned | replay ok "
+        "| explore wall (s) | all stages wall (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for b in blocks:
+        n = len(b["seeds"])
+        touched = f"{_spread(b, 'touched')} of {fmt(b['buttons'])}"
+        if b["never_touched"]:
+            touched += f" (never: {', '.join(b['never_touched'])})"
+        planned = f"{b['call_all_planned']}/{n}"
+        other = [code for code in b["plan_exits"] if code != 0]
+        if other:
+            planned += f" (exit {', '.join(map(str, other))})"
+        same = "—" if b["sampler"] == REFERENCE else f"{b['same_actions']}/{n}"
+        if b["lacking"]:
+            same += f"; lacks {len(b['lacking'])}"
+        if b["extra"]:
+            same += f"; {len(b['extra'])} extra"
+        lines.append(
+            f"| {b['joints']} | {b['sampler']} | {touched} | {_spread(b, 'states')} | {b['saturated']}/{n} "
+            f"| {_spread(b, 'label_changing_edges')} | {_spread(b, 'actions')} ({_spread(b, 'signature_count')}) "
+            f"| {same} | {planned} | {b['replay_ok']}/{n} | {_spread(b, 'explore_seconds')} "
+            f"| {_spread(b, 'total_seconds')} |")
+    failures = [f"{b['joints']}j {b['sampler']}: " + "; ".join(b["failures"]) for b in blocks if b["failures"]]
+    if failures:
+        lines += ["", "Stages that exited non-zero: " + " / ".join(failures) + "."]
+
+    five = {b["sampler"]: b for b in blocks if b["joints"] == GOAL_JOINTS}
+    if five:
+        order = [s for s in (*SAMPLERS, REFERENCE) if s in five]
+        lines += [
+            "",
+            f"The {GOAL_JOINTS}-joint arm beside the paper (§7; the paper's 80000 is its budget, not a "
+            "saturation count):",
+            "",
+            "| measure | paper (§7) | " + " | ".join(f"cpmp {s}" for s in order) + " |",
+            "|---|---|" + "---|" * len(order),
+        ]
+        rows = [
+            ("tree states", str(PAPER["tree_states"]), lambda b: _spread(b, "states")),
+            ("label-changing edges", str(PAPER["label_changing_edges"]),
+             lambda b: _spread(b, "label_changing_edges")),
+            ("actions (KB_M)", f"{PAPER['actions']} for {PAPER['buttons']} buttons",
+             lambda b: f"{_spread(b, 'actions')} for {fmt(b['touched'])} buttons"),
+            ("distinct action signatures", "—", lambda b: _spread(b, "signature_count")),
+            ("states at the last button's first touch", "—", lambda b: _spread(b, "last_first_touch_state")),
+            (f"goal: same actions as reference, ≤ {GOAL_STATES} states", "—",
+             lambda b: "—" if b["sampler"] == REFERENCE else f"{b['goal_met']}/{len(b['seeds'])} seeds"),
+            ("call_all planned, replay ok", "shown in simulation (Fig. 8)",
+             lambda b: f"{b['call_all_planned']}/{len(b['seeds'])}, {b['replay_ok']}/{len(b['seeds'])}"),
+            ("explore wall (s)", "not reported", lambda b: _spread(b, "explore_seconds")),
+        ]
+        lines += [f"| {name} | {paper} | " + " | ".join(cell(five[s]) for s in order) + " |"
+                  for name, paper, cell in rows]
+    return "\n".join(lines) + "\n"
+
+
+CSV_COLUMNS = (
+    "joints", "sampler", "seed", "budget", "window_given", "buttons", "touched", "touched_names",
+    "unreachable_names", "states", "saturated", "stopped_by", "last_first_touch_state", "label_changing_edges",
+    "actions", "signature_count", "same_actions", "signatures_lacking", "signatures_extra", "goal_met",
+    "explore_seconds", "explore_seconds_reported", "total_seconds", *(f"{s}_exit" for s in STAGES),
+    "call_all_planned", "replay_ok", *EXPLORER_STATS,
+)
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    return " ".join(map(str, value)) if isinstance(value, list) else str(value)
+
+
+def write_csv(path: Path, runs: list[dict]) -> None:
+    """One row per run: names space-separated, the signatures lacking or extra as their count (JSON lists them)."""
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(CSV_COLUMNS)
+        for run in runs:
+            row = dict(run, **{f"{s}_exit": run["stages"][s]["exit_code"] for s in STAGES})
+            for key in ("signatures_lacking", "signatures_extra"):
+                row[key] = None if run.get(key) is None else len(run[key])
+            writer.writerow([_cell(row.get(column)) for column in CSV_COLUMNS])
+
+
+def write_plot(path: Path, result: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    colours = {"uniform": "#1f77b4", "adaptive": "#d9822b", REFERENCE: "#7f7f7f"}
+    labels = {"uniform": "uniform", "adaptive": "adaptive",
+              REFERENCE: f"uniform reference (budget {result['settings']['reference_budget']})"}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=120)
+    for key, ax, ylabel in (("states", axes[0], "tree states to saturation"),
+                            ("explore_seconds", axes[1], "explore wall time (s)")):
+        for sampler in (*SAMPLERS, REFERENCE):
+            blocks = [b for b in result["summary"] if b["sampler"] == sampler and b[key] is not None]
+            if not blocks:
+                continue
+            offset = {"uniform": -0.08, "adaptive": 0.08, REFERENCE: 0.0}[sampler]
+            xs = [b["joints"] + offset for b in blocks]
+            ys = [b[key] for b in blocks]
+            err = [[y - b[f"{key}_min"] for y, b in zip(ys, blocks)], [b[f"{key}_max"] - y for y, b in zip(ys, blocks)]]
+            style = dict(linestyle="--", marker="s", markersize=4) if sampler == REFERENCE else dict(marker="o")
+            ax.errorbar(xs, ys, yerr=err, capsize=4, color=colours[sampler], label=labels[sampler], **style)
+        ax.set_yscale("log")
+        ax.set_xlabel("arm joints")
+        ax.set_ylabel(ylabel)
+        ax.set_xticks(sorted({b["joints"] for b in result["summary"]}))
+        ax.grid(alpha=0.3, which="both")
+    axes[0].axhline(GOAL_STATES, color="#2ca02c", linewidth=1, linestyle=":")
+    axes[0].text(axes[0].get_xlim()[0], GOAL_STATES * 1.05, f" goal ≤ {GOAL_STATES} (5 joints)",
+                 color="#2ca02c", fontsize=8, va="bottom")
+    axes[0].legend(fontsize=8)
+    seeds = " ".join(map(str, result["settings"]["seeds"]))
+    fig.suptitle(f"cpmp phone scene, task {TASK}: median of seeds {seeds} (min–max bars)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+# --------------------------------------------------------------------------- main
+
+
+def run_sweep(settings: SweepSettings, out: Path, keep: bool = False) -> dict:
+    """Run the sweep and write joint_sweep.{csv,json,md,png} into ``out``; returns the result."""
+    work = Path(tempfile.mkdtemp(prefix="cpmp-joint-sweep-"))
+    started = time.perf_counter()
+    try:
+        runs = sweep(settings, work)
+    finally:
+        if keep:
+            say(f"joint_sweep: kept the run folders in {work}")
+        else:
+            shutil.rmtree(work, ignore_errors=True)
+    result = {
+        "format": "cpmp.bench.joint_sweep",
+        "version": 1,
+        "settings": {
+            "joints": list(settings.joints), "seeds": list(settings.seeds), "samplers": list(settings.samplers),
+            "budget": settings.budget, "window": settings.window, "task": TASK,
+            "reference_budget": settings.reference_budget, "reference_window": settings.reference_window,
+            "reference_seed": settings.reference_seed, "goal": {"joints": GOAL_JOINTS, "states": GOAL_STATES},
+            "cpmp": " ".join(cpmp_command()), "git": git_revision(),
+        },
+        "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "wall_seconds": round(time.perf_counter() - started, 1),
+        "paper": PAPER,
+        "runs": runs,
+    }
+    result["summary"] = summarise(runs)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = out / "joint_sweep"
+    write_csv(stem.with_suffix(".csv"), runs)
+    stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    stem.with_suffix(".md").write_text(markdown(result), encoding="utf-8")
+    write_plot(stem.with_suffix(".png"), result)
+    return result
+
+
+def parse_args(argv: Optional[list[str]] = None) -> tuple[SweepSettings, argparse.Namespace]:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--joints", type=int, nargs="+", default=list(JOINTS), help="joint counts (default 2..9)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3], help="explore seeds (default 1 2 3)")
+    parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=SAMPLERS,
+                        help="explorers (default: both)")
+    parser.add_argument("--budget", type=int, help="explore's --budget for the sweep (default: cpmp's, not passed)")
+    parser.add_argument("--window", type=int, help="explore's --window for the sweep (default: cpmp's, not passed)")
+    parser.add_argument("--reference-budget", type=int, default=80000, help="the reference run's budget (80000)")
+    parser.add_argument("--reference-window", type=int, default=40000, help="the reference run's window (40000)")
+    parser.add_argument("--reference-seed", type=int, default=1, help="the reference run's seed (1)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default bench/results)")
+    parser.add_argument("--keep", action="store_true", help="keep the temporary run folders and print where")
+    args = parser.parse_args(argv)
+    try:
+        settings = SweepSettings(
+            joints=tuple(args.joints), seeds=tuple(args.seeds), samplers=tuple(args.samplers),
+            budget=args.budget, window=args.window, reference_budget=args.reference_budget,
+            reference_window=args.reference_window, reference_seed=args.reference_seed)
+    except ValueError as error:
+        parser.error(str(error))
+    return settings, args
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    settings, args = parse_args(argv)
+    result = run_sweep(settings, args.out, keep=args.keep)
+    sys.stdout.write(markdown(result))
+    say(f"joint_sweep: {len(result['runs'])} runs in {result['wall_seconds']:.0f} s; "
+        f"wrote {args.out / 'joint_sweep'}.csv, .json, .md and .png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

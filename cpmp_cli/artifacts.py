@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import glob
 import hashlib
-import io
 import json
 import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, BinaryIO, Callable, Mapping
 
 import numpy as np
 
@@ -42,11 +41,17 @@ def sha256_file(path: Path) -> str:
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename.
+    """Write ``data`` to ``path`` through a temporary file and an atomic rename (see :func:`write_atomic`)."""
+    write_atomic(path, lambda handle: handle.write(data))
+
+
+def write_atomic(path: Path, write: Callable[[BinaryIO], Any]) -> None:
+    """Let ``write`` fill a temporary file beside ``path``, then rename it into place.
 
     A stage killed mid-write (SIGKILL cannot be caught) leaves its temporary
     file behind but never a partial artifact; the next successful write of the
-    same artifact removes such leftovers.
+    same artifact removes such leftovers. Streaming into the file (rather than
+    building the bytes first) keeps a large graph from being held twice.
     """
     path = Path(path)
     try:
@@ -56,8 +61,8 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts get the usual permissions
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
+        with os.fdopen(fd, "w+b") as handle:
+            write(handle)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
@@ -111,17 +116,18 @@ def read_json(path: Path, kind: str) -> dict[str, Any]:
 
 def write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> None:
     """Write arrays plus a JSON ``meta`` member as a deterministic ``.npz`` archive."""
-    buffer = io.BytesIO()
-    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-        members = dict(arrays)
-        members["meta"] = np.frombuffer(dumps_canonical(dict(meta)).encode("utf-8"), dtype=np.uint8)
-        for name in sorted(members):
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_EPOCH)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            member = io.BytesIO()
-            np.lib.format.write_array(member, np.ascontiguousarray(members[name]), allow_pickle=False)
-            archive.writestr(info, member.getvalue())
-    write_bytes_atomic(path, buffer.getvalue())
+    members = dict(arrays)
+    members["meta"] = np.frombuffer(dumps_canonical(dict(meta)).encode("utf-8"), dtype=np.uint8)
+
+    def write(handle) -> None:
+        with zipfile.ZipFile(handle, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            for name in sorted(members):
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_EPOCH)
+                info.compress_type = zipfile.ZIP_DEFLATED
+                with archive.open(info, "w") as member:  # streamed: no copy of the array in memory
+                    np.lib.format.write_array(member, np.ascontiguousarray(members[name]), allow_pickle=False)
+
+    write_atomic(path, write)
 
 
 def read_npz(path: Path, kind: str, required: tuple[str, ...]) -> tuple[dict[str, np.ndarray], dict]:

@@ -106,19 +106,30 @@ class ExploreResult:
 
 
 def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> ExploreResult:
-    """Explore a scene and write ``tree.npz`` and ``explore.json`` into ``out_dir``."""
+    """Explore a scene and write ``tree.npz`` and ``explore.json`` into ``out_dir``.
+
+    The explorer's process writes the artifacts itself and hands back only the
+    report: a million-state graph is never copied between processes.
+    """
     settings.check()
-    spec = load_scene(scene_path)
+    spec = load_scene(scene_path)  # here too: a broken scene is reported before any process starts
+    report = processes.run_in_fresh_process("the explorer", spec.yaml_path, _explore_and_write,
+                                            str(spec.yaml_path), settings, str(out_dir))
+    return ExploreResult(Path(out_dir) / "tree.npz", Path(out_dir) / "explore.json", report)
+
+
+def _explore_and_write(scene_yaml: str, settings: ExploreSettings, out_dir: str) -> dict:
+    """The explorer's own process: grow the graph of every mode, write the artifacts, return the report."""
+    spec = load_scene(Path(scene_yaml))
     started = time.perf_counter()
-    grown = processes.run_in_fresh_process("the explorer", spec.yaml_path, _coordinate, str(spec.yaml_path), settings)
-    seconds = time.perf_counter() - started
+    grown = grow_graph(spec, settings)
     tree = Tree(
-        vertices=grown["vertices"],
-        edges=grown["edges"],
-        edge_kind=grown["edge_kind"],
-        labels=grown["labels"],
-        modes=grown["modes"],
-        growth=grown["growth"],
+        vertices=grown.pop("vertices"),
+        edges=grown.pop("edges"),
+        edge_kind=grown.pop("edge_kind"),
+        labels=grown.pop("labels"),
+        modes=grown.pop("modes"),
+        growth=grown.pop("growth"),
         joints=spec.joints,
         objects=spec.object_names,
         step=settings.step,
@@ -130,12 +141,10 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
         state_names=tuple(o.state_names for o in spec.articulated),
     )
     inputs = spec.input_files
-    tree_path = Path(out_dir) / "tree.npz"
-    write_tree(tree_path, tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
-    report = _report(spec, settings, tree, grown, seconds)
-    report_path = Path(out_dir) / "explore.json"
-    artifacts.write_json(report_path, {**artifacts.artifact_header("explore", inputs), **report})
-    return ExploreResult(tree_path, report_path, report)
+    write_tree(Path(out_dir) / "tree.npz", tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
+    report = _report(spec, settings, tree, grown, time.perf_counter() - started)
+    artifacts.write_json(Path(out_dir) / "explore.json", {**artifacts.artifact_header("explore", inputs), **report})
+    return report
 
 
 def _settings_record(settings: ExploreSettings) -> dict:
@@ -184,11 +193,6 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
 
 
 # ---------------------------------------------------------------- processes and tasks
-
-
-def _coordinate(scene_yaml: str, settings: ExploreSettings) -> dict:
-    """The explorer's own process: :func:`grow_graph` on the scene (run by ``processes.run_in_fresh_process``)."""
-    return grow_graph(load_scene(Path(scene_yaml)), settings)
 
 
 def _worker_context(scene_yaml: str) -> tuple:

@@ -147,8 +147,7 @@ def _certify_edges(sim, vertices, edges, labels, ee, step):
     """
     reach = sim.lever_arms()
     margin = sim.zone_distances(ee)  # (n,) distance to the nearest zone's bounding sphere
-    travel = np.abs(vertices[edges[:, 1]] - vertices[edges[:, 0]]) @ reach
-    suspicious = np.flatnonzero(margin[edges[:, 0]] <= travel)
+    suspicious = np.flatnonzero(margin[edges[:, 0]] <= _edge_travel(vertices, edges, reach))
 
     growth = np.arange(len(vertices), dtype=np.int64)
     new_points, new_labels, new_growth = [], [], []
@@ -177,6 +176,15 @@ def _certify_edges(sim, vertices, edges, labels, ee, step):
     edges = np.concatenate([edges[keep], np.array(chains, dtype=np.int64)])
     kinds = np.concatenate([kinds, np.full(len(chains), EDGE_SPLIT, dtype=np.uint8)])
     return vertices, edges, kinds, labels, growth
+
+
+def _edge_travel(vertices: np.ndarray, edges: np.ndarray, reach: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
+    """``|dq| . reach`` per edge, a chunk of edges at a time (whole-graph temporaries cost ~300 bytes an edge)."""
+    travel = np.empty(len(edges))
+    for start in range(0, len(edges), chunk):
+        part = edges[start : start + chunk]
+        travel[start : start + chunk] = np.abs(vertices[part[:, 1]] - vertices[part[:, 0]]) @ reach
+    return travel
 
 
 def _close_regions(sim, vertices, edges, labels, settings):

@@ -44,9 +44,13 @@ class _Growth:
     def __init__(self, sim, home: np.ndarray, budget: int, window: int, progress_every: int):
         self.sim = sim
         self.dimension = len(home)
+        self.key_width = min(2, self.dimension)
         self.states = np.empty((min(budget, 4096), self.dimension))
         self.labels = np.empty(min(budget, 4096), dtype=np.int64)
+        self.parent_keys = np.zeros((min(budget, 4096), self.key_width))
+        self.pending_parent: tuple = (0.0,) * self.key_width  # set by _ParentSpy before each new vertex
         self.states[0] = home
+        self.parent_keys[0] = home[: self.key_width]
         sim.set_configuration(home)
         self.labels[0] = sim.label_mask()
         self.size = 1
@@ -61,8 +65,10 @@ class _Growth:
             grown = min(self.budget, 2 * len(self.states))
             self.states = np.resize(self.states, (grown, self.dimension))
             self.labels = np.resize(self.labels, grown)
+            self.parent_keys = np.resize(self.parent_keys, (grown, self.key_width))
         values = state[0 : self.dimension]
         self.states[self.size] = values
+        self.parent_keys[self.size] = self.pending_parent
         self.sim.set_configuration(values)
         label = self.sim.label_mask()
         self.labels[self.size] = label
@@ -82,7 +88,50 @@ class _Growth:
         return self.size >= self.budget or (not searching and self.size - self.last_new_label >= self.window)
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.states[: self.size].copy(), self.labels[: self.size].copy()
+        """Vertices (n, d) in insertion order and the parent of each (n,)."""
+        vertices = self.states[: self.size].copy()
+        return vertices, _rows_matching(vertices[:, : self.key_width], self.parent_keys[: self.size])
+
+
+def _rows_matching(keys: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """For each row of ``wanted``, the index of the row of ``keys`` equal to it, bit for bit.
+
+    Rows are compared as 16-byte strings (a sort and a binary search), which
+    costs 24 bytes a row where a dict of tuples would cost ~200.
+    """
+    as_bytes = np.dtype((np.void, keys.dtype.itemsize * keys.shape[1]))
+    k = np.ascontiguousarray(keys).view(as_bytes).ravel()
+    w = np.ascontiguousarray(wanted).view(as_bytes).ravel()
+    order = np.argsort(k, kind="stable")
+    ordered = k[order]
+    if len(ordered) > 1 and np.any(ordered[1:] == ordered[:-1]):
+        raise RuntimeError("two tree states share their first joint values; their parents cannot be told apart")
+    found = np.minimum(np.searchsorted(ordered, w), len(ordered) - 1)
+    if not np.all(ordered[found] == w):
+        raise RuntimeError("a tree state's parent is not in the tree")
+    return order[found]
+
+
+class _ParentSpy(ob.MotionValidator):
+    """OMPL's own motion validator, telling the recorder where each motion starts.
+
+    RRT checks the motion from the nearest vertex to the new state and, when it
+    is valid, adds the state and asks the goal about it: the start of the last
+    valid motion is the new vertex's parent. Recording its first two joint
+    values here (16 bytes) replaces OMPL's PlannerData, which costs ~450 bytes
+    a vertex, so a million-state tree fits in memory.
+    """
+
+    def __init__(self, si, inner, growth: _Growth):
+        super().__init__(si)
+        self.inner, self.growth = inner, growth
+        self.width = growth.key_width
+
+    def checkMotion(self, start, end, *rest):
+        valid = self.inner.checkMotion(start, end)
+        if valid:
+            self.growth.pending_parent = (start[0], start[1]) if self.width == 2 else (start[0],)
+        return valid
 
 
 class _UniformRecorder(ob.Goal):
@@ -259,6 +308,8 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     planner.setGoalBias(settings.zone_bias if settings.sampling == "adaptive" else 0.0)
     planner.setProblemDefinition(pdef)
     planner.setup()
+    spy = _ParentSpy(si, si.getMotionValidator(), growth)
+    si.setMotionValidator(spy)
     planner.solve(ob.PlannerTerminationCondition(lambda: growth.done(recorder.searching())))
     if show:
         from cpmp_cli import progress
@@ -266,47 +317,30 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
         progress.tree_grew(growth.size, settings.budget, len(growth.seen_labels),
                            "saturated" if growth.size < settings.budget else "budget spent")
         progress.tree_done()
-    vertices, _ = growth.arrays()
+    del planner, pdef, spy  # OMPL's tree goes before the arrays are copied out
+    _release_freed_memory()
+    vertices, parents = growth.arrays()
     saturated = len(vertices) < settings.budget
     stats["validity_checks"] = int(checker.checks)
     if settings.sampling == "adaptive":
         stats["zone_goal_draws"] = int(recorder.drawn)
         stats["zones_reached"] = len(recorder.reached)
         stats["zones_given_up"] = len(recorder.given_up)
-    del growth
-    parents = _parents_in_insertion_order(si, planner, vertices, dimension)
-    del planner, pdef, recorder, si, space
+    del growth, recorder, si, space
     return vertices, parents, saturated, stats
 
 
+def _release_freed_memory() -> None:
+    """Give the heap OMPL's tree lived in back to the system (glibc), so numpy's later arrays do not add to it."""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass  # not glibc: the memory stays reusable by this process, only not returned
+
+
 ADAPTIVE_PATIENCE = 40  # draws of one zone goal before the next (40 x range 0.3 rad crosses any joint range)
-
-
-def _parents_in_insertion_order(si, planner, vertices: np.ndarray, dimension: int) -> np.ndarray:
-    """Map OMPL's PlannerData (its own vertex order) onto insertion order.
-
-    States are matched by value through a sort of both arrays (RRT's states are
-    distinct), which needs no Python object per state at a million states.
-    """
-    data = ob.PlannerData(si)
-    planner.getPlannerData(data)
-    count = data.numVertices()
-    theirs = np.empty((count, dimension))
-    for k in range(count):
-        theirs[k] = data.getVertex(k).getState()[0:dimension]
-    ours_sorted = np.lexsort(vertices.T[::-1])
-    theirs_sorted = np.lexsort(theirs.T[::-1])
-    if not np.array_equal(vertices[ours_sorted], theirs[theirs_sorted]):
-        raise RuntimeError("OMPL's tree and the recorded states disagree")
-    ompl_to_ours = np.empty(count, dtype=np.int64)
-    ompl_to_ours[theirs_sorted] = ours_sorted
-    del theirs
-    parents = np.zeros(len(vertices), dtype=np.int64)
-    for k in range(count):
-        children = data.getEdges(k)
-        if len(children):
-            parents[ompl_to_ours[np.asarray(children, dtype=np.int64)]] = ompl_to_ours[k]
-    return parents
 
 
 class LabelConnector:

@@ -33,7 +33,6 @@ from cpmp_cli import artifacts, processes
 from cpmp_cli.errors import InputError
 from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
 from cpmp_cli.motion import interpolate
-from cpmp_cli.scene import SceneSpec, Simulator, load_scene
 
 # The saturation rule: a mode's tree stops growing once no new label has
 # appeared for a window of states (by default a quarter of the budget); the
@@ -112,14 +111,16 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     report: a million-state graph is never copied between processes.
     """
     settings.check()
-    spec = load_scene(scene_path)  # here too: a broken scene is reported before any process starts
-    report = processes.run_in_fresh_process("the explorer", spec.yaml_path, _explore_and_write,
-                                            str(spec.yaml_path), settings, str(out_dir))
+    # The scene is read in the explorer's process only: this one stays small (no MuJoCo) while it waits.
+    report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
+                                            str(scene_path), settings, str(out_dir))
     return ExploreResult(Path(out_dir) / "tree.npz", Path(out_dir) / "explore.json", report)
 
 
 def _explore_and_write(scene_yaml: str, settings: ExploreSettings, out_dir: str) -> dict:
     """The explorer's own process: grow the graph of every mode, write the artifacts, return the report."""
+    from cpmp_cli.scene import load_scene
+
     spec = load_scene(Path(scene_yaml))
     started = time.perf_counter()
     grown = grow_graph(spec, settings)
@@ -197,6 +198,8 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
 
 def _worker_context(scene_yaml: str) -> tuple:
     """What every exploration task works with in a worker: the scene and a simulator of it."""
+    from cpmp_cli.scene import Simulator, load_scene
+
     spec = load_scene(Path(scene_yaml))
     return spec, Simulator(spec)
 
@@ -236,6 +239,7 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
     """
     from cpmp_cli import rrt
     from cpmp_cli.rrt import LabelConnector
+    from cpmp_cli.scene import Simulator
 
     sim = Simulator(spec)
     graphs, queue, seconds, grafts, tried = {}, [spec.initial_mode], {}, [], {}

@@ -14,9 +14,9 @@ that OMPL's generator starts from a known seed. Two shapes are needed:
   depend on the number of workers.
 
 A task raising an exception is reported as ``("error", kind, detail, trace)``
-and raised again in the caller as a ``CpmpError`` (an ``InputError`` naming
-``origin`` when it was one), so the exit-code mapping sees one kind of error
-wherever the work ran.
+(for an ``InputError``: the file it names instead of the trace) and raised
+again in the caller as a ``CpmpError`` or that same ``InputError``, so the
+exit-code mapping sees one kind of error wherever the work ran.
 """
 
 from __future__ import annotations
@@ -34,17 +34,18 @@ def _outcome(function, args) -> tuple:
     try:
         return ("ok", function(*args))
     except Exception as exc:  # reported to the caller, which maps it to an exit code
-        detail = exc.detail if isinstance(exc, InputError) else str(exc)
-        return ("error", type(exc).__name__, detail, traceback.format_exc())
+        if isinstance(exc, InputError):
+            return ("error", "InputError", exc.detail, exc.where)
+        return ("error", type(exc).__name__, str(exc), traceback.format_exc())
 
 
 def _unwrap(message: tuple, what: str, origin: Path):
     if message[0] == "ok":
         return message[1]
-    _, kind, text, trace = message
+    _, kind, text, trace_or_where = message
     if kind == "InputError":
-        raise InputError(origin, text)
-    raise CpmpError(f"{what} failed: {kind}: {text}\n{trace}")
+        raise InputError(trace_or_where or origin, text)
+    raise CpmpError(f"{what} failed: {kind}: {text}\n{trace_or_where}")
 
 
 def _child_main(function, args, sender) -> None:

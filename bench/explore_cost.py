@@ -62,9 +62,18 @@ class _RecordingChecker(rrt.CollisionChecker):
 
 
 def _grow(sim, home, settings, seed, recording: bool):
-    """One growth from ``seed``; (seconds, validity checks, checked states or None)."""
-    original = rrt.CollisionChecker
-    made = []
+    """One growth from ``seed``; (seconds, seconds in IK, validity checks, tree size, checked states or None)."""
+    from cpmp_cli import ik
+
+    original, original_goal = rrt.CollisionChecker, ik.zone_goal
+    made, in_ik = [], [0.0]
+
+    def timed_goal(*args):
+        started = time.perf_counter()
+        try:
+            return original_goal(*args)
+        finally:
+            in_ik[0] += time.perf_counter() - started
 
     def factory(s):
         checker = (_RecordingChecker if recording else original)(s)
@@ -72,15 +81,16 @@ def _grow(sim, home, settings, seed, recording: bool):
         return checker
 
     rrt.CollisionChecker = factory
+    ik.zone_goal = timed_goal
     try:
         rrt.reseed(seed)
         started = time.perf_counter()
         vertices, _, _, stats = rrt.grow_tree(sim, home, settings, settings.saturation_window)
         seconds = time.perf_counter() - started
     finally:
-        rrt.CollisionChecker = original
+        rrt.CollisionChecker, ik.zone_goal = original, original_goal
     states = np.array(made[0].checked) if recording else None
-    return seconds, stats["validity_checks"], len(vertices), states
+    return seconds, in_ik[0], stats["validity_checks"], len(vertices), states
 
 
 def _plain_loop(sim, states: np.ndarray) -> float:
@@ -116,12 +126,12 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
     settings = ExploreSettings(budget=budget, sampling=sampling, seed=seed)
     rows = []
     for _ in range(repeats):
-        seconds, checks, size, _ = _grow(sim, home, settings, seed, recording=False)
-        _, checks_again, _, states = _grow(sim, home, settings, seed, recording=True)
+        seconds, in_ik, checks, size, _ = _grow(sim, home, settings, seed, recording=False)
+        _, _, checks_again, _, states = _grow(sim, home, settings, seed, recording=True)
         if checks_again != checks or len(states) != checks:
             raise RuntimeError(f"{name}: the recording run checked {checks_again} states, the timed one {checks}")
         plain = _plain_loop(sim, states)
-        rows.append({"explorer_s": seconds, "plain_s": plain, "checks": checks, "tree_states": size})
+        rows.append({"explorer_s": seconds, "ik_s": in_ik, "plain_s": plain, "checks": checks, "tree_states": size})
     explorer = statistics.median(r["explorer_s"] for r in rows)
     plain = statistics.median(r["plain_s"] for r in rows)
     checks = rows[0]["checks"]
@@ -130,17 +140,21 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
         "validity_checks": checks, "repeats": repeats,
         "explorer_us_per_check": round(1e6 * explorer / checks, 3),
         "plain_us_per_check": round(1e6 * plain / checks, 3),
+        "ik_seconds": round(statistics.median(r["ik_s"] for r in rows), 3),
         "ratio_median": round(statistics.median(r["explorer_s"] / r["plain_s"] for r in rows), 3),
         "ratio_max": round(max(r["explorer_s"] / r["plain_s"] for r in rows), 3),
+        "ratio_without_ik_median": round(statistics.median((r["explorer_s"] - r["ik_s"]) / r["plain_s"] for r in rows), 3),
     }
 
 
 def _table(results: list[dict]) -> str:
     head = ("| scene | sampling | joints | tree states | validity checks | explorer µs/check | "
-            "MuJoCo loop µs/check | ratio (median) | ratio (max) |\n|---|---|---|---|---|---|---|---|---|\n")
+            "MuJoCo loop µs/check | ratio (median) | ratio (max) | IK goals (s) | ratio without IK |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|\n")
     return head + "".join(
         f"| {r['scene']} | {r['sampling']} | {r['joints']} | {r['tree_states']} | {r['validity_checks']} | "
-        f"{r['explorer_us_per_check']} | {r['plain_us_per_check']} | {r['ratio_median']} | {r['ratio_max']} |\n"
+        f"{r['explorer_us_per_check']} | {r['plain_us_per_check']} | {r['ratio_median']} | {r['ratio_max']} | "
+        f"{r['ik_seconds']} | {r['ratio_without_ik_median']} |\n"
         for r in results)
 
 

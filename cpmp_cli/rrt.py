@@ -58,6 +58,11 @@ class _Growth:
         self.seen_labels = {int(self.labels[0])}
         self.seen_bits = int(self.labels[0])
         self.last_new_label = 1  # tree size when a label was first seen
+        self.searching = False  # a zone is still being sought (adaptive): the window waits
+        self.stop = False  # read by OMPL's termination condition every iteration: a plain attribute is cheapest
+
+    def _update_stop(self) -> None:
+        self.stop = self.size >= self.budget or (not self.searching and self.size - self.last_new_label >= self.window)
 
     def add(self, state) -> int:
         """Record a new tree vertex; returns its label."""
@@ -77,15 +82,17 @@ class _Growth:
             self.seen_labels.add(label)
             self.seen_bits |= label
             self.last_new_label = self.size
+        self._update_stop()
         if self.progress_every and self.size % self.progress_every == 0:
             from cpmp_cli import progress
 
             progress.tree_grew(self.size, self.budget, len(self.seen_labels))
         return label
 
-    def done(self, searching: bool = False) -> bool:
+    def done(self) -> bool:
         """The budget is spent, or no new label appeared for a window of states (and no zone is being sought)."""
-        return self.size >= self.budget or (not searching and self.size - self.last_new_label >= self.window)
+        self._update_stop()
+        return self.stop
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Vertices (n, d) in insertion order and the parent of each (n,)."""
@@ -145,9 +152,6 @@ class _UniformRecorder(ob.Goal):
         self.growth.add(state)
         return False
 
-    def searching(self) -> bool:
-        return False
-
 
 class _ZoneGoals(ob.GoalSampleableRegion):
     """A never-satisfied goal whose samples are IK configurations inside zones the tree has not touched.
@@ -177,6 +181,7 @@ class _ZoneGoals(ob.GoalSampleableRegion):
         self.drawn = 0
         self.reached: list[int] = []
         self.given_up: list[int] = []
+        growth.searching = bool(self.order)
 
     def distanceGoal(self, state):
         label = self.growth.add(state)
@@ -188,6 +193,8 @@ class _ZoneGoals(ob.GoalSampleableRegion):
     def _retire(self, bit: int) -> None:
         self.order.remove(bit)
         del self.current[bit], self.draws[bit], self.made[bit], self.tries_left[bit]
+        self.growth.searching = bool(self.order)
+        self.growth._update_stop()
 
     def _goal(self, bit: int) -> np.ndarray | None:
         """The zone's goal to draw now, making the next one if the last had its chances; None: give the zone up."""
@@ -223,9 +230,6 @@ class _ZoneGoals(ob.GoalSampleableRegion):
 
     def maxSampleCount(self):
         return len(self.order)
-
-    def searching(self) -> bool:
-        return bool(self.order)
 
 
 def joint_space_information(sim, step: float, is_valid):
@@ -310,7 +314,8 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     planner.setup()
     spy = _ParentSpy(si, si.getMotionValidator(), growth)
     si.setMotionValidator(spy)
-    planner.solve(ob.PlannerTerminationCondition(lambda: growth.done(recorder.searching())))
+    growth.done()
+    planner.solve(ob.PlannerTerminationCondition(lambda: growth.stop))
     if show:
         from cpmp_cli import progress
 

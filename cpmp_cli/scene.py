@@ -310,6 +310,10 @@ class Simulator:
         self.data = mujoco.MjData(self.model)
         joint_ids = [self.model.joint(j).id for j in spec.joints]
         self.qpos_index = np.array([self.model.jnt_qposadr[j] for j in joint_ids], dtype=np.intp)
+        first = int(self.qpos_index[0]) if len(self.qpos_index) else 0
+        contiguous = np.array_equal(self.qpos_index, np.arange(first, first + len(self.qpos_index)))
+        # a slice assignment costs ~0.5 us, fancy indexing ~1.9 us: this runs for every labelled state
+        self._qpos_at = slice(first, first + len(self.qpos_index)) if contiguous else self.qpos_index
         self.lower, self.upper = self._bounds(joint_ids)
         self.ee_site = self.model.site(spec.end_effector).id
         self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
@@ -347,7 +351,7 @@ class Simulator:
 
     def set_configuration(self, q) -> None:
         """Place the robot at ``q`` and compute positions (no dynamics)."""
-        self.data.qpos[self.qpos_index] = q
+        self.data.qpos[self._qpos_at] = q
         mujoco.mj_kinematics(self.model, self.data)
 
     def collides(self, q) -> bool:

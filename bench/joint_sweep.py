@@ -266,7 +266,7 @@ def summarise(runs: list[dict]) -> list[dict]:
         for key in ("saturated", "same_actions", "goal_met", "call_all_planned", "replay_ok"):
             block[key] = _count(group, key)
         block["plan_exits"] = sorted({r["plan_exit"] for r in group if r["plan_exit"] is not None})
-        block["never_touched"] = sorted({o for r in group for o in (r.get("unreachable_names") or [])})
+        block["touched_somewhere"] = sorted({o for r in group for o in (r.get("touched_names") or [])})
         block["lacking"] = sorted({s for r in group for s in (r.get("signatures_lacking") or [])})
         block["extra"] = sorted({s for r in group for s in (r.get("signatures_extra") or [])})
         failed = [f"seed {r['seed']} {s} exit {r['stages'][s]['exit_code']}"
@@ -299,18 +299,19 @@ def markdown(result: dict) -> str:
         f"{budget}, {window}; "
         f"reference: one uniform run per joint count, seed {settings['reference_seed']}, "
         f"budget {settings['reference_budget']}, window {settings['reference_window']}. "
-        "Medians over seeds, min–max in parentheses; `n/k` counts seeds.",
+        "Medians over seeds, min–max in parentheses; `n/k` counts seeds; \"lacks n\" counts the reference's "
+        "action signatures missing in some seed (\"extra\" those only it found).",
         "",
         "| joints | explorer | buttons touched | states to saturation | saturated | label-changing edges "
-        "| actions (signatures) | same actions as reference | call_all planned | replay ok "
+        "| actions | action signatures | same actions as reference | call_all planned | replay ok "
         "| explore wall (s) | all stages wall (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in blocks:
         n = len(b["seeds"])
         touched = f"{_spread(b, 'touched')} of {fmt(b['buttons'])}"
-        if b["never_touched"]:
-            touched += f" (never: {', '.join(b['never_touched'])})"
+        if b["touched_min"] != b["buttons"]:
+            touched += f" ({', '.join(b['touched_somewhere']) or 'none'})"
         planned = f"{b['call_all_planned']}/{n}"
         other = [code for code in b["plan_exits"] if code != 0]
         if other:
@@ -322,7 +323,7 @@ def markdown(result: dict) -> str:
             same += f"; {len(b['extra'])} extra"
         lines.append(
             f"| {b['joints']} | {b['sampler']} | {touched} | {_spread(b, 'states')} | {b['saturated']}/{n} "
-            f"| {_spread(b, 'label_changing_edges')} | {_spread(b, 'actions')} ({_spread(b, 'signature_count')}) "
+            f"| {_spread(b, 'label_changing_edges')} | {_spread(b, 'actions')} | {_spread(b, 'signature_count')} "
             f"| {same} | {planned} | {b['replay_ok']}/{n} | {_spread(b, 'explore_seconds')} "
             f"| {_spread(b, 'total_seconds')} |")
     failures = [f"{b['joints']}j {b['sampler']}: " + "; ".join(b["failures"]) for b in blocks if b["failures"]]
@@ -334,8 +335,8 @@ def markdown(result: dict) -> str:
         order = [s for s in (*SAMPLERS, REFERENCE) if s in five]
         lines += [
             "",
-            f"The {GOAL_JOINTS}-joint arm beside the paper (§7; the paper's 80000 is its budget, not a "
-            "saturation count):",
+            f"The {GOAL_JOINTS}-joint arm beside the paper (§7 grows one tree of 80000 points, with no "
+            "saturation rule):",
             "",
             "| measure | paper (§7) | " + " | ".join(f"cpmp {s}" for s in order) + " |",
             "|---|---|" + "---|" * len(order),
@@ -391,35 +392,48 @@ def write_plot(path: Path, result: dict) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     colours = {"uniform": "#1f77b4", "adaptive": "#d9822b", REFERENCE: "#7f7f7f"}
     labels = {"uniform": "uniform", "adaptive": "adaptive",
               REFERENCE: f"uniform reference (budget {result['settings']['reference_budget']})"}
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), dpi=120)
-    for key, ax, ylabel in (("states", axes[0], "tree states to saturation"),
-                            ("explore_seconds", axes[1], "explore wall time (s)")):
+    offsets = {"uniform": -0.08, "adaptive": 0.08, REFERENCE: 0.0}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.4), dpi=120)
+    # (panel, measure, line style, label suffix): saturation counts solid, the last first touch dotted and hollow
+    series = [(0, "states", "-", ""), (0, "last_first_touch_state", ":", ", last button's first touch"),
+              (1, "explore_seconds", "-", "")]
+    for panel, key, line, suffix in series:
+        ax = axes[panel]
         for sampler in (*SAMPLERS, REFERENCE):
             blocks = [b for b in result["summary"] if b["sampler"] == sampler and b[key] is not None]
             if not blocks:
                 continue
-            offset = {"uniform": -0.08, "adaptive": 0.08, REFERENCE: 0.0}[sampler]
-            xs = [b["joints"] + offset for b in blocks]
+            xs = [b["joints"] + offsets[sampler] for b in blocks]
             ys = [b[key] for b in blocks]
             err = [[y - b[f"{key}_min"] for y, b in zip(ys, blocks)], [b[f"{key}_max"] - y for y, b in zip(ys, blocks)]]
-            style = dict(linestyle="--", marker="s", markersize=4) if sampler == REFERENCE else dict(marker="o")
-            ax.errorbar(xs, ys, yerr=err, capsize=4, color=colours[sampler], label=labels[sampler], **style)
-        ax.set_yscale("log")
+            marker = "s" if sampler == REFERENCE else "o"
+            face = "white" if line == ":" else colours[sampler]
+            ax.errorbar(xs, ys, yerr=err, capsize=4, color=colours[sampler], linestyle="--" if (
+                sampler == REFERENCE and line == "-") else line, marker=marker, markersize=5,
+                markerfacecolor=face, label=labels[sampler] + suffix)
+    axes[0].set_yscale("log")  # states span 100 to 60000; seconds stay linear
+    axes[0].yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    axes[1].set_ylim(bottom=0)
+    for ax, ylabel in zip(axes, ("tree states (summed over modes)", "explore wall time (s)")):
         ax.set_xlabel("arm joints")
         ax.set_ylabel(ylabel)
         ax.set_xticks(sorted({b["joints"] for b in result["summary"]}))
         ax.grid(alpha=0.3, which="both")
-    axes[0].axhline(GOAL_STATES, color="#2ca02c", linewidth=1, linestyle=":")
-    axes[0].text(axes[0].get_xlim()[0], GOAL_STATES * 1.05, f" goal ≤ {GOAL_STATES} (5 joints)",
-                 color="#2ca02c", fontsize=8, va="bottom")
-    axes[0].legend(fontsize=8)
+    axes[0].axhline(GOAL_STATES, color="#2ca02c", linewidth=1, linestyle="-.")
+    axes[0].text(axes[0].get_xlim()[1], GOAL_STATES * 0.95, f"goal ≤ {GOAL_STATES} (5 joints) ",
+                 color="#2ca02c", fontsize=8, va="top", ha="right")
+    axes[0].set_title("states to saturation (solid) and to the last button's first touch (dotted)", fontsize=9)
+    axes[1].set_title("explore's wall time, one process (start-up included)", fontsize=9)
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, fontsize=8, loc="lower center", ncol=3, frameon=False)
     seeds = " ".join(map(str, result["settings"]["seeds"]))
     fig.suptitle(f"cpmp phone scene, task {TASK}: median of seeds {seeds} (min–max bars)", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     fig.savefig(path)
     plt.close(fig)
 
@@ -454,6 +468,13 @@ def run_sweep(settings: SweepSettings, out: Path, keep: bool = False) -> dict:
         "paper": PAPER,
         "runs": runs,
     }
+    write_results(result, out)
+    return result
+
+
+def write_results(result: dict, out: Path) -> None:
+    """joint_sweep.{csv,json,md,png} into ``out``, the summary computed afresh from the runs."""
+    runs = result["runs"]
     result["summary"] = summarise(runs)
     out.mkdir(parents=True, exist_ok=True)
     stem = out / "joint_sweep"
@@ -461,7 +482,6 @@ def run_sweep(settings: SweepSettings, out: Path, keep: bool = False) -> dict:
     stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     stem.with_suffix(".md").write_text(markdown(result), encoding="utf-8")
     write_plot(stem.with_suffix(".png"), result)
-    return result
 
 
 def parse_args(argv: Optional[list[str]] = None) -> tuple[SweepSettings, argparse.Namespace]:
@@ -478,6 +498,8 @@ def parse_args(argv: Optional[list[str]] = None) -> tuple[SweepSettings, argpars
     parser.add_argument("--reference-seed", type=int, default=1, help="the reference run's seed (1)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results folder (default bench/results)")
     parser.add_argument("--keep", action="store_true", help="keep the temporary run folders and print where")
+    parser.add_argument("--render", type=Path, metavar="JSON",
+                        help="run nothing: write the CSV, tables and plot again from a joint_sweep.json")
     args = parser.parse_args(argv)
     try:
         settings = SweepSettings(
@@ -491,6 +513,14 @@ def parse_args(argv: Optional[list[str]] = None) -> tuple[SweepSettings, argpars
 
 def main(argv: Optional[list[str]] = None) -> int:
     settings, args = parse_args(argv)
+    if args.render is not None:
+        result = read_json(args.render)
+        if result is None or result.get("format") != "cpmp.bench.joint_sweep":
+            say(f"joint_sweep: {args.render}: not a joint_sweep.json")
+            return 3
+        write_results(result, args.out)
+        sys.stdout.write(markdown(result))
+        return 0
     result = run_sweep(settings, args.out, keep=args.keep)
     sys.stdout.write(markdown(result))
     say(f"joint_sweep: {len(result['runs'])} runs in {result['wall_seconds']:.0f} s; "

@@ -200,6 +200,8 @@ def read_run(run_dir: Path) -> dict:
         "touched_names": touched,
         "unreachable_names": unreachable,
         "last_first_touch_state": max(first.values()) if first else None,
+        # objects the zone search reached after growth (a path to an IK goal grafted on), not the tree itself
+        "grafted_names": sorted({g["object"] for g in explore["grafts"]}) if "grafts" in explore else None,
         "label_changing_edges": explore.get("label_changing_edges"),
         "actions": len(kb_m["actions"]) if kb_m is not None else None,
         "signature_count": len(signatures) if signatures is not None else None,
@@ -267,6 +269,7 @@ def summarise(runs: list[dict]) -> list[dict]:
             block[key] = _count(group, key)
         block["plan_exits"] = sorted({r["plan_exit"] for r in group if r["plan_exit"] is not None})
         block["touched_somewhere"] = sorted({o for r in group for o in (r.get("touched_names") or [])})
+        block["grafted"] = {r["seed"]: r["grafted_names"] for r in group if r.get("grafted_names")}
         block["lacking"] = sorted({s for r in group for s in (r.get("signatures_lacking") or [])})
         block["extra"] = sorted({s for r in group for s in (r.get("signatures_extra") or [])})
         failed = [f"seed {r['seed']} {s} exit {r['stages'][s]['exit_code']}"
@@ -288,6 +291,13 @@ def _spread(block: dict, key: str, digits: int = 1) -> str:
     return text if lo == hi else f"{text} ({fmt(lo, digits)}–{fmt(hi, digits)})"
 
 
+def _grafted(block: dict) -> str:
+    """The objects the zone search grafted on, by seed: ``lock (seed 2)``."""
+    if not block["grafted"]:
+        return "—"
+    return "; ".join(f"{', '.join(names)} (seed {seed})" for seed, names in sorted(block["grafted"].items()))
+
+
 def markdown(result: dict) -> str:
     """The sweep table (one row per joints x explorer) and the 5-joint arm beside the paper."""
     blocks, settings = result["summary"], result["settings"]
@@ -300,12 +310,13 @@ def markdown(result: dict) -> str:
         f"reference: one uniform run per joint count, seed {settings['reference_seed']}, "
         f"budget {settings['reference_budget']}, window {settings['reference_window']}. "
         "Medians over seeds, min–max in parentheses; `n/k` counts seeds; \"lacks n\" counts the reference's "
-        "action signatures missing in some seed (\"extra\" those only it found).",
+        "action signatures missing in some seed (\"extra\" those only it found). A button the zone search "
+        "grafted on after growth counts its first touch at the tree's final size.",
         "",
         "| joints | explorer | buttons touched | states to saturation | saturated | label-changing edges "
         "| actions | action signatures | same actions as reference | call_all planned | replay ok "
-        "| explore wall (s) | all stages wall (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| explore wall (s) | all stages wall (s) | found by zone search, not growth |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in blocks:
         n = len(b["seeds"])
@@ -325,7 +336,7 @@ def markdown(result: dict) -> str:
             f"| {b['joints']} | {b['sampler']} | {touched} | {_spread(b, 'states')} | {b['saturated']}/{n} "
             f"| {_spread(b, 'label_changing_edges')} | {_spread(b, 'actions')} | {_spread(b, 'signature_count')} "
             f"| {same} | {planned} | {b['replay_ok']}/{n} | {_spread(b, 'explore_seconds')} "
-            f"| {_spread(b, 'total_seconds')} |")
+            f"| {_spread(b, 'total_seconds')} | {_grafted(b)} |")
     failures = [f"{b['joints']}j {b['sampler']}: " + "; ".join(b["failures"]) for b in blocks if b["failures"]]
     if failures:
         lines += ["", "Stages that exited non-zero: " + " / ".join(failures) + "."]
@@ -349,6 +360,7 @@ def markdown(result: dict) -> str:
              lambda b: f"{_spread(b, 'actions')} for {fmt(b['touched'])} buttons"),
             ("distinct action signatures", "—", lambda b: _spread(b, "signature_count")),
             ("states at the last button's first touch", "—", lambda b: _spread(b, "last_first_touch_state")),
+            ("buttons found by zone search, not growth", "—", _grafted),
             (f"goal: same actions as reference, ≤ {GOAL_STATES} states", "—",
              lambda b: "—" if b["sampler"] == REFERENCE else f"{b['goal_met']}/{len(b['seeds'])} seeds"),
             ("call_all planned, replay ok", "shown in simulation (Fig. 8)",
@@ -365,7 +377,7 @@ CSV_COLUMNS = (
     "unreachable_names", "states", "saturated", "stopped_by", "last_first_touch_state", "label_changing_edges",
     "actions", "signature_count", "same_actions", "signatures_lacking", "signatures_extra", "goal_met",
     "explore_seconds", "explore_seconds_reported", "total_seconds", *(f"{s}_exit" for s in STAGES),
-    "call_all_planned", "replay_ok", *EXPLORER_STATS,
+    "call_all_planned", "replay_ok", "grafted_names", *EXPLORER_STATS,
 )
 
 

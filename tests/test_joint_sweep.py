@@ -54,6 +54,7 @@ def test_rows_are_consistent(bench, tiny):
         assert 0 <= run["touched"] <= run["buttons"] == 8
         assert sorted(run["touched_names"] + run["unreachable_names"]) == sorted(
             ["key1", "key2", "unlock", "lock", "a", "b", "c", "call"])
+        assert set(run["grafted_names"]) <= set(run["touched_names"])
         assert run["signature_count"] == len(run["signatures"]) <= run["actions"]
         assert run["same_actions"] == (not run["signatures_lacking"] and not run["signatures_extra"])
         assert run["call_all_planned"] == (run["stages"]["plan"]["exit_code"] == 0)

@@ -9,7 +9,7 @@ answers motion planning in O(|EF-Space|) times the largest preimage ball
 
 The graph grows breadth-first from home over cells. From each kept
 configuration v, every face-neighbouring cell is sought by damped least
-squares on MuJoCo's site Jacobian with short steps from v (``ik.solve_near``),
+squares on MuJoCo's site Jacobian with short steps from v (``ik.NearSolver``),
 and the configuration found is kept only if it and the straight joint motion
 to it are collision-free at the explorer's step:
 
@@ -44,7 +44,19 @@ from cpmp_cli.scene import Simulator
 
 IK_ITERATIONS = 16  # a neighbour is one cell away: DLS gets there in a few steps or not at all
 IK_MAX_STEP = 0.1  # radians per DLS step: short steps keep the posture branch of the current configuration
+# Where DLS from the current configuration lands in the cell in collision, or
+# the motion there collides (a doorway, a wall), it is tried again from a few
+# starts perturbed by this spread: other postures of a redundant arm reach the
+# same cell, and that is where the EF-Space explorer is weakest.
+BLOCKED_RETRIES = 3
+RETRY_SPREAD = 0.3  # radians, per joint (standard deviation)
 TOLERANCE_FRACTION = 0.2  # IK aims within this fraction of a cell of its target (then it must be in the cell)
+# Whether a new configuration of a cell is the same EF point as one kept
+# there is decided by a straight motion between them that never becomes an
+# edge (edges are the short joins, checked at the step). Between postures of
+# one cell reached along different paths it is often several radians long,
+# so it is sampled this many steps apart: a classification, not a certificate.
+CLASSIFY_STEPS = 4
 MAX_POINTS_PER_CELL = 4  # homotopy classes kept per cell: where condition 1 fails, EF-Space would grow without end
 FIXED_AXIS_PROBES = 32  # random configurations whose Jacobians tell which workspace axes the end-effector never moves along
 AXES = "xyz"
@@ -121,6 +133,8 @@ class _Counts:
         self.ik_attempts = 0
         self.ik_failures = 0  # DLS did not put the end-effector in the cell
         self.blocked = 0  # it did, in a configuration that collides
+        self.retries = 0  # DLS runs from perturbed starts after a collision
+        self.direct_joins = 0  # visits answered by a short free motion to an EF point of the cell, without IK
         self.condition1_tested = 0  # a second configuration reached a cell that has EF points
         self.condition1_held = 0  # ... and a straight collision-free motion joins it to one of them
         self.condition2_tested = 0  # a collision-free configuration in a neighbouring cell was found
@@ -144,9 +158,14 @@ class _EFGraph:
         self.neighbour_cells: dict[int, set] = {0: set()}  # vertex -> cells it has an edge into
         self.ball = {self.cell_of_vertex[0]: 0.0}  # cell -> radius of the ball about its first point holding its preimage seen
         self.queue = deque([0])
+        self.rng = np.random.default_rng(settings.seed)
         self.counts = _Counts()
         self.tolerance = TOLERANCE_FRACTION * grid.resolution
-        self.zones = [(sim.zone_center(bit), sim.zone_radius(bit)) for bit in range(len(sim.spec.object_names))]
+        zones = range(len(sim.spec.object_names))
+        self.zone_centers = np.array([sim.zone_center(bit) for bit in zones]).reshape(-1, 3)
+        self.zone_radii2 = np.array([sim.zone_radius(bit) ** 2 for bit in zones])
+        self.fixed_axes = np.array([a for a in range(3) if a not in grid.free_axes], dtype=np.intp)
+        self.solver = ik.NearSolver(sim)
 
     @property
     def full(self) -> bool:
@@ -165,32 +184,21 @@ class _EFGraph:
 
     def _visit(self, v: int, cell: tuple[int, int, int]) -> None:
         """Seek ``cell`` from vertex v; keep what is found as an EF point, an edge, or nothing."""
+        if self._join_directly(v, cell):
+            return
+        found = self._seek(v, cell)
+        if found is None:
+            return
+        q, cell = found
         counts = self.counts
-        counts.ik_attempts += 1
-        qv = self.vertices[v]
-        q = ik.solve_near(self.sim, qv, self._target(cell), self.tolerance, IK_MAX_STEP, IK_ITERATIONS)
-        if self.grid.cell_of(self.sim.end_effector()) != cell:
-            counts.ik_failures += 1
-            return
-        if self.sim.collides(q):
-            counts.blocked += 1
-            return
-        # The cell is in the free EF-Space; condition 2 holds here when v reaches
-        # it by a small (at most one RRT range) collision-free motion. A longer
-        # one (near a singularity, where f is ill-conditioned) is still an edge.
-        counts.condition2_tested += 1
-        if not self._motion_free(qv, q):
-            return
-        if np.linalg.norm(q - qv) <= self.settings.range:
-            counts.condition2_held += 1
         points = self.points.get(cell)
         if not points:
             self._add_point(v, q, cell)
             return
-        self.ball[cell] = max(self.ball[cell], float(np.linalg.norm(q - self.vertices[points[0]])))
+        self.ball[cell] = max(self.ball[cell], _distance(q, self.vertices[points[0]]))
         counts.condition1_tested += 1
-        for u in sorted(points, key=lambda u: float(np.linalg.norm(self.vertices[u] - q))):
-            if self._motion_free(self.vertices[u], q):  # u < the id q would get: the canonical direction
+        for u in sorted(points, key=lambda u: _distance(self.vertices[u], q)):
+            if self._motion_free(self.vertices[u], q, CLASSIFY_STEPS * self.settings.step):
                 counts.condition1_held += 1
                 self._join(v, u)
                 return
@@ -199,6 +207,83 @@ class _EFGraph:
             return
         counts.homotopy_splits += 1  # reached, but not joined to the cell's EF points: another EF point
         self._add_point(v, q, cell)
+
+    def _join_directly(self, v: int, cell) -> bool:
+        """An edge from v to an EF point of ``cell`` one short free motion away, if there is one.
+
+        This is the common case (a neighbour of the same posture family), and
+        it needs no IK: v already reaches a configuration of the neighbouring
+        cell with a small motion, which is condition 2 holding. Condition 1 is
+        then tested only where it can fail: a new configuration of the cell
+        that is not near its EF points.
+        """
+        qv = self.vertices[v]
+        near = sorted((_distance(self.vertices[u], qv), u) for u in self.points.get(cell, ()))
+        for distance, u in near:
+            if distance > self.settings.range:
+                break
+            a, b = min(u, v), max(u, v)
+            if self._motion_free(self.vertices[a], self.vertices[b]):
+                self._add_edge(a, b)
+                self.counts.direct_joins += 1
+                self.counts.condition2_tested += 1
+                self.counts.condition2_held += 1
+                return True
+        return False
+
+    def _seek(self, v: int, cell: tuple[int, int, int]):
+        """A collision-free configuration in ``cell`` joined to v by a free straight motion: (q, cell), or None.
+
+        DLS starts at v, then (when what it finds collides, or the motion to it
+        does) at up to BLOCKED_RETRIES perturbed starts. The cell may be
+        replaced by the one DLS lands in next to v's: an arm whose
+        end-effector moves on a surface (two joints) cannot reach most cell
+        centres, and a landed neighbour is as good, if no motion into it is
+        known yet. Condition 2 is tested on the first collision-free
+        configuration found: it holds when v reaches it by a free motion of at
+        most one RRT range (a longer one, near a singularity where f is
+        ill-conditioned, is still an edge).
+        """
+        counts, sim, qv = self.counts, self.sim, self.vertices[v]
+        target = self._target(cell)
+        tested = False
+        tries = 1 + (BLOCKED_RETRIES if cell not in self.points else 0)  # retries open new cells, not more splits
+        for attempt in range(tries):
+            start = qv
+            if attempt:
+                counts.retries += 1
+                start = np.clip(qv + self.rng.normal(0.0, RETRY_SPREAD, len(qv)), sim.lower, sim.upper)
+            counts.ik_attempts += 1
+            q = self.solver.solve(start, target, self.tolerance, IK_MAX_STEP, IK_ITERATIONS)
+            landed = self.grid.cell_of(sim.end_effector())
+            if landed != cell and (not self._adjacent(landed, self.cell_of_vertex[v])
+                                   or landed in self.neighbour_cells[v]):
+                counts.ik_failures += 1
+                if attempt == 0:
+                    return None  # out of reach from here: perturbing will not bring it closer
+                continue
+            if landed != cell:  # aim again, at where the landed cell's target lies (its zone side)
+                counts.ik_attempts += 1
+                q = self.solver.solve(q, self._target(landed), self.tolerance, IK_MAX_STEP, IK_ITERATIONS)
+                if self.grid.cell_of(sim.end_effector()) != landed:
+                    counts.ik_failures += 1
+                    continue
+            if sim.collides(q):
+                counts.blocked += 1
+                continue
+            free = self._motion_free(qv, q)
+            if not tested:
+                tested = True
+                counts.condition2_tested += 1
+                counts.condition2_held += int(free and _distance(q, qv) <= self.settings.range)
+            if free:
+                return q, landed
+        return None
+
+    @staticmethod
+    def _adjacent(a, b) -> bool:
+        """Cells that share a face, an edge or a corner."""
+        return a != b and max(abs(i - j) for i, j in zip(a, b)) <= 1
 
     def _target(self, cell) -> np.ndarray:
         """Where IK aims in ``cell``: its centre, or the point of it nearest a zone that overlaps it.
@@ -209,25 +294,24 @@ class _EFGraph:
         """
         low, high = self.grid.box(cell)
         target = (low + high) / 2
-        inner_low, inner_high = low + self.tolerance, high - self.tolerance
-        for center, radius in self.zones:
-            nearest = np.clip(center, low, high)
-            if np.linalg.norm(nearest - center) < radius:
-                target = np.clip(center, inner_low, inner_high)
-                break
-        for axis in range(3):
-            if axis not in self.grid.free_axes:
-                target[axis] = self.grid.origin[axis] + self.grid.resolution / 2  # home's coordinate
+        if len(self.zone_centers):
+            gaps = np.minimum(np.maximum(self.zone_centers, low), high) - self.zone_centers
+            overlapping = np.flatnonzero(np.einsum("ij,ij->i", gaps, gaps) < self.zone_radii2)
+            if len(overlapping):
+                center = self.zone_centers[overlapping[0]]
+                target = np.minimum(np.maximum(center, low + self.tolerance), high - self.tolerance)
+        target[self.fixed_axes] = self.grid.origin[self.fixed_axes] + self.grid.resolution / 2  # home's coordinate
         return target
 
-    def _motion_free(self, a: np.ndarray, b: np.ndarray) -> bool:
+    def _motion_free(self, a: np.ndarray, b: np.ndarray, step: float | None = None) -> bool:
         """True when the inner sample points of a -> b collide with nothing (the ends are checked already).
 
-        Callers pass the lower vertex id first: decode and replay walk an edge
-        at ``interpolate`` of its lower id to its higher, so these are the
-        points they see.
+        At the explorer's step unless told otherwise: callers that may keep
+        the motion as an edge pass the lower vertex id first, because decode
+        and replay walk an edge at ``interpolate`` of its lower id to its
+        higher, so these are the points they see.
         """
-        for point in interpolate(a, b, self.settings.step)[1:-1]:
+        for point in interpolate(a, b, step or self.settings.step)[1:-1]:
             self.counts.motion_checks += 1
             if self.sim.collides(point):
                 return False
@@ -265,7 +349,7 @@ class _EFGraph:
         cut into a chain of sample points by certification.
         """
         a, b = min(v, u), max(v, u)
-        if (a, b) in self.adjacent or np.linalg.norm(self.vertices[a] - self.vertices[b]) > self.settings.range:
+        if (a, b) in self.adjacent or _distance(self.vertices[a], self.vertices[b]) > self.settings.range:
             return
         if self._motion_free(self.vertices[a], self.vertices[b]):
             self._add_edge(a, b)
@@ -286,6 +370,8 @@ class _EFGraph:
             "ik_attempts": counts.ik_attempts,
             "ik_failures": counts.ik_failures,
             "blocked": counts.blocked,
+            "retries": counts.retries,
+            "direct_joins": counts.direct_joins,
             "homotopy_splits": counts.homotopy_splits,
             "split_cap_hits": counts.split_cap_hits,
             "condition1_tested": counts.condition1_tested,
@@ -297,6 +383,12 @@ class _EFGraph:
             "motion_checks": counts.motion_checks,
             "grow_seconds": round(seconds, 3),
         }
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Euclidean distance in joint space (np.linalg.norm's overhead is most of the cost at this size)."""
+    d = a - b
+    return float(np.sqrt(d @ d))
 
 
 def explore_mode_ef(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:

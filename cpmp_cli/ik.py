@@ -81,26 +81,63 @@ def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: flo
     reach, the closest reachable point found), or after ``iterations`` steps.
     On return the simulator holds the returned configuration.
     """
-    model, data, site = sim.model, sim.data, sim.ee_site
-    dof = model.jnt_dofadr[[model.joint(j).id for j in sim.spec.joints]]
-    jacp = np.zeros((3, model.nv))
-    damping = DAMPING**2 * np.eye(3)
-    q = np.array(q, dtype=np.float64)
-    sim.set_configuration(q)
-    for _ in range(iterations):
-        error = target - data.site_xpos[site]
-        if error @ error <= tolerance * tolerance:
-            break
-        mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
-        mujoco.mj_jacSite(model, data, jacp, None, site)
-        jac = jacp[:, dof]
-        step = jac.T @ np.linalg.solve(jac @ jac.T + damping, error)
-        norm = float(np.sqrt(step @ step))
-        if norm > max_step:
-            step *= max_step / norm
-        moved = np.clip(q + step, sim.lower, sim.upper)
-        if np.max(np.abs(moved - q)) < 1e-7:
-            break  # no progress: a joint limit or the edge of the reachable workspace
-        q = moved
+    return NearSolver(sim).solve(q, target, tolerance, max_step, iterations)
+
+
+class NearSolver:
+    """:func:`solve_near` bound to one simulator, with its index arrays made once (it runs ~50k times a mode)."""
+
+    def __init__(self, sim: Simulator):
+        self.sim = sim
+        self.dof = sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]
+        self.jacp = np.zeros((3, sim.model.nv))
+
+    def solve(self, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
+              iterations: int) -> np.ndarray:
+        """See :func:`solve_near`."""
+        sim, jacp, dof = self.sim, self.jacp, self.dof
+        model, data, site = sim.model, sim.data, sim.ee_site
+        lower, upper = sim.lower, sim.upper
+        damping = DAMPING**2
+        q = np.array(q, dtype=np.float64)
         sim.set_configuration(q)
-    return q
+        for _ in range(iterations):
+            error = target - data.site_xpos[site]
+            if error @ error <= tolerance * tolerance:
+                break
+            mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
+            mujoco.mj_jacSite(model, data, jacp, None, site)
+            jac = jacp[:, dof]
+            gram = jac @ jac.T
+            gram[0, 0] += damping
+            gram[1, 1] += damping
+            gram[2, 2] += damping
+            step = jac.T @ _solve3(gram, error)
+            norm = float(np.sqrt(step @ step))
+            if norm > max_step:
+                step *= max_step / norm
+            moved = np.minimum(np.maximum(q + step, lower), upper)
+            if np.max(np.abs(moved - q)) < 1e-7:
+                break  # no progress: a joint limit or the edge of the reachable workspace
+            q = moved
+            sim.set_configuration(q)
+        return q
+
+
+def _solve3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x = b`` for a symmetric positive definite 3 x 3 ``a`` (damped, so never singular), by cofactors.
+
+    np.linalg.solve costs ~20 us a call at this size, mostly overhead; this ~3 us.
+    """
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    b0, b1, b2 = b.tolist()
+    return np.array([c00 * b0 + c01 * b1 + c02 * b2,
+                     c01 * b0 + c11 * b1 + c12 * b2,
+                     c02 * b0 + c12 * b1 + c22 * b2]) / det

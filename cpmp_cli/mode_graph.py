@@ -219,7 +219,7 @@ def _close_regions(sim, vertices, edges, labels, settings):
         index = cKDTree(vertices[members])
         biggest = int(pieces[np.argmax(sizes)])
         in_biggest = members[piece[members] == biggest]
-        biggest_index = cKDTree(vertices[in_biggest])
+        biggest_index = None  # built when a first RRTConnect query needs it: most labels never do
         size_of = dict(zip(pieces.tolist(), sizes.tolist()))
         first_of = {}
         for member in members:  # ascending vertex id: deterministic
@@ -231,6 +231,8 @@ def _close_regions(sim, vertices, edges, labels, settings):
             joined = _join_straight(sim, vertices, members, index, piece, roots, member, own, label, settings, added)
             if joined or first_of[int(piece[member])] != member:
                 continue
+            if biggest_index is None:
+                biggest_index = cKDTree(vertices[in_biggest])
             target = int(in_biggest[biggest_index.query(vertices[member])[1]])
             waypoints = connector.connect(vertices[member], vertices[target], label)
             if waypoints is None:

@@ -472,7 +472,8 @@ class Simulator:
         """Distance (n,) from each point (n, 3) to the nearest zone's bounding sphere (negative inside)."""
         if not len(self.zone_sites):
             return np.full(len(points), np.inf)
-        centers = self._zone_centers
         radii = np.where(self._zone_spheres, self._zone_sizes[:, 0], np.linalg.norm(self._zone_sizes, axis=1))
-        gaps = np.linalg.norm(points[:, None, :] - centers[None, :, :], axis=2) - radii[None, :]
-        return gaps.min(axis=1)
+        nearest = np.full(len(points), np.inf)
+        for center, radius in zip(self._zone_centers, radii):  # one zone at a time: (n,) temporaries, not (n, zones, 3)
+            np.minimum(nearest, np.linalg.norm(points - center, axis=1) - radius, out=nearest)
+        return nearest

@@ -8,24 +8,28 @@ answers motion planning in O(|EF-Space|) times the largest preimage ball
 (Theorem 5), and the workspace does not grow with the number of joints.
 
 The graph grows breadth-first from home over cells. From each kept
-configuration v, every face-neighbouring cell is sought by damped least
-squares on MuJoCo's site Jacobian with short steps from v (``ik.NearSolver``),
-and the configuration found is kept only if it and the straight joint motion
-to it are collision-free at the explorer's step:
+configuration v, every face-neighbouring cell is visited:
 
-- an empty cell gets it as its first *EF point* and the search goes on from it;
-- a cell that has EF points already is the test of condition 1: if a straight
-  collision-free motion joins the new configuration to one of them, it is the
-  same EF point and only an edge is added (v joined to that point directly, or
-  through the new configuration when the direct motion collides); if none
-  does (the arm on the other side of an obstacle), it becomes another EF point
-  of the cell, the paper's homotopy refinement, and the search goes on from it.
+- if one of the cell's EF points is a short (one RRT range) collision-free
+  straight motion from v, that motion is an edge and nothing else is needed
+  (condition 2 holding, without IK);
+- otherwise the cell is sought by damped least squares on MuJoCo's site
+  Jacobian with short steps from v (``ik.NearSolver``); the configuration
+  found is kept only if it and the straight motion from v to it are
+  collision-free at the explorer's step. An empty cell gets it as its first
+  *EF point* and the search goes on from it. In a cell that has EF points
+  already it is the test of condition 1: if a straight collision-free motion
+  joins it to one of them, it is the same EF point (and v gets an edge to
+  that point when one short motion joins them); if none does (the arm on the
+  other side of an obstacle), it becomes another EF point of the cell, the
+  paper's homotopy refinement, and the search goes on from it too.
 
-The result is the same contract as the RRT's: vertices are configurations
-(vertex 0 is home), edges are straight motions whose sample points were
-checked, handed to ``mode_graph.finish_mode_graph`` for labels, certification
-and closure. Everything is deterministic: cells are visited in FIFO order and
-their neighbours in a fixed order; no random sampling drives the growth.
+The result has the RRT's contract: vertices are configurations (vertex 0 is
+home), edges are straight motions whose sample points were checked, handed
+to ``mode_graph.finish_mode_graph`` for labels, certification and closure.
+It is deterministic: cells are visited in FIFO order and their neighbours in
+a fixed order; the only random numbers (perturbed IK starts after a
+collision) come from a generator seeded by the settings.
 """
 
 from __future__ import annotations
@@ -80,10 +84,6 @@ class Grid:
             if axis not in self.free_axes:
                 index[axis] = 0  # rounding on a fixed axis must not move the point to another plane
         return int(index[0]), int(index[1]), int(index[2])
-
-    def cells_of(self, points: np.ndarray) -> np.ndarray:
-        """Cell indices (k, 3) of points (k, 3)."""
-        return np.array([self.cell_of(p) for p in points], dtype=np.int64).reshape(-1, 3)
 
     def box(self, cell: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
         low = self.origin + np.array(cell, dtype=np.float64) * self.resolution

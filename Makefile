@@ -7,6 +7,7 @@
 #   make phone TASK=call_b    another task of kb/phone.tasks.yaml (merge onward only)
 #   make glasshouse           every stage of the glasshouse scene for water_and_light into build/glasshouse/
 #   make glasshouse-pictures  its video, key frames, exploration and decomposition pictures
+#   make glasshouse WORKERS=2 SAMPLING=adaptive SPACE=ef   explorer options (BUILD=dir to keep runs apart)
 
 PYTHON ?= python3
 VENV := .venv
@@ -18,6 +19,11 @@ TASK ?= call_all
 BUILD ?= build
 BUDGET ?=
 SEED ?= 1
+# The explorer: SAMPLING=adaptive (IK-guided RRT), SPACE=ef (EF-Space), WORKERS=2 (modes side by side).
+SAMPLING ?= uniform
+SPACE ?= c
+WORKERS ?= 1
+EXPLORE_OPTIONS = --sampling $(SAMPLING) --space $(SPACE) --workers $(WORKERS)
 
 ifdef JOINTS
 PHONE_OUT := $(BUILD)/phone-$(JOINTS)
@@ -69,7 +75,7 @@ $(BUILD)/phone-%/scene/scene.yaml: scenes/phone/generate.py | $(INSTALLED)
 	$(BIN)/python scenes/phone/generate.py --joints $* --out $(@D)
 
 $(PHONE_OUT)/tree.npz: $(PHONE_SCENE)/scene.yaml $(wildcard $(PHONE_SCENE)/scene.xml) | $(INSTALLED)
-	$(CPMP) explore $(PHONE_SCENE) --out $(PHONE_OUT) $(if $(BUDGET),--budget $(BUDGET)) --seed $(SEED)
+	$(CPMP) explore $(PHONE_SCENE) --out $(PHONE_OUT) $(if $(BUDGET),--budget $(BUDGET)) --seed $(SEED) $(EXPLORE_OPTIONS)
 
 $(PHONE_OUT)/kb_m.json: $(PHONE_OUT)/tree.npz
 	$(CPMP) extract $< --out $(PHONE_OUT)
@@ -89,7 +95,7 @@ $(PHONE_TASK)/replay.json: $(PHONE_TASK)/plan.txt
 glasshouse: $(GH_TASK)/replay.json
 
 $(GLASSHOUSE_OUT)/tree.npz: scenes/glasshouse/scene.yaml scenes/glasshouse/scene.xml | $(INSTALLED)
-	$(CPMP) explore scenes/glasshouse --out $(GLASSHOUSE_OUT) --budget $(GLASSHOUSE_BUDGET) --seed $(SEED)
+	$(CPMP) explore scenes/glasshouse --out $(GLASSHOUSE_OUT) --budget $(GLASSHOUSE_BUDGET) --seed $(SEED) $(EXPLORE_OPTIONS)
 
 $(GLASSHOUSE_OUT)/kb_m.json: $(GLASSHOUSE_OUT)/tree.npz
 	$(CPMP) extract $< --out $(GLASSHOUSE_OUT)

@@ -92,7 +92,7 @@ def explore(
     resolution: Optional[float] = typer.Option(None, help="--space ef: edge of a workspace cell, m (default 0.05)."),
     workers: int = typer.Option(1, help="Processes exploring modes side by side; the artifacts do not depend on it."),
 ) -> None:
-    """Grow OMPL's RRT in the scene with MuJoCo collision checking; label every vertex."""
+    """Explore the scene's C-space (OMPL's RRT) or EF-Space with MuJoCo collision checking; label every vertex."""
     from cpmp_cli.explore import ExploreSettings, run_explore
 
     given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,

@@ -313,10 +313,11 @@ def markdown(result: dict) -> str:
         "action signatures missing in some seed (\"extra\" those only it found). A button the zone search "
         "grafted on after growth counts its first touch at the tree's final size.",
         "",
-        "| joints | explorer | buttons touched | states to saturation | saturated | label-changing edges "
+        "| joints | explorer | buttons touched | states to saturation | saturated | last button's first touch "
+        "| label-changing edges "
         "| actions | action signatures | same actions as reference | call_all planned | replay ok "
         "| explore wall (s) | all stages wall (s) | found by zone search, not growth |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for b in blocks:
         n = len(b["seeds"])
@@ -334,6 +335,7 @@ def markdown(result: dict) -> str:
             same += f"; {len(b['extra'])} extra"
         lines.append(
             f"| {b['joints']} | {b['sampler']} | {touched} | {_spread(b, 'states')} | {b['saturated']}/{n} "
+            f"| {_spread(b, 'last_first_touch_state')} "
             f"| {_spread(b, 'label_changing_edges')} | {_spread(b, 'actions')} | {_spread(b, 'signature_count')} "
             f"| {same} | {planned} | {b['replay_ok']}/{n} | {_spread(b, 'explore_seconds')} "
             f"| {_spread(b, 'total_seconds')} | {_grafted(b)} |")

@@ -38,7 +38,6 @@ import json
 import os
 import platform
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -67,11 +66,7 @@ cpmp_command, fmt, git_revision, median, read_json, run_stage, say = (
     _stages.read_json, _stages.run_stage, _stages.say,
 )
 
-PHONE_SCENE = ROOT / "scenes" / "phone"
-GENERATOR = PHONE_SCENE / "generate.py"
-PHONE_KB = ROOT / "kb" / "phone.yaml"
 DEFAULT_OUT = ROOT / "bench" / "results"
-COMMITTED_JOINTS = 5  # scenes/phone is the 5-joint arm
 JOINTS = tuple(range(2, 10))
 SAMPLERS = ("uniform", "adaptive")
 TASK = "call_all"
@@ -110,36 +105,16 @@ class SweepSettings:
 
 
 def prepare_scene(joints: int, work: Path) -> Path:
-    """The committed scene for 5 joints; otherwise one generated into the work folder."""
-    if joints == COMMITTED_JOINTS:
-        return PHONE_SCENE
-    scene = work / f"scene_{joints}j"
-    done = subprocess.run([sys.executable, str(GENERATOR), "--joints", str(joints), "--out", str(scene)],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(f"joint_sweep: generating a {joints}-joint scene failed "
-                         f"(exit {done.returncode}):\n{done.stderr.strip()}")
-    return scene
+    """The committed scene for 5 joints; otherwise one generated into a folder of ``work`` per joint count."""
+    return _stages.prepare_scene(joints, work / f"{joints}j")[0]
 
 
 def stage_commands(run_dir: Path, scene: Path, seed: int, sampler: str,
                    budget: Optional[int], window: Optional[int]) -> dict[str, list[str]]:
-    """Every stage's command line, chained as `make phone` chains them."""
-    task_dir = run_dir / TASK
-    explore = ["explore", str(scene), "--out", str(run_dir), "--seed", str(seed), "--sampling", sampler]
-    if budget is not None:
-        explore += ["--budget", str(budget)]
-    if window is not None:
-        explore += ["--window", str(window)]
-    return {
-        "explore": explore,
-        "extract": ["extract", str(run_dir / "tree.npz"), "--out", str(run_dir)],
-        "merge": ["merge", str(run_dir / "kb_m.json"), "--kb", str(PHONE_KB), "--task", TASK,
-                  "--out", str(task_dir)],
-        "plan": ["plan", str(task_dir / "domain.pddl"), "--out", str(task_dir)],
-        "decode": ["decode", str(task_dir / "plan.txt"), "--scene", str(scene),
-                   "--kb-m", str(run_dir / "kb_m.json"), "--out", str(task_dir)],
-    }
+    """Every stage's command line as phone_stages chains them (`make phone`), explore with the sampler and window."""
+    commands = _stages.stage_commands(run_dir, scene, TASK, budget, seed)
+    commands["explore"] += ["--sampling", sampler] + (["--window", str(window)] if window is not None else [])
+    return commands
 
 
 def run_pipeline(run_dir: Path, scene: Path, joints: int, sampler: str, seed: int,

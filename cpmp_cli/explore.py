@@ -68,6 +68,11 @@ class ExploreSettings:
     progress: bool = False
 
     @property
+    def uniform_window(self) -> int:
+        """The uniform explorer's window (adaptive growth falls back to it for a zone it gave up)."""
+        return self.window if self.window is not None else max(1, int(self.budget * SATURATION_WINDOW_FRACTION))
+
+    @property
     def saturation_window(self) -> int:
         if self.window is not None:
             return self.window

@@ -15,6 +15,7 @@ from cpmp_cli.scene import Simulator
 
 DAMPING = 0.05
 ITERATIONS = 60
+TARGET_TOLERANCE = 0.2  # of the zone's radius: close enough to the target point inside the zone
 
 
 def _site_jacobian(sim: Simulator) -> np.ndarray:
@@ -45,10 +46,13 @@ def zone_goal(sim: Simulator, bit: int, rng: np.random.Generator, tries: int) ->
 
     None (after ``tries`` tries) when no start led into the zone.
     """
-    target = sim.zone_center(bit)
-    tolerance = 0.5 * sim.zone_radius(bit)
+    center, radius = sim.zone_center(bit), sim.zone_radius(bit)
     for used in range(1, tries + 1):
-        q = solve(sim, rng.uniform(sim.lower, sim.upper), target, tolerance)
+        # A random point of the zone, not its centre: where the centre lies inside a
+        # button's geometry, only the zone's free side gives collision-free goals.
+        offset = rng.normal(size=3)
+        offset *= radius * rng.random() ** (1 / 3) / np.linalg.norm(offset)
+        q = solve(sim, rng.uniform(sim.lower, sim.upper), center + offset, TARGET_TOLERANCE * radius)
         if not sim.collides(q) and sim.label_mask() & (1 << bit):
             return q, used
     return None, tries

@@ -164,12 +164,15 @@ class _ZoneGoals(ob.GoalSampleableRegion):
     obstacle may hide it from the tree), then the zone's next goal is made, up
     to ``goals`` of them. A zone retires when any vertex touches it or its goals
     or tries run out; with none left, RRT is the uniform baseline again
-    (``maxSampleCount`` 0).
+    (``maxSampleCount`` 0). A zone given up makes the saturation window the
+    uniform one: the targeted search failed there, so growth waits as long as
+    the uniform explorer would.
     """
 
     def __init__(self, si, sim, growth: _Growth, settings, patience: int):
         super().__init__(si)
         self.sim, self.growth, self.patience = sim, growth, patience
+        self.fallback_window = settings.uniform_window
         self.rng = np.random.default_rng(settings.seed)
         self.goals_per_zone, self.tries = settings.probe_goals, settings.probe_tries
         self.order = [b for b in range(len(sim.spec.object_names)) if not growth.seen_bits & (1 << b)]
@@ -218,7 +221,10 @@ class _ZoneGoals(ob.GoalSampleableRegion):
             self.turn += 1
             goal = self._goal(bit)
             if goal is None:
+                # Uniform growth may still reach what IK found no free goal in:
+                # from now on the (longer) uniform window applies.
                 self.given_up.append(bit)
+                self.growth.window = max(self.growth.window, self.fallback_window)
                 self._retire(bit)
                 continue
             self.draws[bit] += 1

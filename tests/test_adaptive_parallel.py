@@ -46,7 +46,8 @@ def test_adaptive_saturation_rule_counts_the_window_after_every_zone_was_sought(
     explorer = report["modes"][0]["explorer"]
     assert explorer["sampling"] == "adaptive"
     assert explorer["zones_reached"] + explorer["zones_given_up"] == explorer["zones_sought"] > 0
-    window = meta["settings"]["budget"] // 10
+    budget = meta["settings"]["budget"]
+    window = budget // 4 if explorer["zones_given_up"] else budget // 10  # a zone given up: the uniform window
     seen, last_new = set(), 0
     for v in range(report["states"]):  # the tree's own states come first, in growth order
         if int(tree.labels[v]) not in seen:
@@ -134,6 +135,25 @@ def test_an_input_error_in_a_worker_names_the_file(tmp_path):
         with pytest.raises(InputError) as caught:
             pool.result(pool.submit(load_scene))
     assert str(bad) in str(caught.value)
+
+
+def test_adaptive_gives_up_no_zone_uniform_growth_reaches(tmp_path):
+    """On the 2-joint arm the fingertip grazes two zones whose centres lie inside the buttons: goals
+    from random points of each zone find the free side, and the zones IK cannot reach are given up
+    with the uniform window, so adaptive touches what a long uniform run touches (key1, lock)."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    subprocess.run([sys.executable, str(ROOT / "scenes/phone/generate.py"), "--joints", "2", "--out", str(tmp_path / "s")],
+                   check=True, capture_output=True)
+    run_cpmp("explore", tmp_path / "s", "--out", tmp_path, "--sampling", "adaptive")
+    report = _report(tmp_path)
+    explorer = report["modes"][0]["explorer"]
+    assert report["touched"] == ["key1", "lock"]
+    assert explorer["zones_given_up"] == 6 and explorer["zones_reached"] == 2
+    assert report["states"] >= 20000 // 4  # the uniform window, after giving zones up
 
 
 @pytest.mark.parametrize("option,value", [("--sampling", "greedy"), ("--workers", "0"), ("--space", "joint"),

@@ -26,6 +26,7 @@ case.yaml keys::
         edits:                      # applied in order (see _apply_edit)
           - replace: [[old, new]]   # each `old` must occur exactly once
           - truncate: 0.5           # keep this fraction of the bytes
+          - truncate_mid_line: 3    # keep lines 1-2 and half of line 3
           - append: "text"          # or append_bytes: "e90a" (hex)
           - delete_lines: [2]       # 1-based; negative counts from the end
           - replace_lines: {2: "(new step)"}
@@ -43,7 +44,8 @@ case.yaml keys::
 A case whose subcommand this build of cpmp lacks is skipped; every subcommand
 ``cpmp --help`` lists must have at least one case.
 
-Placeholders: {root} (the repository), {phone_scene}, {glasshouse_scene},
+Placeholders: {plan_steps} and {plan_steps_less_1} (the session phone run's
+plan length, and one less), {root} (the repository), {phone_scene}, {glasshouse_scene},
 {phone_kb}, {phone_tasks}, {glasshouse_kb}, {glasshouse_tasks} (files of the
 repository, read-only), {run} (this case's copy of the phone run: only the
 files listed in ``copy``), {tmp} (the case's tmp_path), {out} (``{tmp}/out``,
@@ -85,8 +87,17 @@ FILE_KEYS = {"path", "from", "text", "edits"}
 # --------------------------------------------------------------------------- placeholders
 
 
-def _placeholders(tmp: Path, case_dir: Path) -> dict[str, str]:
+def _plan_steps(phone_run: Path) -> int:
+    """Steps of the session phone run's plan (cases about a cut plan quote counts derived from it)."""
+    plan = phone_run / "call_all" / "plan.txt"
+    return sum(1 for line in plan.read_text(encoding="utf-8").splitlines() if line.startswith("("))
+
+
+def _placeholders(tmp: Path, case_dir: Path, phone_run: Path) -> dict[str, str]:
+    steps = _plan_steps(phone_run)
     return {
+        "plan_steps": str(steps),
+        "plan_steps_less_1": str(steps - 1),
         "root": str(ROOT),
         "phone_scene": str(PHONE_SCENE),
         "glasshouse_scene": str(ROOT / "scenes" / "glasshouse"),
@@ -195,6 +206,10 @@ def _apply_edit(path: Path, edit: dict) -> None:
     elif kind == "truncate":  # keep this fraction of the bytes
         data = path.read_bytes()
         path.write_bytes(data[: int(len(data) * float(arg))])
+    elif kind == "truncate_mid_line":  # keep the lines before line N (1-based) and half of line N
+        lines = path.read_bytes().splitlines(keepends=True)
+        cut = lines[int(arg) - 1]
+        path.write_bytes(b"".join(lines[: int(arg) - 1]) + cut[: len(cut) // 2])
     elif kind == "append":
         path.write_bytes(path.read_bytes() + arg.encode("utf-8"))
     elif kind == "append_bytes":  # hex
@@ -287,7 +302,7 @@ def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path):
     assert set(raw) <= CASE_KEYS, f"unknown keys {sorted(set(raw) - CASE_KEYS)}"
     if raw["stage"] not in _commands():
         pytest.skip(f"this build of cpmp has no {raw['stage']!r} subcommand")
-    case = _expand(raw, _placeholders(tmp_path, case_dir))
+    case = _expand(raw, _placeholders(tmp_path, case_dir, phone_run))
 
     run = tmp_path / "run"
     run.mkdir()

@@ -12,8 +12,13 @@ For each scene and explorer, repeated ``--repeats`` times, alternating:
 3. **plain loop**: ``mj_kinematics`` + ``mj_collision`` over those states, the
    least any explorer using MuJoCo can spend on them, timed.
 
+4. **OMPL alone**: OMPL's RRT over the same joint box, as many states, with a
+   checker that does nothing: what OMPL itself costs per check (its
+   nearest-neighbour query per extension grows with the joints).
+
 The ratio explorer / plain loop is what OMPL, the Python crossing and our
-bookkeeping add on top of MuJoCo per state. Medians over repeats; the
+bookkeeping add on top of MuJoCo per state; explorer / (plain loop + OMPL
+alone) is what cpmp's own code adds. Medians over repeats; the
 machine is shared, so read ratios (measured side by side), not absolute times.
 
     .venv/bin/python bench/explore_cost.py                 # phone 5 and 9 joints, glasshouse; uniform and adaptive
@@ -110,6 +115,46 @@ def _plain_loop(sim, states: np.ndarray) -> float:
     return time.perf_counter() - started
 
 
+def _ompl_alone(sim, settings, states: int) -> tuple[float, int]:
+    """OMPL's RRT over the same joint box with a checker that does nothing: (seconds, checks).
+
+    What OMPL itself spends per check (nearest-neighbour query, sampling,
+    interpolation, the call into Python) before any MuJoCo or cpmp code runs:
+    the floor under any explorer built on OMPL's RRT from Python.
+    """
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    counts = {"checks": 0, "states": 1}
+
+    def free(_state) -> bool:
+        counts["checks"] += 1
+        return True
+
+    space, si = rrt.joint_space_information(sim, settings.step, free)
+
+    class Count(ob.Goal):
+        def isSatisfied(self, *_):
+            counts["states"] += 1
+            return False
+
+    goal = Count(si)
+    pdef = ob.ProblemDefinition(si)
+    start = si.allocState()
+    start[0 : len(sim.lower)] = [0.0] * len(sim.lower)
+    pdef.addStartState(start)
+    pdef.setGoal(goal)
+    planner = og.RRT(si)
+    planner.setRange(float(settings.range))
+    planner.setProblemDefinition(pdef)
+    planner.setup()
+    started = time.perf_counter()
+    planner.solve(ob.PlannerTerminationCondition(lambda: counts["states"] >= states))
+    seconds = time.perf_counter() - started
+    del planner, pdef, goal, si, space
+    return seconds, counts["checks"]
+
+
 def _scenes(workdir: Path) -> dict[str, Path]:
     generator = ROOT / "scenes" / "phone" / "generate.py"
     nine = workdir / "phone-9"
@@ -131,7 +176,9 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
         if checks_again != checks or len(states) != checks:
             raise RuntimeError(f"{name}: the recording run checked {checks_again} states, the timed one {checks}")
         plain = _plain_loop(sim, states)
-        rows.append({"explorer_s": seconds, "ik_s": in_ik, "plain_s": plain, "checks": checks, "tree_states": size})
+        alone_s, alone_checks = _ompl_alone(sim, settings, size)
+        rows.append({"explorer_s": seconds, "ik_s": in_ik, "plain_s": plain, "checks": checks, "tree_states": size,
+                     "ompl_us": 1e6 * alone_s / alone_checks})
     explorer = statistics.median(r["explorer_s"] for r in rows)
     plain = statistics.median(r["plain_s"] for r in rows)
     checks = rows[0]["checks"]
@@ -141,6 +188,9 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
         "explorer_us_per_check": round(1e6 * explorer / checks, 3),
         "plain_us_per_check": round(1e6 * plain / checks, 3),
         "ik_seconds": round(statistics.median(r["ik_s"] for r in rows), 3),
+        "ompl_alone_us_per_check": round(statistics.median(r["ompl_us"] for r in rows), 3),
+        "ratio_to_mujoco_plus_ompl": round(statistics.median(
+            r["explorer_s"] / (r["plain_s"] + r["ompl_us"] * 1e-6 * r["checks"]) for r in rows), 3),
         "ratio_median": round(statistics.median(r["explorer_s"] / r["plain_s"] for r in rows), 3),
         "ratio_max": round(max(r["explorer_s"] / r["plain_s"] for r in rows), 3),
         "ratio_without_ik_median": round(statistics.median((r["explorer_s"] - r["ik_s"]) / r["plain_s"] for r in rows), 3),
@@ -149,12 +199,14 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
 
 def _table(results: list[dict]) -> str:
     head = ("| scene | sampling | joints | tree states | validity checks | explorer µs/check | "
-            "MuJoCo loop µs/check | ratio (median) | ratio (max) | IK goals (s) | ratio without IK |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "MuJoCo loop µs/check | ratio (median) | ratio (max) | IK goals (s) | ratio without IK | "
+            "OMPL RRT alone µs/check | ratio to MuJoCo + OMPL alone |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     return head + "".join(
         f"| {r['scene']} | {r['sampling']} | {r['joints']} | {r['tree_states']} | {r['validity_checks']} | "
         f"{r['explorer_us_per_check']} | {r['plain_us_per_check']} | {r['ratio_median']} | {r['ratio_max']} | "
-        f"{r['ik_seconds']} | {r['ratio_without_ik_median']} |\n"
+        f"{r['ik_seconds']} | {r['ratio_without_ik_median']} | {r['ompl_alone_us_per_check']} | "
+        f"{r['ratio_to_mujoco_plus_ompl']} |\n"
         for r in results)
 
 
@@ -169,6 +221,8 @@ def _plot(results: list[dict], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.bar(x - 0.2, [r["explorer_us_per_check"] for r in results], 0.4, label="explorer (OMPL RRT + checker + recorder)")
     ax.bar(x + 0.2, [r["plain_us_per_check"] for r in results], 0.4, label="plain mj_kinematics + mj_collision loop")
+    ax.bar(x + 0.2, [r["ompl_alone_us_per_check"] for r in results], 0.4,
+           bottom=[r["plain_us_per_check"] for r in results], color="lightgrey", label="+ OMPL's RRT alone (no-op checker)")
     for i, r in enumerate(results):
         ax.text(i, r["explorer_us_per_check"], f"×{r['ratio_median']}", ha="center", va="bottom")
     ax.set_xticks(x, labels)

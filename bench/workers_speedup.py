@@ -95,7 +95,7 @@ def _plot(rows: list[dict], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(5, 3.5))
     workers = sorted({r["workers"] for r in rows})
-    ax.boxplot([[r["seconds"] for r in rows if r["workers"] == w] for w in workers], labels=[str(w) for w in workers])
+    ax.boxplot([[r["seconds"] for r in rows if r["workers"] == w] for w in workers], tick_labels=[str(w) for w in workers])
     ax.set_xlabel("--workers")
     ax.set_ylabel("glasshouse explore, wall s")
     ax.set_title("Modes explored side by side (same bytes)")

@@ -297,7 +297,7 @@ class _ModeTasks:
             return
         for mode in list(self.ids):
             for neighbour in _neighbour_modes(self.spec, mode):
-                if self.pool.outstanding() >= self.pool.workers:
+                if self.pool.outstanding() > self.pool.workers:  # one more than the workers: none waits for the BFS
                     return
                 self.request(neighbour)
 

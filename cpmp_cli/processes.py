@@ -7,9 +7,9 @@ that OMPL's generator starts from a known seed. Two shapes are needed:
 - ``run_in_fresh_process``: one spawned child runs one function and sends its
   result back (explore's coordinator, decode's path simplifier);
 - ``TaskPool``: independent tasks (one mode's exploration, one mode's zone
-  search) on ``workers`` spawned processes, each task handed to whichever
-  worker is free. With one worker the tasks run in the calling process, when
-  their result is first asked for. A task must not depend on where it runs:
+  search) on ``workers`` processes, the calling one among them, each task
+  handed to whichever worker is free. With one worker the tasks run in the
+  calling process, when their result is first asked for. A task must not depend on where it runs:
   it reseeds OMPL from its own key (``rrt.reseed``), so artifacts do not
   depend on the number of workers.
 
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import multiprocessing
 import queue
+import threading
 import traceback
 from pathlib import Path
 
@@ -83,43 +84,58 @@ def run_in_fresh_process(what: str, origin: Path, function, *args):
 _WORKER_CONTEXT = None  # what the initializer built, handed to every task in a worker
 
 
-def _worker_main(initializer, initargs, tasks, results) -> None:
+def _worker_main(initializer, initargs, index: int, tasks, results) -> None:
     global _WORKER_CONTEXT
     _WORKER_CONTEXT = initializer(*initargs)
+    results.put((index, None, None))  # ready: only now is it handed tasks (start-up takes a second or two)
     while True:
         job = tasks.get()
         if job is None:
             return
         task_id, function, args = job
-        results.put((task_id, _outcome(function, (_WORKER_CONTEXT, *args))))
+        results.put((index, task_id, _outcome(function, (_WORKER_CONTEXT, *args))))
 
 
 class TaskPool:
     """Tasks ``function(context, *args)`` on ``workers`` processes; results asked for by task id.
 
-    ``initializer(*initargs)`` builds each worker's context once (a scene and
-    its simulator); with one worker, ``inline_context`` is used instead, in
-    this process. Use as a context manager: leaving it stops the workers, and
-    tasks nobody asked for (speculative ones) are dropped unfinished.
+    The calling process is one of the workers: it keeps the tasks not handed
+    out yet, a thread of it gives one at a time to each of the ``workers - 1``
+    spawned processes as soon as that one is idle, and the caller runs a
+    task itself (with ``inline_context``) while it waits for a result no
+    process has finished. So one worker means no process at all, and two
+    keep both cores busy. ``initializer(*initargs)`` builds each spawned
+    worker's context once (a scene and its simulator). Use as a context
+    manager: leaving it stops the workers; tasks nobody asked for
+    (speculative ones) are dropped.
     """
 
     def __init__(self, workers: int, initializer, initargs: tuple, inline_context, what: str, origin: Path):
         self.workers = workers
         self.what, self.origin = what, Path(origin)
         self.inline_context = inline_context
-        self._pending: dict[int, tuple] = {}  # inline: tasks not run yet
+        self._waiting: dict[int, tuple] = {}  # submitted, not handed out (insertion order: first come, first served)
+        self._running: dict[int, int] = {}  # task id -> the spawned worker running it
         self._done: dict[int, tuple] = {}
         self._next_id = 0
-        self._processes = []
+        self._processes, self._inboxes, self._idle = [], [], []
+        self._starting: set[int] = set()  # spawned workers still importing: tasks wait or run here meanwhile
+        self._lock = threading.Condition()
+        self._failure: CpmpError | None = None
+        self._closing = False
         if workers > 1:
             context = multiprocessing.get_context("spawn")
-            self._tasks, self._results = context.Queue(), context.Queue()
-            self._processes = [
-                context.Process(target=_worker_main, args=(initializer, initargs, self._tasks, self._results), daemon=True)
-                for _ in range(workers)
-            ]
-            for process in self._processes:
+            self._results = context.Queue()
+            for index in range(workers - 1):
+                inbox = context.Queue()
+                process = context.Process(target=_worker_main, daemon=True,
+                                          args=(initializer, initargs, index, inbox, self._results))
                 process.start()
+                self._processes.append(process)
+                self._inboxes.append(inbox)
+                self._starting.add(index)
+            self._dispatcher = threading.Thread(target=self._dispatch, daemon=True)
+            self._dispatcher.start()
 
     def __enter__(self) -> TaskPool:
         return self
@@ -129,48 +145,77 @@ class TaskPool:
 
     def submit(self, function, *args) -> int:
         """Queue ``function(context, *args)``; returns the id to ask for its result with."""
-        task_id = self._next_id
-        self._next_id += 1
-        if self._processes:
-            self._tasks.put((task_id, function, args))
-        else:
-            self._pending[task_id] = (function, args)
+        with self._lock:
+            task_id = self._next_id
+            self._next_id += 1
+            self._waiting[task_id] = (function, args)
+            self._hand_out()
         return task_id
 
     def outstanding(self) -> int:
-        """Tasks submitted whose results have not arrived yet (inline: not run yet)."""
-        self._collect(block=False)
-        return self._next_id - len(self._done)
+        """Tasks submitted whose results have not arrived yet."""
+        with self._lock:
+            return self._next_id - len(self._done)
 
     def result(self, task_id: int):
-        """The task's result (waiting for it); its exception, re-raised as a CpmpError."""
-        if task_id in self._pending:
-            function, args = self._pending.pop(task_id)
-            self._done[task_id] = _outcome(function, (self.inline_context, *args))
-        while task_id not in self._done:
-            self._collect(block=True)
-        return _unwrap(self._done[task_id], self.what, self.origin)
-
-    def _collect(self, block: bool) -> None:
-        if not self._processes:
-            return
+        """The task's result; while it runs elsewhere, this process runs the next waiting task itself."""
         while True:
-            try:
-                task_id, message = self._results.get(timeout=1.0) if block else self._results.get_nowait()
-            except queue.Empty:
-                if block and not all(p.is_alive() for p in self._processes):
-                    codes = sorted({p.exitcode for p in self._processes if not p.is_alive()}, key=str)
-                    raise CpmpError(f"a worker of {self.what} died (exit code {codes}); rerun with --debug") from None
-                if block:
+            with self._lock:
+                if self._failure is not None:
+                    raise self._failure
+                if task_id in self._done:
+                    message = self._done[task_id]
+                    break
+                if not self._waiting:
+                    self._lock.wait(timeout=1.0)
                     continue
+                mine = task_id if task_id in self._waiting else next(iter(self._waiting))
+                function, args = self._waiting.pop(mine)
+            outcome = _outcome(function, (self.inline_context, *args))
+            with self._lock:
+                self._done[mine] = outcome
+        return _unwrap(message, self.what, self.origin)
+
+    def _hand_out(self) -> None:
+        """Give waiting tasks to idle workers (the lock held)."""
+        while self._idle and self._waiting:
+            task_id = next(iter(self._waiting))
+            function, args = self._waiting.pop(task_id)
+            index = self._idle.pop(0)
+            self._running[task_id] = index
+            self._inboxes[index].put((task_id, function, args))
+
+    def _dispatch(self) -> None:
+        """The thread that takes the workers' messages: results, "ready", and notices that one died."""
+        while not self._closing:
+            try:
+                index, task_id, message = self._results.get(timeout=0.5)
+            except queue.Empty:
+                dead = [p.exitcode for p in self._processes if not p.is_alive()]
+                if dead and not self._closing:
+                    with self._lock:
+                        self._failure = CpmpError(f"a worker of {self.what} died (exit code {dead[0]}); rerun with --debug")
+                        self._lock.notify_all()
+                    return
+                continue
+            except (EOFError, OSError):
                 return
-            self._done[task_id] = message
-            if block:
-                return
+            with self._lock:
+                if task_id is None:  # a worker finished starting
+                    self._starting.discard(index)
+                else:
+                    del self._running[task_id]
+                    self._done[task_id] = message
+                self._idle.append(index)
+                self._hand_out()
+                self._lock.notify_all()
 
     def close(self) -> None:
+        self._closing = True
         for process in self._processes:
             process.terminate()
         for process in self._processes:
             process.join()
+        if self._processes:
+            self._dispatcher.join()
         self._processes = []

@@ -117,12 +117,20 @@ def test_the_recorder_keeps_states_in_arrays_not_python_objects():
 
 
 def test_a_worker_dying_is_an_error_not_a_hang(tmp_path):
-    from cpmp_cli import explore, processes
+    import sys
+    import time
+
+    from cpmp_cli import processes
 
     with pytest.raises(CpmpError, match="died"):
-        with processes.TaskPool(2, explore._worker_context, (str(tmp_path / "missing.yaml"),), None,
-                                "the explorer", tmp_path / "missing.yaml") as pool:
-            pool.result(pool.submit(explore._explore_mode_task, (), None))
+        with processes.TaskPool(2, str, ("context",), None, "the explorer", tmp_path) as pool:
+            deadline = time.monotonic() + 60
+            while pool._starting and time.monotonic() < deadline:  # the spawned worker, ready for tasks
+                pool.outstanding()
+                time.sleep(0.05)
+            assert not pool._starting
+            # handed to the idle worker at once: sys.exit("context") ends that process mid-task
+            pool.result(pool.submit(sys.exit))
 
 
 def test_an_input_error_in_a_worker_names_the_file(tmp_path):
@@ -131,9 +139,9 @@ def test_an_input_error_in_a_worker_names_the_file(tmp_path):
 
     bad = tmp_path / "scene.yaml"
     bad.write_text("name: [unclosed\n")
-    with processes.TaskPool(2, str, (str(bad),), None, "the explorer", bad) as pool:
+    with processes.TaskPool(2, str, (str(bad),), str(bad), "the explorer", bad) as pool:
         with pytest.raises(InputError) as caught:
-            pool.result(pool.submit(load_scene))
+            pool.result(pool.submit(load_scene))  # here or in the worker: the same error
     assert str(bad) in str(caught.value)
 
 

@@ -25,6 +25,17 @@ GLASSHOUSE_KB = ROOT / "kb" / "glasshouse.yaml"
 GLASSHOUSE_BUDGET = 7000  # tree states per door mode
 
 
+def load_bench(name: str):
+    """A benchmark script of bench/ as a module (the tests call its functions on tiny inputs)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
 def cpmp_executable() -> list[str]:
     script = Path(sys.executable).with_name("cpmp")
     return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]

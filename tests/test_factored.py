@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib.resources
-import importlib.util
 import json
 import os
 import shutil
@@ -15,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import PHONE_SCENE, ROOT, run_cpmp
+from conftest import PHONE_SCENE, ROOT, load_bench, run_cpmp
 from cpmp_cli import factored as fp
 from cpmp_cli.errors import InputError, LimitReachedError, UnsolvableError
 from cpmp_cli.partition import HEURISTICS, build_partition, check_partition, load_places
@@ -32,14 +31,6 @@ def fixture(name: str) -> tuple[Path, Path]:
         if folder.is_dir():
             return folder / "domain.pddl", folder / "problem.pddl"
     raise KeyError(name)
-
-
-def load_bench(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
 import os
@@ -16,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, run_cpmp
+from conftest import ROOT, load_bench, run_cpmp
 from cpmp_cli import partition as part
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl import StripsAction, StripsTask, domain_text, problem_text
@@ -24,14 +23,6 @@ from cpmp_cli.pddl_read import read_domain, read_task
 
 FIXTURES = Path(__file__).parent / "fixtures"
 CORRIDOR = FIXTURES / "pddl" / "corridor"
-
-
-def load_bench(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="module")

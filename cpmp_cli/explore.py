@@ -306,10 +306,10 @@ class _ModeTasks:
         return self.pool.result(self.ids[mode])
 
 
-def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...]) -> list[tuple[str, ...]]:
-    """Modes that differ from ``mode`` in one articulated object's state (reachable or not)."""
+def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...], objects=None) -> list[tuple[str, ...]]:
+    """Modes that differ from ``mode`` in one articulated object's state (of ``objects``' indices, if given)."""
     return [mode[:k] + (state,) + mode[k + 1 :] for k, obj in enumerate(spec.articulated)
-            for state in obj.state_names if state != mode[k]]
+            if objects is None or k in objects for state in obj.state_names if state != mode[k]]
 
 
 def _explore_queued(spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict,
@@ -417,15 +417,9 @@ def _mode_record(spec: SceneSpec, mode: tuple[str, ...]) -> dict:
 
 def _operable_modes(spec: SceneSpec, mode: tuple[str, ...], graph) -> list[tuple[str, ...]]:
     """Modes one operation away: an articulated object whose zone the graph touches, set to another state."""
-    out = []
-    for k, obj in enumerate(spec.articulated):
-        bit = spec.object_names.index(obj.name)
-        if not np.any(graph.labels & (1 << bit)):
-            continue
-        for state in obj.state_names:
-            if state != mode[k]:
-                out.append(mode[:k] + (state,) + mode[k + 1 :])
-    return out
+    touched = {k for k, obj in enumerate(spec.articulated)
+               if np.any(graph.labels & (1 << spec.object_names.index(obj.name)))}
+    return _neighbour_modes(spec, mode, touched)
 
 
 def sweep_values(start: float, end: float, step: float) -> np.ndarray:

@@ -72,24 +72,8 @@ def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, w
     return found
 
 
-def solve_near(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
-               iterations: int) -> np.ndarray:
-    """A configuration near ``q`` whose end-effector approaches ``target``: damped least squares, short steps.
-
-    Unlike :func:`solve` (which starts anywhere and may jump), each step is at
-    most ``max_step`` radians (its norm), so the result stays on the posture
-    branch of ``q``: the EF-Space explorer reaches a neighbouring cell with a
-    small joint motion, which is what the paper's neighbourhood condition asks.
-    DLS gives the least-norm joint motion for a redundant arm. Stops within
-    ``tolerance`` of the target, when a step stalls (the target is out of
-    reach, the closest reachable point found), or after ``iterations`` steps.
-    On return the simulator holds the returned configuration.
-    """
-    return NearSolver(sim).solve(q, target, tolerance, max_step, iterations)
-
-
 class NearSolver:
-    """:func:`solve_near` bound to one simulator, with its index arrays made once (it runs ~50k times a mode)."""
+    """Damped least squares in short steps, bound to one simulator (index arrays made once: ~50k calls a mode)."""
 
     def __init__(self, sim: Simulator):
         self.sim = sim
@@ -98,7 +82,17 @@ class NearSolver:
 
     def solve(self, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
               iterations: int) -> np.ndarray:
-        """See :func:`solve_near`."""
+        """A configuration near ``q`` whose end-effector approaches ``target``.
+
+        Unlike :func:`solve` (which starts anywhere and may jump), each step is at
+        most ``max_step`` radians (its norm), so the result stays on the posture
+        branch of ``q``: the EF-Space explorer reaches a neighbouring cell with a
+        small joint motion, which is what the paper's neighbourhood condition asks.
+        DLS gives the least-norm joint motion for a redundant arm. Stops within
+        ``tolerance`` of the target, when a step stalls (the target is out of
+        reach, the closest reachable point found), or after ``iterations`` steps.
+        On return the simulator holds the returned configuration.
+        """
         sim, jacp, dof = self.sim, self.jacp, self.dof
         model, data, site = sim.model, sim.data, sim.ee_site
         lower, upper = sim.lower, sim.upper

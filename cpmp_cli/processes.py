@@ -81,19 +81,13 @@ def run_in_fresh_process(what: str, origin: Path, function, *args):
 
 # ------------------------------------------------------------------ the pool
 
-_WORKER_CONTEXT = None  # what the initializer built, handed to every task in a worker
-
-
 def _worker_main(initializer, initargs, index: int, tasks, results) -> None:
-    global _WORKER_CONTEXT
-    _WORKER_CONTEXT = initializer(*initargs)
+    """A spawned worker: build its context once, say it is ready, then run tasks until terminated."""
+    context = initializer(*initargs)
     results.put((index, None, None))  # ready: only now is it handed tasks (start-up takes a second or two)
     while True:
-        job = tasks.get()
-        if job is None:
-            return
-        task_id, function, args = job
-        results.put((index, task_id, _outcome(function, (_WORKER_CONTEXT, *args))))
+        task_id, function, args = tasks.get()
+        results.put((index, task_id, _outcome(function, (context, *args))))
 
 
 class TaskPool:
@@ -115,7 +109,7 @@ class TaskPool:
         self.what, self.origin = what, Path(origin)
         self.inline_context = inline_context
         self._waiting: dict[int, tuple] = {}  # submitted, not handed out (insertion order: first come, first served)
-        self._running: dict[int, int] = {}  # task id -> the spawned worker running it
+        self._running: set[int] = set()  # task ids a spawned worker is running
         self._done: dict[int, tuple] = {}
         self._next_id = 0
         self._processes, self._inboxes, self._idle = [], [], []
@@ -182,7 +176,7 @@ class TaskPool:
             task_id = next(iter(self._waiting))
             function, args = self._waiting.pop(task_id)
             index = self._idle.pop(0)
-            self._running[task_id] = index
+            self._running.add(task_id)
             self._inboxes[index].put((task_id, function, args))
 
     def _dispatch(self) -> None:
@@ -204,7 +198,7 @@ class TaskPool:
                 if task_id is None:  # a worker finished starting
                     self._starting.discard(index)
                 else:
-                    del self._running[task_id]
+                    self._running.discard(task_id)
                     self._done[task_id] = message
                 self._idle.append(index)
                 self._hand_out()

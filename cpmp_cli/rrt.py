@@ -56,7 +56,6 @@ class _Growth:
         self.size = 1
         self.budget, self.window, self.progress_every = budget, window, progress_every
         self.seen_labels = {int(self.labels[0])}
-        self.seen_bits = int(self.labels[0])
         self.last_new_label = 1  # tree size when a label was first seen
         self.searching = False  # a zone is still being sought (adaptive): the window waits
         self.stop = False  # read by OMPL's termination condition every iteration: a plain attribute is cheapest
@@ -80,7 +79,6 @@ class _Growth:
         self.size += 1
         if label not in self.seen_labels:
             self.seen_labels.add(label)
-            self.seen_bits |= label
             self.last_new_label = self.size
         self._update_stop()
         if self.progress_every and self.size % self.progress_every == 0:
@@ -175,7 +173,8 @@ class _ZoneGoals(ob.GoalSampleableRegion):
         self.fallback_window = settings.uniform_window
         self.rng = np.random.default_rng(settings.seed)
         self.goals_per_zone, self.tries = settings.probe_goals, settings.probe_tries
-        self.order = [b for b in range(len(sim.spec.object_names)) if not growth.seen_bits & (1 << b)]
+        home_label = int(growth.labels[0])  # made before growth: the tree is home alone
+        self.order = [b for b in range(len(sim.spec.object_names)) if not home_label & (1 << b)]
         self.current: dict[int, np.ndarray | None] = {b: None for b in self.order}
         self.draws = {b: 0 for b in self.order}
         self.made = {b: 0 for b in self.order}

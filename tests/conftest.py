@@ -36,6 +36,19 @@ def load_bench(name: str):
     return module
 
 
+def assert_certified_edge(sim, tree, e: int) -> None:
+    """Edge ``e`` is a certified motion: its sample points are collision-free and keep the first
+    vertex's labels until the last point, which has the second vertex's."""
+    from cpmp_cli.motion import interpolate_edge
+
+    a, b = (int(v) for v in tree.edges[e])
+    points = interpolate_edge(tree.vertices[a], tree.vertices[b], a, b, tree.step)
+    masks = sim.label_masks(points)
+    assert (masks[:-1] == tree.labels[a]).all(), f"edge {e} changes labels inside"
+    assert masks[-1] == tree.labels[b]
+    assert not any(sim.collides(p) for p in points), f"edge {e} ({a}-{b}) collides"
+
+
 def cpmp_executable() -> list[str]:
     script = Path(sys.executable).with_name("cpmp")
     return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]

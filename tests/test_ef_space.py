@@ -10,11 +10,11 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from conftest import GLASSHOUSE_SCENE, PHONE_KB, PHONE_SCENE, run_cpmp
+from conftest import GLASSHOUSE_SCENE, PHONE_KB, PHONE_SCENE, assert_certified_edge, run_cpmp
 from cpmp_cli import ef_space, ik
 from cpmp_cli.extract import action_signatures
 from cpmp_cli.graph import read_tree
-from cpmp_cli.motion import interpolate, interpolate_edge
+from cpmp_cli.motion import interpolate
 from cpmp_cli.scene import Simulator, load_scene
 
 # A planar three-link arm whose end-effector can go round a post: the same
@@ -106,12 +106,8 @@ def test_every_edge_is_a_certified_motion(phone_ef):
     """All edges: sample points collision-free, labels of the first vertex until the last point."""
     tree, _ = read_tree(phone_ef / "tree.npz")
     sim = Simulator(load_scene(PHONE_SCENE))
-    for e, (a, b) in enumerate(tree.edges.tolist()):
-        points = interpolate_edge(tree.vertices[a], tree.vertices[b], a, b, tree.step)
-        masks = sim.label_masks(points)
-        assert np.all(masks[:-1] == tree.labels[a]), f"edge {e} changes labels inside"
-        assert masks[-1] == tree.labels[b]
-        assert not any(sim.collides(p) for p in points), f"edge {e} ({a}-{b}) collides"
+    for e in range(len(tree.edges)):
+        assert_certified_edge(sim, tree, e)
 
 
 def test_the_report_counts_cells_configurations_and_both_conditions(phone_ef):

@@ -9,9 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, SMALL_BUDGET, run_cpmp
+from conftest import ROOT, SMALL_BUDGET, assert_certified_edge, run_cpmp
 from cpmp_cli.graph import EDGE_CLOSURE, read_tree
-from cpmp_cli.motion import interpolate_edge
 from cpmp_cli.scene import Simulator, load_scene
 
 
@@ -47,12 +46,7 @@ def test_every_edge_is_certified(phone_run):
     others = rng.choice(len(tree.edges), size=300, replace=False)
     closure = np.flatnonzero(tree.edge_kind == EDGE_CLOSURE)
     for e in np.unique(np.concatenate([changing, others, closure])):
-        a, b = (int(v) for v in tree.edges[e])
-        points = interpolate_edge(tree.vertices[a], tree.vertices[b], a, b, tree.step)
-        masks = sim.label_masks(points)
-        assert np.all(masks[:-1] == tree.labels[a]), f"edge {e} changes labels inside"
-        assert masks[-1] == tree.labels[b]
-        assert not any(sim.collides(p) for p in points), f"edge {e} collides"
+        assert_certified_edge(sim, tree, e)
 
 
 def test_vertex_labels_are_the_mapping_function(phone_run):

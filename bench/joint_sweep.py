@@ -159,8 +159,9 @@ def read_run(run_dir: Path) -> dict:
     kb_m = read_json(run_dir / "kb_m.json")
     replay = read_json(run_dir / TASK / "replay.json") or {}
     touched, unreachable = explore.get("touched"), explore.get("unreachable")
-    first = explore.get("first_touch_state") or {}
     modes = explore.get("modes") or []
+    # the phone has one mode: its own tree's first touches (growth only; grafted zones are listed apart)
+    first = (modes[0].get("first_touch_state") if modes else None) or explore.get("first_touch_state") or {}
     stats = {key: sum((m.get("explorer") or {}).get(key) or 0 for m in modes) if modes else None
              for key in EXPLORER_STATS}
     signatures = sorted(action_signatures(kb_m)) if kb_m is not None else None

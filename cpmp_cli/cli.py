@@ -78,7 +78,8 @@ def _stage(command: Callable) -> Callable:
 def explore(
     scene: Path = typer.Argument(..., help="Scene folder (with scene.yaml) or a scene .yaml file."),
     out: Path = typer.Option(Path("build"), "--out", "-o", help="Folder for tree.npz and explore.json."),
-    budget: Optional[int] = typer.Option(None, help="Tree states OMPL's RRT grows (default 20000; the paper used 80000)."),
+    budget: Optional[int] = typer.Option(
+        None, help="Tree states OMPL's RRT grows in each mode (default 20000 per mode; the paper used 80000)."),
     seed: int = typer.Option(1, help="Seed of OMPL's random generator."),
     range_: Optional[float] = typer.Option(None, "--range", help="RRT's maximum extension in joint space, rad (default 0.3)."),
     step: Optional[float] = typer.Option(None, help="Collision and label sampling step along motions, rad (default 0.02)."),
@@ -91,12 +92,24 @@ def explore(
     space: str = typer.Option("c", help="c: grow a tree in C-space; ef: grow a graph over end-effector cells (paper §5)."),
     resolution: Optional[float] = typer.Option(None, help="--space ef: edge of a workspace cell, m (default 0.05)."),
     workers: int = typer.Option(1, help="Processes exploring modes side by side; the artifacts do not depend on it."),
+    connect_checks: int = typer.Option(
+        20000, help="Validity checks per OMPL RRTConnect query that joins region pieces or lands a mode switch."),
+    switch_tries: int = typer.Option(
+        4, help="Per mode switch: zone configurations tried per piece, and join targets tried per kind."),
+    strict: bool = typer.Option(
+        False, "--strict", help="Exit 8 when the completeness audit has findings (the artifacts are still written)."),
+    time_limit: Optional[float] = typer.Option(
+        None, help="Wall-clock seconds for the whole exploration (default: none); past it every phase stops and "
+                   "explore saves what it has, stopped_by: time."),
 ) -> None:
     """Explore the scene's C-space (OMPL's RRT) or EF-Space with MuJoCo collision checking; label every vertex."""
+    from cpmp_cli.audit import summary_line
+    from cpmp_cli.errors import IncompleteExplorationError
     from cpmp_cli.explore import ExploreSettings, run_explore
 
     given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,
-             "space": space, "resolution": resolution, "workers": workers}
+             "space": space, "resolution": resolution, "workers": workers, "connect_checks": connect_checks,
+             "switch_tries": switch_tries, "time_limit": time_limit}
     settings = ExploreSettings(seed=seed, progress=True, **{k: v for k, v in given.items() if v is not None})
     result = run_explore(scene, out, settings)
     report = result.report
@@ -104,10 +117,15 @@ def explore(
         f"explore: {report['states']} states, {report['edges']} edges "
         f"({report['label_changing_edges']} change labels) in {report['seconds']:.1f} s; "
         f"touched {len(report['touched'])}/{len(report['touched']) + len(report['unreachable'])} objects"
-        + ("" if report["saturated"] else " (not saturated: raise --budget)")
+        + ("" if report["saturated"] else " (stopped by the time limit: what was found is saved)"
+           if report["stopped_by"] == "time" else " (not saturated: raise --budget)")
     )
     if report["unreachable"]:
         _say(f"explore: never touched (out of reach?): {', '.join(report['unreachable'])}")
+    if not report["audit"]["complete"]:
+        _say(f"explore: warning: {summary_line(report['audit'])}")
+        if strict:
+            raise IncompleteExplorationError(f"{result.report_path}: --strict: {summary_line(report['audit'])}")
 
 
 @app.command()
@@ -229,7 +247,8 @@ def decode(
     plan_file: Path = typer.Argument(..., metavar="PLAN", help="plan.txt written by plan."),
     scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
     merge_json: Optional[Path] = typer.Option(None, "--merge", help="merge.json (default: beside the plan)."),
-    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json (default: beside merge.json)."),
+    kb_m: Optional[Path] = typer.Option(
+        None, "--kb-m", help="kb_m.json (default: beside merge.json, else in its parent folder, where make puts it)."),
     tree: Optional[Path] = typer.Option(None, "--tree", help="tree.npz (default: beside kb_m.json)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for path.json and replay.json (default: the plan's)."),
 ) -> None:
@@ -237,7 +256,7 @@ def decode(
     from cpmp_cli.decode import DecodeInputs, run_decode
 
     merge_json = merge_json or plan_file.with_name("merge.json")
-    kb_m = kb_m or merge_json.with_name("kb_m.json")
+    kb_m = kb_m or _beside_or_above(merge_json, "kb_m.json", "--kb-m")
     tree = tree or kb_m.with_name("tree.npz")
     inputs = DecodeInputs(plan=plan_file, merge=merge_json, kb_m=kb_m, tree=tree, scene=scene)
     result = run_decode(inputs, out or plan_file.parent)
@@ -248,6 +267,18 @@ def decode(
         f"smoothed {before['length']:.2f} -> {after['length']:.2f} rad, "
         f"timed {before['duration']:.1f} -> {after['duration']:.1f} s"
     )
+
+
+def _beside_or_above(anchor: Path, name: str, option: str) -> Path:
+    """``name`` beside ``anchor`` or in its parent folder (``merge --out <tree dir>/<task>``), else a usage error."""
+    places = [anchor.with_name(name), anchor.parent.parent / name]
+    if not anchor.is_file():
+        return places[0]  # the anchor's own reader says what is missing first
+    for place in places:
+        if place.is_file():
+            return place
+    raise typer.BadParameter(f"no {name} in {places[0].parent} or {places[1].parent}; name it with {option}",
+                             param_hint=option)
 
 
 def _even_pixels(value: int, name: str) -> int:

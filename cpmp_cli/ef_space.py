@@ -176,7 +176,7 @@ class _EFGraph:
         while self.queue:
             v = self.queue.popleft()
             for cell in self.grid.neighbours(self.cell_of_vertex[v]):
-                if self.full:
+                if self.full or self.settings.out_of_time():
                     return False
                 if cell not in self.neighbour_cells[v]:  # a motion into that cell is known already
                     self._visit(v, cell)
@@ -399,7 +399,10 @@ def explore_mode_ef(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
     graph = _EFGraph(sim, home, grid, settings)
     saturated = graph.grow()
     grow_seconds = time.perf_counter() - started
+    stats = graph.stats(grow_seconds)
+    if not saturated and not graph.full:
+        stats["out_of_time"] = True  # explore --time-limit stopped the search
     vertices = np.array(graph.vertices, dtype=np.float64).reshape(-1, len(home))
     edges = np.array(graph.edges, dtype=np.int64).reshape(-1, 2)
     return finish_mode_graph(sim, vertices, edges, tree_states=len(vertices), saturated=saturated,
-                             settings=settings, seconds={"grow": grow_seconds}, stats=graph.stats(grow_seconds))
+                             settings=settings, seconds={"grow": grow_seconds}, stats=stats)

@@ -19,6 +19,7 @@ class ExitCode(IntEnum):
     NO_PLAN_WITHIN_LIMITS = 5  # a time, state or depth limit stopped the search
     REPLAY_FAILED = 6  # the decoded path collides or misses the plan's events
     TOOL_FAILED = 7  # an external planner crashed or returned an invalid plan
+    INCOMPLETE = 8  # explore --strict: the completeness audit has findings (artifacts written)
     INTERNAL_ERROR = 70  # a bug in cpmp: rerun with --debug for the traceback
 
 
@@ -64,3 +65,9 @@ class ToolFailedError(CpmpError):
     """An external tool (planner) crashed, or returned a plan that does not validate."""
 
     exit_code = ExitCode.TOOL_FAILED
+
+
+class IncompleteExplorationError(CpmpError):
+    """``explore --strict``: the graph may miss actions (the audit's findings); the artifacts are written."""
+
+    exit_code = ExitCode.INCOMPLETE

@@ -22,6 +22,7 @@ line, not a dead command.
 from __future__ import annotations
 
 import hashlib
+import math
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cpmp_cli import artifacts, processes
+from cpmp_cli import artifacts, audit, processes
 from cpmp_cli.errors import InputError
 from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
 from cpmp_cli.motion import interpolate
@@ -55,7 +56,8 @@ class ExploreSettings:
     range: float = 0.3  # RRT's maximum extension, radians in joint space
     step: float = 0.02  # collision/label sampling step along motions, radians
     closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
-    connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces
+    connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces or lands a switch
+    switch_tries: int = 4  # per switch: zone configurations tried per piece, and join targets tried per kind
     max_modes: int = 64  # modes explored at most
     window: int | None = None  # states without a new label that end a mode's growth (None: budget / 4)
     probe_tries: int = 200  # random starts of the IK search for goals in a zone a mode has not touched
@@ -65,7 +67,13 @@ class ExploreSettings:
     space: str = "c"  # c: grow in C-space (RRT); ef: grow over end-effector cells (paper section 5)
     resolution: float = 0.05  # ef: edge of a workspace cell, metres
     workers: int = 1  # processes that explore modes side by side (artifacts do not depend on it)
+    time_limit: float | None = None  # wall-clock seconds for the whole exploration (None: no limit)
+    deadline: float | None = None  # time.time() past which every phase stops (run_explore sets it)
     progress: bool = False
+
+    def out_of_time(self) -> bool:
+        """True once the wall-clock limit has passed: every phase then stops and explore saves what it has."""
+        return self.deadline is not None and time.time() >= self.deadline
 
     @property
     def uniform_window(self) -> int:
@@ -100,6 +108,12 @@ class ExploreSettings:
             raise InputError("--resolution", f"must be a positive length in metres, got {self.resolution}")
         if self.workers < 1:
             raise InputError("--workers", f"must be at least 1, got {self.workers}")
+        if self.connect_checks < 1:
+            raise InputError("--connect-checks", f"must be at least 1, got {self.connect_checks}")
+        if self.switch_tries < 1:
+            raise InputError("--switch-tries", f"must be at least 1, got {self.switch_tries}")
+        if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InputError("--time-limit", f"must be a positive number of seconds, got {self.time_limit}")
 
 
 @dataclass(frozen=True)
@@ -116,6 +130,8 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     report: a million-state graph is never copied between processes.
     """
     settings.check()
+    if settings.time_limit is not None:
+        settings = replace(settings, deadline=time.time() + settings.time_limit)
     # The scene is read in the explorer's process only: this one stays small (no MuJoCo) while it waits.
     report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
                                             str(scene_path), settings, str(out_dir))
@@ -147,24 +163,39 @@ def _explore_and_write(scene_yaml: str, settings: ExploreSettings, out_dir: str)
         state_names=tuple(o.state_names for o in spec.articulated),
     )
     inputs = spec.input_files
-    write_tree(Path(out_dir) / "tree.npz", tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
+    write_tree(Path(out_dir) / "tree.npz", tree, artifacts.artifact_header("tree", inputs), _settings_record(settings),
+               grown["audit"])
     report = _report(spec, settings, tree, grown, time.perf_counter() - started)
     artifacts.write_json(Path(out_dir) / "explore.json", {**artifacts.artifact_header("explore", inputs), **report})
     return report
+
+
+def _saturation_rule(settings: ExploreSettings) -> str:
+    """The rule that stopped each mode's growth, in words (explore.json ``saturation_rule``)."""
+    rule = (f"each mode's tree grows until no new label has appeared for {settings.saturation_window} of its "
+            f"states (or {settings.budget} states, the budget per mode, are spent)")
+    if settings.sampling == "adaptive":
+        rule += (f"; the window counts from the last new label or the last zone search that ended (a zone touched "
+                 f"or given up), and while a zone given up stays untouched it is the uniform "
+                 f"{settings.uniform_window} states")
+    return rule + "; saturated when every explored mode's tree stopped that way and no reachable mode was left"
 
 
 def _settings_record(settings: ExploreSettings) -> dict:
     record = asdict(settings)
     record.pop("progress")
     record.pop("workers")  # how many processes explored does not change what they found
+    record.pop("deadline")  # a moment, not a setting: time_limit says it
+    record["window"] = settings.saturation_window  # the window in force, not None for "the default"
     return record
 
 
 def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict, seconds: float) -> dict:
     first = grown["first_touch"]
-    touched = sorted(first)
+    touched = sorted(o for bit, o in enumerate(spec.object_names) if np.any(tree.labels & (1 << bit)))
     modes = grown["modes_explored"]
-    saturated = all(m["saturated"] for m in modes) and not grown["modes_left"]
+    out_of_time = grown["out_of_time"] or any(m["stopped_by"] == "time" for m in modes)
+    saturated = all(m["saturated"] for m in modes) and not grown["modes_left"] and not out_of_time
     keys = tree.keys
     return {
         "scene": spec.name,
@@ -181,18 +212,17 @@ def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict,
         "label_changing_edges": int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])),
         "touched": touched,
         "unreachable": sorted(set(spec.object_names) - set(touched)),
-        "first_touch_state": {name: int(first[name]) for name in touched},
+        "first_touch": first,
         "modes": modes,
         "modes_left": grown["modes_left"],
+        "modes_blocked": grown["modes_blocked"],
         "switches": grown["switches"],
+        "switch_attempts": grown["switch_attempts"],
         "saturated": bool(saturated),
-        "stopped_by": "saturation" if saturated else "budget",
-        "saturation_rule": (
-            f"each mode's tree grows until no new label has appeared for {settings.saturation_window} "
-            f"states (or {settings.budget} states are spent); saturated when every reachable mode's "
-            "tree stopped that way"
-        ),
+        "stopped_by": "time" if out_of_time else "saturation" if saturated else "budget",
+        "saturation_rule": _saturation_rule(settings),
         "grafts": grown["grafts"],
+        "audit": grown["audit"],
         "seconds": round(seconds, 3),
         "seconds_by_phase": {k: round(v, 3) for k, v in grown["seconds"].items()},
     }
@@ -219,19 +249,26 @@ def task_seed(seed: int, *key) -> int:
     return int.from_bytes(digest[:4], "big") % (2**31 - 2) + 1
 
 
-def _explore_mode_task(context: tuple, mode: tuple[str, ...], settings: ExploreSettings):
-    """One mode's graph (``mode_graph.explore_mode``), or None when the home configuration collides there."""
+def _explore_mode_task(context: tuple, mode: tuple[str, ...], settings: ExploreSettings, start=None):
+    """One mode's graph (``mode_graph.explore_mode``) grown from home, or from ``start`` when given.
+
+    None when the start collides there (a door that opens into the arm's home
+    pose): the breadth-first search then starts the mode from a configuration
+    that operated the object (``_switch_start``).
+    """
     from cpmp_cli import rrt
     from cpmp_cli.mode_graph import explore_mode
 
     spec, sim = context
-    home = np.array(spec.home)
+    origin = np.array(spec.home if start is None else start, dtype=np.float64)
     sim.set_mode(mode)
-    if sim.collides(home):
-        return None  # the home configuration is blocked in this mode: its graph cannot start
+    if sim.collides(origin):
+        return None
     seed = task_seed(settings.seed, "mode", mode)
     rrt.reseed(seed)
-    return explore_mode(sim, home, replace(settings, seed=seed))
+    graph = explore_mode(sim, origin, replace(settings, seed=seed))
+    graph.stats["start"] = "home" if start is None else "a configuration that operated an object (home collides)"
+    return graph
 
 
 def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
@@ -247,13 +284,15 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
     from cpmp_cli.scene import Simulator
 
     sim = Simulator(spec)
-    graphs, queue, seconds, grafts, tried = {}, [spec.initial_mode], {}, [], {}
+    graphs, queue, seconds, grafts, tried, blocked = {}, [spec.initial_mode], {}, [], {}, []
     task_settings = replace(settings, progress=settings.progress and settings.workers == 1)
     with processes.TaskPool(settings.workers, _worker_context, (str(spec.yaml_path),), (spec, sim),
                             "the explorer", spec.yaml_path) as pool:
         tasks = _ModeTasks(pool, spec, task_settings)
         for round_ in range(settings.max_modes + 1):
-            _explore_queued(spec, settings, graphs, queue, seconds, tasks)
+            _explore_queued(sim, spec, settings, graphs, queue, seconds, tasks, blocked)
+            if settings.out_of_time():
+                break
             started = time.perf_counter()
             grafts += _graft_missing_zones(pool, sim, spec, graphs, task_settings, tried, round_)
             seconds["graft"] = seconds.get("graft", 0.0) + time.perf_counter() - started
@@ -263,12 +302,15 @@ def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
                 break
     started = time.perf_counter()
     rrt.reseed(task_seed(settings.seed, "switches"))
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
     assembled = _assemble(sim, spec, graphs, settings, connector)
     seconds["switch"] = time.perf_counter() - started
     assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
+    assembled["modes_blocked"] = [_mode_record(spec, m) for m in blocked]
     assembled["seconds"] = seconds
     assembled["grafts"] = grafts
+    assembled["audit"] = _audit(spec, assembled.pop("graphs"), assembled, queue, blocked, settings)
+    assembled["out_of_time"] = settings.out_of_time()
     return assembled
 
 
@@ -305,6 +347,10 @@ class _ModeTasks:
         self.request(mode)
         return self.pool.result(self.ids[mode])
 
+    def graph_from(self, mode: tuple[str, ...], start: np.ndarray):
+        """The mode's graph grown from ``start`` instead of home (home collides there)."""
+        return self.pool.result(self.pool.submit(_explore_mode_task, mode, self.settings, start))
+
 
 def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...], objects=None) -> list[tuple[str, ...]]:
     """Modes that differ from ``mode`` in one articulated object's state (of ``objects``' indices, if given)."""
@@ -312,10 +358,15 @@ def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...], objects=None) -> li
             if objects is None or k in objects for state in obj.state_names if state != mode[k]]
 
 
-def _explore_queued(spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict,
-                    tasks: _ModeTasks) -> None:
-    """Breadth-first over modes: take each queued mode's graph, queue the modes it can operate into."""
-    while queue and len(graphs) < settings.max_modes:
+def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict,
+                    tasks: _ModeTasks, blocked: list) -> None:
+    """Breadth-first over modes: take each queued mode's graph, queue the modes it can operate into.
+
+    A mode whose home configuration collides is grown from a configuration
+    of a known mode that operates an object into it; with none, it goes to
+    ``blocked``, which the audit reports.
+    """
+    while queue and len(graphs) < settings.max_modes and not settings.out_of_time():
         tasks.keep_workers_busy(queue)
         mode = queue.pop(0)
         if settings.progress and sys.stderr.isatty():
@@ -324,11 +375,33 @@ def _explore_queued(spec: SceneSpec, settings: ExploreSettings, graphs: dict, qu
             progress.mode_started(_mode_tag(spec, mode) or "initial", len(queue))
         graph = tasks.graph(mode)
         if graph is None:
+            start = _switch_start(sim, spec, graphs, mode, settings.step)
+            graph = tasks.graph_from(mode, start) if start is not None else None
+        if graph is None:
+            blocked.append(mode)
             continue
         graphs[mode] = graph
         for phase, spent in graph.seconds.items():
             seconds[phase] = seconds.get(phase, 0.0) + spent
         queue += [m for m in _operable_modes(spec, mode, graph) if m not in graphs and m not in queue]
+
+
+def _switch_start(sim, spec: SceneSpec, graphs: dict, mode, step: float, tries: int = 2000):
+    """A configuration from which some explored mode operates an object into ``mode`` (clear sweep), or None.
+
+    Explored modes are taken in exploration order, their vertices in the
+    object's zone in id order: the choice is deterministic.
+    """
+    for known, graph in graphs.items():
+        differ = [k for k in range(len(mode)) if known[k] != mode[k]]
+        if len(differ) != 1:
+            continue
+        k = differ[0]
+        bit = spec.object_names.index(spec.articulated[k].name)
+        for v in np.flatnonzero(graph.labels & (1 << bit))[:tries]:
+            if _sweep_is_clear(sim, spec, graph.vertices[v], known, k, mode[k], step):
+                return graph.vertices[v].copy()
+    return None
 
 
 def _graft_missing_zones(pool, sim, spec: SceneSpec, graphs: dict, settings: ExploreSettings, tried: dict,
@@ -378,14 +451,16 @@ def _graft_task(context: tuple, mode: tuple[str, ...], graph, wanted: dict, sett
     seed = task_seed(settings.seed, "graft", mode, round_)
     rrt.reseed(seed)
     rng = np.random.default_rng(seed)
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
     records = []
     for bit, donors in sorted(wanted.items()):
+        if settings.out_of_time():
+            break
         goals = donors[:1] + ik.zone_goals(sim, bit, rng, settings.probe_tries, wanted=settings.probe_goals)
         for goal, source in zip(goals, ["donor"] * len(donors[:1]) + ["ik"] * len(goals)):
             start = int(np.argmin(np.linalg.norm(graph.vertices - goal, axis=1)))
             waypoints = connector.connect(graph.vertices[start], goal, None)
-            grown = graft(sim, graph, start, waypoints, settings.step) if waypoints is not None else None
+            grown = graft(sim, graph, start, waypoints, settings) if waypoints is not None else None
             if grown is not None and np.any(grown.labels & (1 << bit)):
                 records.append({"mode": _mode_tag(spec, mode) or "initial", "object": spec.object_names[bit],
                                 "goal": source, "vertices": int(len(grown.vertices) - len(graph.vertices))})
@@ -411,8 +486,13 @@ def _mode_tag(spec: SceneSpec, mode: tuple[str, ...]) -> str:
     return "_".join(f"{o.name}_{s}" for o, s in zip(spec.articulated, mode) if s != o.initial)
 
 
+def _mode_name(spec: SceneSpec, mode: tuple[str, ...]) -> str:
+    """The mode's name in explore.json and kb_m.json: its tag, or ``initial``."""
+    return _mode_tag(spec, mode) or "initial"
+
+
 def _mode_record(spec: SceneSpec, mode: tuple[str, ...]) -> dict:
-    return {"name": _mode_tag(spec, mode) or "initial", "objects": dict(zip((o.name for o in spec.articulated), mode))}
+    return {"name": _mode_name(spec, mode), "objects": dict(zip((o.name for o in spec.articulated), mode))}
 
 
 def _operable_modes(spec: SceneSpec, mode: tuple[str, ...], graph) -> list[tuple[str, ...]]:
@@ -440,110 +520,200 @@ def _sweep_is_clear(sim: Simulator, spec: SceneSpec, q: np.ndarray, mode, k: int
 
 
 def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSettings, connector) -> dict:
-    """One graph over all modes: the mode graphs side by side, joined by switch edges."""
+    """One graph over all modes: the mode graphs side by side, joined by switch edges.
+
+    Each way of operating an object (mode, object, new state) is sought by
+    ``_find_switch``; every attempt is recorded. A switch's join adds vertices
+    to the new mode's graph, so the labels it passed through are closed again
+    afterwards (closure holds for the final graph).
+    """
+    from cpmp_cli.mode_graph import close_again
+
     order = list(graphs)
-    offsets = np.cumsum([0] + [len(graphs[m].vertices) for m in order])
-    parts = {
-        "vertices": [graphs[m].vertices for m in order],
-        "edges": [graphs[m].edges + offsets[i] for i, m in enumerate(order)],
-        "edge_kind": [graphs[m].edge_kind for m in order],
-        "labels": [graphs[m].labels for m in order],
-        "modes": [np.full(len(graphs[m].vertices), i, dtype=np.int64) for i, m in enumerate(order)],
-        "growth": [graphs[m].growth for m in order],
-    }
-    next_id = int(offsets[-1])
-    switches = []
-    for i, mode in enumerate(order):
+    graphs = dict(graphs)
+    switches, attempts, changed = [], [], {}
+    for mode in order:
         for k, obj in enumerate(spec.articulated):
             for state in obj.state_names:
                 target = mode[:k] + (state,) + mode[k + 1 :]
                 if state == mode[k] or target not in graphs:
                     continue
-                # One switch per (mode, object, state): the first piece of the zone from
-                # which the sweep is clear and the new mode's graph can be joined.
-                for q_local in _switch_candidates(spec, graphs[mode], obj.name):
-                    q = graphs[mode].vertices[q_local]
-                    if not _sweep_is_clear(sim, spec, q, mode, k, state, settings.step):
+                if settings.out_of_time():
+                    attempts.append({"object": obj.name, "from": _mode_name(spec, mode), "to": _mode_name(spec, target),
+                                     "candidates": 0, "sweep_blocked": 0, "blocked_in_new_mode": 0,
+                                     "label_joins_tried": 0, "free_joins_tried": 0, "result": "time limit"})
+                    continue
+                for found, attempt in _find_switches(sim, spec, graphs, mode, target, k, settings, connector):
+                    attempts.append(attempt)
+                    if found is None:
                         continue
-                    joined = _join_into_mode(sim, connector, graphs[target], q, settings.step)
-                    if joined is None:
-                        continue
-                    waypoints, target_local = joined
-                    j = order.index(target)
-                    ids = list(range(next_id, next_id + len(waypoints))) + [int(offsets[j] + target_local)]
-                    next_id += len(waypoints)
-                    _append_join(parts, waypoints, ids, j, sim, graphs[target].tree_states)
-                    parts["edges"].append(np.array([[int(offsets[i] + q_local), ids[0]]], dtype=np.int64))
-                    parts["edge_kind"].append(np.array([EDGE_SWITCH], dtype=np.uint8))
-                    switches.append({"object": obj.name, "from": _mode_record(spec, mode)["name"],
-                                     "to": _mode_record(spec, target)["name"], "vertex": int(offsets[i] + q_local)})
-                    break
-    merged = {name: np.concatenate(chunks) for name, chunks in parts.items()}
-    merged["edges"] = merged["edges"].astype(np.int64)
+                    graphs[target], source_local, target_local, labels = found
+                    changed.setdefault(target, set()).update(labels)
+                    switches.append({"object": obj.name, "from": _mode_name(spec, mode),
+                                     "to": _mode_name(spec, target), "vertex": (mode, source_local),
+                                     "target_vertex": (target, target_local), "join": attempt["result"]})
+    for target in order:
+        if target in changed:
+            sim.set_mode(target)
+            graphs[target] = close_again(sim, graphs[target], settings, changed[target])
+    merged = _concatenate(graphs, order, switches)
     merged["tree_states"] = int(sum(g.tree_states for g in graphs.values()))
-    merged["first_touch"] = _first_touch_over_modes(graphs)
+    merged["first_touch"] = _first_touch_over_modes(spec, graphs)
     merged["modes_explored"] = [_mode_summary(spec, m, graphs[m], settings) for m in order]
     merged["switches"] = switches
+    merged["switch_attempts"] = attempts
+    merged["graphs"] = graphs
     return merged
 
 
-def _switch_candidates(spec: SceneSpec, graph, obj_name: str) -> list[int]:
-    """One configuration per piece of each label that touches the object's zone: its first vertex."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+def _concatenate(graphs: dict, order: list, switches: list[dict]) -> dict:
+    """The mode graphs' arrays end to end (vertex ids offset per mode) and the switch edges between them.
+
+    Each switch record's (mode, local id) vertices become global ids here.
+    """
+    offsets = dict(zip(order, np.cumsum([0] + [len(graphs[m].vertices) for m in order]).tolist()))
+    switch_edges = np.array([[offsets[s["vertex"][0]] + s["vertex"][1],
+                              offsets[s["target_vertex"][0]] + s["target_vertex"][1]] for s in switches],
+                            dtype=np.int64).reshape(-1, 2)
+    for record, (a, _) in zip(switches, switch_edges):
+        del record["target_vertex"]
+        record["vertex"] = int(a)
+    merged = {
+        "vertices": np.concatenate([graphs[m].vertices for m in order]),
+        "edges": np.concatenate([graphs[m].edges + offsets[m] for m in order] + [switch_edges]).astype(np.int64),
+        "edge_kind": np.concatenate([graphs[m].edge_kind for m in order]
+                                    + [np.full(len(switch_edges), EDGE_SWITCH, dtype=np.uint8)]),
+        "labels": np.concatenate([graphs[m].labels for m in order]),
+        "modes": np.concatenate([np.full(len(graphs[m].vertices), i, dtype=np.int64) for i, m in enumerate(order)]),
+        "growth": np.concatenate([graphs[m].growth for m in order]),
+    }
+    return merged
+
+
+def _find_switches(sim, spec: SceneSpec, graphs: dict, mode, target, k: int, settings: ExploreSettings, connector):
+    """Per piece of the object's zone in ``mode``'s graph, the first way to operate it into ``target``.
+
+    Yields (found, record) per piece, ``found`` being (new target graph,
+    source local id, target local id, labels the join added) or None. Every
+    piece gets its own switch when one exists, so pieces of a handle reached
+    in different postures offer the same action and KB_M's quotient makes
+    them one region. A candidate needs a collision-free sweep of the object
+    and a join into the new mode's graph (``_join_into_mode``).
+    """
+    obj = spec.articulated[k]
+    for piece_candidates in _switch_candidates(spec, graphs[mode], obj.name, settings.switch_tries):
+        record = {"object": obj.name, "from": _mode_name(spec, mode), "to": _mode_name(spec, target),
+                  "piece_vertex": int(piece_candidates[0]), "candidates": 0, "sweep_blocked": 0,
+                  "blocked_in_new_mode": 0, "label_joins_tried": 0, "free_joins_tried": 0, "result": "none"}
+        found = None
+        for q_local in piece_candidates:
+            record["candidates"] += 1
+            q = graphs[mode].vertices[q_local]
+            if not _sweep_is_clear(sim, spec, q, mode, k, target[k], settings.step):
+                record["sweep_blocked"] += 1
+                continue
+            sim.set_mode(target)
+            if sim.collides(q):
+                record["blocked_in_new_mode"] += 1
+                continue
+            joined = _join_into_mode(sim, connector, graphs[target], q, settings, record)
+            if joined is not None:
+                grown, target_local = joined
+                labels = set(np.unique(grown.labels[len(graphs[target].vertices):]).tolist())
+                found = (grown, int(q_local), target_local, labels)
+                break
+        yield found, record
+
+
+def _switch_candidates(spec: SceneSpec, graph, obj_name: str, per_piece: int) -> list[list[int]]:
+    """Per piece of the graph touching the object's zone, up to ``per_piece`` of its vertices, spread over it.
+
+    Vertices of one piece are taken in id order, at evenly spaced positions
+    (first, middle, last...), so a piece that winds through several postures
+    offers several of them; pieces come in order of their first vertex.
+    """
+    from cpmp_cli.mode_graph import label_pieces
 
     bit = spec.object_names.index(obj_name)
     touching = np.flatnonzero(graph.labels & (1 << bit))
     if not len(touching):
         return []
-    n = len(graph.vertices)
-    e = graph.edges
-    same = graph.labels[e[:, 0]] == graph.labels[e[:, 1]]
-    matrix = coo_matrix((np.ones(int(same.sum())), (e[same, 0], e[same, 1])), shape=(n, n))
-    _, piece = connected_components(matrix, directed=False)
-    first = {}
-    for v in touching:  # ascending: the first vertex of each piece
-        first.setdefault(int(piece[v]), int(v))
-    return sorted(first.values())
+    piece = label_pieces(graph.labels, graph.edges)[touching]
+    chosen = []
+    for p in sorted(set(piece.tolist()), key=lambda p: int(touching[piece == p][0])):
+        members = touching[piece == p]
+        picks = np.unique(np.linspace(0, len(members) - 1, min(per_piece, len(members))).round().astype(int))
+        chosen.append([int(members[i]) for i in picks])
+    return chosen
 
 
-def _join_into_mode(sim, connector, graph, q: np.ndarray, step: float):
-    """A label-keeping path from ``q`` into another mode's graph, or None.
+def _join_into_mode(sim, connector, graph, q: np.ndarray, settings: ExploreSettings, record: dict):
+    """Join ``q`` into another mode's graph (``sim`` in that mode): (new graph, q's local id) or None.
 
-    ``sim`` must be in that mode. Returns the new waypoints (q first, the graph's
-    vertex excluded) and the local id of the graph vertex it reaches.
+    First by label-keeping RRTConnect queries to the nearest vertex of each
+    piece that carries q's labels (nearest pieces first, up to
+    ``switch_tries``): the switch then lands in an existing region. Failing
+    those, by queries that may cross labels, to the nearest vertices of the
+    graph's pieces of any label: the join's chain is split into region
+    pieces like any edge, so the switch still lands in a region the planner
+    can leave. Every query is bounded by ``connect_checks`` validity checks.
     """
-    if sim.collides(q):
-        return None
-    label = sim.label_mask()
-    same = np.flatnonzero(graph.labels == label)
-    if not len(same):
-        return None
-    nearest = int(same[np.argmin(np.linalg.norm(graph.vertices[same] - q, axis=1))])
-    waypoints = connector.connect(q, graph.vertices[nearest], label)
-    if waypoints is None:
-        return None
-    return waypoints[:-1], nearest
+    from cpmp_cli.mode_graph import attach, label_pieces
+
+    label = sim.labels_at(q)
+    pieces = label_pieces(graph.labels, graph.edges)
+    for keep_label in (True, False):
+        candidates = np.flatnonzero(graph.labels == label) if keep_label else np.arange(len(graph.vertices))
+        for target in _nearest_per_piece(graph.vertices, candidates, pieces, q, settings.switch_tries):
+            record["label_joins_tried" if keep_label else "free_joins_tried"] += 1
+            waypoints = connector.connect(q, graph.vertices[target], label if keep_label else None)
+            attached = attach(sim, graph, waypoints, int(target), settings.step) if waypoints is not None else None
+            if attached is not None:
+                record["result"] = "label-keeping join" if keep_label else "join across labels"
+                return attached
+    return None
 
 
-def _append_join(parts: dict, waypoints: np.ndarray, ids: list[int], mode_index: int, sim, growth: int) -> None:
-    """Add the joining waypoints as vertices of their mode, and the chain of edges through them."""
-    parts["vertices"].append(waypoints)
-    parts["labels"].append(sim.label_masks(waypoints))
-    parts["modes"].append(np.full(len(waypoints), mode_index, dtype=np.int64))
-    parts["growth"].append(np.full(len(waypoints), growth, dtype=np.int64))
-    chain = np.array([(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])], dtype=np.int64).reshape(-1, 2)
-    parts["edges"].append(chain)
-    parts["edge_kind"].append(np.full(len(chain), EDGE_CLOSURE, dtype=np.uint8))
+def _nearest_per_piece(vertices: np.ndarray, candidates: np.ndarray, pieces: np.ndarray, q: np.ndarray,
+                       count: int) -> list[int]:
+    """Of ``candidates``, the nearest to ``q`` in each piece, for the ``count`` nearest pieces."""
+    if not len(candidates):
+        return []
+    order = candidates[np.argsort(np.linalg.norm(vertices[candidates] - q, axis=1), kind="stable")]
+    _, first = np.unique(pieces[order], return_index=True)  # each piece's nearest candidate, by rank
+    return [int(v) for v in order[np.sort(first)[:count]]]
 
 
-def _first_touch_over_modes(graphs: dict) -> dict[str, int]:
-    """Per object, the fewest tree states after which some mode's graph first touched it."""
-    first: dict[str, int] = {}
-    for graph in graphs.values():
-        for name, at in graph.first_touch.items():
-            first[name] = min(first.get(name, at), at)
-    return first
+def _first_touch_over_modes(spec: SceneSpec, graphs: dict) -> dict[str, dict]:
+    """Per object, the mode whose growth touched it after the fewest of its own tree states, and that count.
+
+    Counts are per mode (each mode's tree counts from its own home), so the
+    mode is named with the count; zone searches' paths do not count.
+    """
+    first: dict[str, dict] = {}
+    for mode, graph in graphs.items():
+        for name, at in sorted(graph.first_touch.items()):
+            if name not in first or at < first[name]["states"]:
+                first[name] = {"mode": _mode_name(spec, mode), "states": int(at)}
+    return dict(sorted(first.items()))
+
+
+def _audit(spec: SceneSpec, graphs: dict, assembled: dict, left: list, blocked: list, settings) -> dict:
+    """explore.json's ``audit`` (``cpmp_cli.audit``) over the final graphs."""
+    names = {mode: _mode_name(spec, mode) for mode in graphs}
+    findings = audit.unjoined_pieces(assembled["labels"], assembled["modes"], assembled["edges"],
+                                     [names[m] for m in graphs], spec.object_names)
+    for mode, graph in graphs.items():
+        findings += audit.graft_only(names[mode], graph.grafted)
+        touched = {o for bit, o in enumerate(spec.object_names) if np.any(graph.labels & (1 << bit))}
+        findings += audit.zones_given_up(names[mode], graph.stats.get("zones_given_up_names", []), touched)
+    articulated = [(k, obj.name, spec.object_names.index(obj.name)) for k, obj in enumerate(spec.articulated)]
+    findings += audit.missing_switches(graphs, names, articulated, assembled["switches"])
+    findings += [audit.mode_not_reached(_mode_name(spec, m), "its home configuration collides and no operation "
+                                        "of an object into it has a clear sweep") for m in blocked]
+    why = "the time limit stopped the search first" if settings.out_of_time() else "--max-modes stopped the search first"
+    findings += [audit.mode_not_reached(_mode_name(spec, m), why) for m in left]
+    return audit.record(findings)
 
 
 def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> dict:
@@ -560,7 +730,8 @@ def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> di
         "states": int(graph.tree_states),
         "reachable": [o for bit, o in enumerate(spec.object_names) if reached & (1 << bit)],
         "first_touch_state": dict(sorted(graph.first_touch.items())),
+        "grafted": list(graph.grafted),
         "saturated": bool(graph.saturated),
-        "stopped_by": "saturation" if graph.saturated else "budget",
+        "stopped_by": "time" if graph.stats.get("out_of_time") else "saturation" if graph.saturated else "budget",
         "explorer": graph.stats,
     }

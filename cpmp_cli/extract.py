@@ -14,11 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from cpmp_cli import artifacts, pddl
-from cpmp_cli.graph import Tree, read_tree, touched_objects
+from cpmp_cli.errors import InputError
+from cpmp_cli.graph import Tree, interchangeable_pieces, key_pieces, read_tree, touched_objects
 
 
 @dataclass(frozen=True)
@@ -29,6 +28,7 @@ class Region:
     mask: int  # label bitmask
     vertices: int  # how many graph vertices it holds
     representative: int  # its smallest vertex id
+    pieces: int = 1  # connected pieces merged into it (interchangeable for planning)
 
 
 @dataclass(frozen=True)
@@ -65,29 +65,31 @@ def region_base_name(tree: Tree, mode: int, mask: int) -> str:
 
 
 def find_regions(tree: Tree) -> tuple[tuple[Region, ...], np.ndarray]:
-    """Connected sets of vertices with the same mode and labels, named by them, in order of first vertex."""
-    n = len(tree.vertices)
+    """Regions: the graph's pieces of one mode and labels, merged where no plan can tell them apart.
+
+    A piece is a connected set of vertices with the same mode and labels (Fig.
+    3's A, B, C, D). A zone reached in postures that no motion inside it joins
+    is several pieces; when they offer the same actions to the same regions
+    (``graph.interchangeable_pieces``) they are one region, whose vertices
+    decode still walks piece by piece. Regions are named by their labels and
+    mode, numbered in order of their first vertex.
+    """
     keys = tree.keys
-    same = keys[tree.edges[:, 0]] == keys[tree.edges[:, 1]]
-    kept = tree.edges[same]
-    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
-    _, piece = connected_components(graph, directed=False)
-    # Renumber pieces by their smallest vertex so names follow growth, not scipy's order.
-    first_vertex = np.full(piece.max() + 1, n, dtype=np.int64)
-    np.minimum.at(first_vertex, piece, np.arange(n))
-    order = np.argsort(first_vertex, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    region_of = rank[piece]
-    sizes = np.bincount(region_of)
+    piece = key_pieces(keys, tree.edges)
+    region_of = interchangeable_pieces(keys, tree.edges, piece)[piece]
+    count = int(region_of.max()) + 1
+    first_vertex = np.full(count, len(keys), dtype=np.int64)
+    np.minimum.at(first_vertex, region_of, np.arange(len(keys)))
+    sizes = np.bincount(region_of, minlength=count)
+    pieces = np.bincount(interchangeable_pieces(keys, tree.edges, piece), minlength=count)
     regions, seen = [], defaultdict(int)
-    for index in range(len(order)):
-        v = int(first_vertex[order[index]])
+    for index in range(count):
+        v = int(first_vertex[index])
         mode, mask = int(tree.modes[v]), int(tree.labels[v])
         base = region_base_name(tree, mode, mask)
         seen[base] += 1
         name = base if seen[base] == 1 else f"{base}_{seen[base]}"
-        regions.append(Region(name, int(keys[v]), mode, mask, int(sizes[index]), v))
+        regions.append(Region(name, int(keys[v]), mode, mask, int(sizes[index]), v, int(pieces[index])))
     return tuple(regions), region_of
 
 
@@ -170,6 +172,7 @@ def kb_m_record(tree: Tree, extraction: Extraction) -> dict:
                 "mode": mode_tag(tree, r.mode) or "initial",
                 "state": dict(zip(tree.articulated, tree.mode_states[r.mode])),
                 "vertices": r.vertices,
+                "pieces": r.pieces,
                 "representative": r.representative,
             }
             for r in extraction.regions
@@ -211,14 +214,41 @@ def kb_m_task(record: dict) -> pddl.StripsTask:
 
 def run_extract(tree_path: Path, out_dir: Path) -> dict:
     """Read ``tree.npz``, write ``kb_m.json`` and ``kb_m.pddl``; return the kb_m record."""
-    tree, _ = read_tree(tree_path)
+    tree, meta = read_tree(tree_path)
     extraction = extract_actions(tree)
     record = kb_m_record(tree, extraction)
     record["label_changing_edges"] = int(np.sum(tree.keys[tree.edges[:, 0]] != tree.keys[tree.edges[:, 1]]))
+    record["audit"] = audit_with_regions(meta.get("audit"), record["regions"], tree_path)
     out_dir = Path(out_dir)
     artifacts.write_json(out_dir / "kb_m.json", {**artifacts.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
     artifacts.write_text_atomic(out_dir / "kb_m.pddl", _commented_domain(record))
     return record
+
+
+def audit_with_regions(audit, regions: list[dict], where: Path) -> dict | None:
+    """explore's audit with the KB_M regions each finding concerns (None for a tree explored before audits).
+
+    ``unjoined_pieces``: the regions of that mode and labels; ``missing_switch``:
+    the regions of either mode that touch the object (where a switch would start
+    or land). why-not adds such hypothetical connections to test them as causes.
+    """
+    if audit is None:
+        return None
+    if not isinstance(audit, dict) or not isinstance(audit.get("findings"), list):
+        raise InputError(where, "its 'audit' is malformed: expected {'complete': bool, 'findings': [...]}; explore it again")
+    findings = []
+    for finding in audit["findings"]:
+        finding = dict(finding)
+        if finding.get("kind") == "unjoined_pieces":
+            finding["regions"] = [r["name"] for r in regions
+                                  if r["mode"] == finding["mode"] and sorted(r["labels"]) == finding["labels"]]
+        elif finding.get("kind") == "missing_switch":
+            touching = f"touching({finding['object']})"
+            for side in ("from", "to"):
+                finding[f"regions_{side}"] = [r["name"] for r in regions
+                                              if r["mode"] == finding[side] and touching in r["labels"]]
+        findings.append(finding)
+    return {"complete": not findings, "findings": findings}
 
 
 def _commented_domain(record: dict) -> str:

@@ -62,7 +62,85 @@ def touched_objects(mask: int, objects: tuple[str, ...]) -> list[str]:
     return sorted(name for bit, name in enumerate(objects) if mask & (1 << bit))
 
 
-def write_tree(path: Path, tree: Tree, header: dict, settings: dict) -> None:
+def key_pieces(keys: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(n,) the piece of every vertex: connected components of the edges whose ends share a key.
+
+    Pieces are numbered by their smallest vertex, so numbers follow growth.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(keys)
+    kept = edges[keys[edges[:, 0]] == keys[edges[:, 1]]]
+    matrix = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
+    _, piece = connected_components(matrix, directed=False)
+    return _renumber_by_first_vertex(piece)
+
+
+def interchangeable_pieces(keys: np.ndarray, edges: np.ndarray, piece: np.ndarray) -> np.ndarray:
+    """(pieces,) a block per piece: pieces no plan can tell apart share a block (a bisimulation quotient).
+
+    Two pieces are interchangeable when they carry the same key (mode and
+    labels) and border the same blocks: every label-changing edge is an
+    action and its reverse, and an action's events follow from the keys it
+    joins, so pieces in one block offer the same actions to the same blocks.
+    This is the coarsest partition stable under that rule (partition
+    refinement from the keys). Decode stays exact: from any piece of a block
+    the plan's next action has an edge to some piece of the next block.
+    Blocks are numbered by their first piece.
+    """
+    neighbours = _piece_neighbours(keys, edges, piece)
+    first_vertex = _first_vertices(piece, len(neighbours))
+    block = _renumber_by_first_vertex(np.unique(keys[first_vertex], return_inverse=True)[1])
+    while True:
+        signatures = [(int(block[p]), tuple(sorted({int(block[q]) for q in near}))) for p, near in enumerate(neighbours)]
+        index: dict = {}
+        refined = np.array([index.setdefault(sig, len(index)) for sig in signatures], dtype=np.int64)
+        if len(index) == len(np.unique(block)):
+            return _renumber_by_first_vertex(refined)
+        block = refined
+
+
+def block_neighbours(keys: np.ndarray, edges: np.ndarray, piece: np.ndarray, block: np.ndarray) -> list[frozenset]:
+    """Per block of ``interchangeable_pieces``, the blocks its label-changing edges lead to."""
+    out = [set() for _ in range(int(block.max()) + 1 if len(block) else 0)]
+    for p, near in enumerate(_piece_neighbours(keys, edges, piece)):
+        out[int(block[p])].update(int(block[q]) for q in near)
+    return [frozenset(n) for n in out]
+
+
+def _piece_neighbours(keys: np.ndarray, edges: np.ndarray, piece: np.ndarray) -> list[list[int]]:
+    """Per piece, the other pieces a label-changing edge joins it to."""
+    count = int(piece.max()) + 1 if len(piece) else 0
+    crossing = keys[edges[:, 0]] != keys[edges[:, 1]]
+    pairs = np.unique(np.sort(piece[edges[crossing]], axis=1), axis=0) if np.any(crossing) else np.empty((0, 2), int)
+    neighbours: list[list[int]] = [[] for _ in range(count)]
+    for a, b in pairs.tolist():
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    return neighbours
+
+
+def _first_vertices(piece: np.ndarray, count: int) -> np.ndarray:
+    """(count,) the smallest vertex of every piece."""
+    first = np.full(count, len(piece), dtype=np.int64)
+    np.minimum.at(first, piece, np.arange(len(piece)))
+    return first
+
+
+def _renumber_by_first_vertex(labels: np.ndarray) -> np.ndarray:
+    """The same partition, its classes numbered in order of their first element."""
+    if not len(labels):
+        return labels.astype(np.int64)
+    _, first = np.unique(labels, return_index=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(order), dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return rank[np.searchsorted(np.unique(labels), labels)]
+
+
+def write_tree(path: Path, tree: Tree, header: dict, settings: dict, audit: dict | None = None) -> None:
+    """Write tree.npz; ``audit`` (explore's completeness audit) travels with the graph for extract."""
     meta = {
         **header,
         "joints": list(tree.joints),
@@ -76,6 +154,8 @@ def write_tree(path: Path, tree: Tree, header: dict, settings: dict) -> None:
         "verbs": [list(v) for v in tree.verbs],
         "state_names": [list(v) for v in tree.state_names],
     }
+    if audit is not None:
+        meta["audit"] = audit
     arrays = {name: getattr(tree, name) for name in ARRAYS}
     artifacts.write_npz(path, arrays, meta)
 

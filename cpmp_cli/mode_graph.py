@@ -43,6 +43,7 @@ class ModeGraph:
     seconds: dict[str, float]
     saturated: bool  # the saturation rule, not the budget, stopped the growth
     stats: dict = field(default_factory=dict)  # what the explorer that grew it reports about its work
+    grafted: tuple[str, ...] = ()  # zones first touched by a zone search's path, not by growth (sorted)
 
 
 def explore_mode(sim: Simulator, home: np.ndarray, settings) -> ModeGraph:
@@ -91,35 +92,108 @@ def finish_mode_graph(sim: Simulator, vertices: np.ndarray, edges: np.ndarray, t
                      saturated, dict(stats or {}))
 
 
-def graft(sim: Simulator, graph: ModeGraph, start: int, waypoints: np.ndarray, step: float) -> ModeGraph | None:
-    """The graph with OMPL's path from vertex ``start`` added as a chain of its sample points.
+def graft(sim: Simulator, graph: ModeGraph, start: int, waypoints: np.ndarray, settings) -> ModeGraph | None:
+    """The graph with OMPL's path from vertex ``start`` added as a chain of its sample points, then closed again.
 
     Every link of the chain is at most one step long, so its sample points are
     its two ends, both checked here: the chain is certified by construction.
     None when a sample point collides (OMPL checked its own points, not ours).
+    A path into one zone may cross others: the stretches it leaves behind are
+    new pieces, joined by ``close_again`` like any others. Zones the chain
+    touches first in this mode are recorded as ``grafted`` (their
+    ``first_touch`` stays the growth's: a graft is not growth).
     """
-    pieces = [interpolate(a, b, step)[1:] for a, b in zip(waypoints, waypoints[1:])]
-    points = np.concatenate(pieces) if pieces else np.empty((0, graph.vertices.shape[1]))
+    points = _chain_points(waypoints, settings.step)[1:]
     if not len(points) or any(sim.collides(p) for p in points):
         return None
     n = len(graph.vertices)
     ids = [start, *range(n, n + len(points))]
+    grafted = _with_chain(sim, graph, points, list(zip(ids, ids[1:])), EDGE_GRAFT)
+    return close_again(sim, grafted, settings, np.unique(grafted.labels[n:]))
+
+
+def attach(sim: Simulator, graph: ModeGraph, waypoints: np.ndarray, target: int, step: float):
+    """Add ``waypoints[0]`` as a new vertex joined to vertex ``target`` by the chain of the waypoints' sample points.
+
+    ``waypoints`` run from the new configuration to ``graph.vertices[target]``
+    (OMPL's path, any labels on the way). Like ``graft``, every link is at most
+    a step, so the chain is certified by construction; the labels it passes
+    through split it into region pieces that closure then joins. Returns the
+    new graph and the new vertex's id, or None when a sample point collides.
+    """
+    points = _chain_points(waypoints, step)[:-1]  # the target is a vertex already
+    if not len(points) or any(sim.collides(p) for p in points):
+        return None
+    n = len(graph.vertices)
+    ids = [*range(n, n + len(points)), target]
+    return _with_chain(sim, graph, points, [(min(a, b), max(a, b)) for a, b in zip(ids, ids[1:])], EDGE_CLOSURE), n
+
+
+def _chain_points(waypoints: np.ndarray, step: float) -> np.ndarray:
+    """The sample points of a polyline, every link at most ``step`` long, both ends included."""
+    pieces = [interpolate(a, b, step)[1:] for a, b in zip(waypoints, waypoints[1:])]
+    return np.concatenate([waypoints[:1], *pieces]) if pieces else waypoints[:1].copy()
+
+
+def _with_chain(sim: Simulator, graph: ModeGraph, points: np.ndarray, links: list, kind: int) -> ModeGraph:
+    """``graph`` with new vertices ``points`` (labelled here) and edges ``links`` of one kind."""
     labels = sim.label_masks(points)
-    first_touch = dict(graph.first_touch)
-    for name, at in _first_touch(labels, np.full(len(points), graph.tree_states), sim.spec.object_names).items():
-        first_touch.setdefault(name, at)
+    known = np.bitwise_or.reduce(graph.labels) if len(graph.labels) else 0
+    new_mask = int(np.bitwise_or.reduce(labels)) & ~int(known)
+    grafted = set(graph.grafted)
+    if kind == EDGE_GRAFT:
+        grafted |= {name for bit, name in enumerate(sim.spec.object_names) if new_mask & (1 << bit)}
     return ModeGraph(
         vertices=np.concatenate([graph.vertices, points]),
-        edges=np.concatenate([graph.edges, np.array(list(zip(ids, ids[1:])), dtype=np.int64)]),
-        edge_kind=np.concatenate([graph.edge_kind, np.full(len(points), EDGE_GRAFT, dtype=np.uint8)]),
+        edges=np.concatenate([graph.edges, np.array(links, dtype=np.int64).reshape(-1, 2)]),
+        edge_kind=np.concatenate([graph.edge_kind, np.full(len(links), kind, dtype=np.uint8)]),
         labels=np.concatenate([graph.labels, labels]),
         growth=np.concatenate([graph.growth, np.full(len(points), graph.tree_states, dtype=np.int64)]),
         tree_states=graph.tree_states,
-        first_touch=first_touch,
+        first_touch=dict(graph.first_touch),
         seconds=graph.seconds,
         saturated=graph.saturated,
         stats=graph.stats,
+        grafted=tuple(sorted(grafted)),
     )
+
+
+def close_again(sim: Simulator, graph: ModeGraph, settings, labels) -> ModeGraph:
+    """Region closure rerun for ``labels`` after the graph changed (a graft, a switch's join).
+
+    A chain added after the first closure can leave new pieces behind it: a
+    zone search's path that crosses another zone leaves a free stretch between
+    the two that no closure joined. Closure must hold for the final graph, so
+    every change is followed by this.
+    """
+    joining_points, closure = _close_regions(sim, graph.vertices, graph.edges, graph.labels, settings,
+                                             only=set(int(x) for x in labels))
+    if not len(closure):
+        return graph
+    return ModeGraph(
+        vertices=np.concatenate([graph.vertices, joining_points]),
+        edges=np.concatenate([graph.edges, closure]).astype(np.int64),
+        edge_kind=np.concatenate([graph.edge_kind, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)]),
+        labels=np.concatenate([graph.labels, sim.label_masks(joining_points)]),
+        growth=np.concatenate([graph.growth, np.full(len(joining_points), graph.tree_states, dtype=np.int64)]),
+        tree_states=graph.tree_states,
+        first_touch=dict(graph.first_touch),
+        seconds=graph.seconds,
+        saturated=graph.saturated,
+        stats=graph.stats,
+        grafted=graph.grafted,
+    )
+
+
+def label_pieces(labels: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(n,) the piece of every vertex: connected components of the edges that keep their labels."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(labels)
+    kept = edges[labels[edges[:, 0]] == labels[edges[:, 1]]]
+    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -187,7 +261,7 @@ def _edge_travel(vertices: np.ndarray, edges: np.ndarray, reach: np.ndarray, chu
     return travel
 
 
-def _close_regions(sim, vertices, edges, labels, settings):
+def _close_regions(sim, vertices, edges, labels, settings, only: set[int] | None = None):
     """Join the pieces of each label into as few pieces as motions allow.
 
     Each piece but the largest of its label first tries, vertex by vertex,
@@ -196,22 +270,22 @@ def _close_regions(sim, vertices, edges, labels, settings):
     a piece still apart then asks OMPL's RRTConnect for a path that keeps the
     label, from its first vertex to the nearest vertex of the largest piece.
     Returns new vertices (k, d) and the edges (m, 2) that join, over old and new ids.
+    ``only``: the labels to close (all when None).
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
     from cpmp_cli.rrt import LabelConnector
 
-    same = labels[edges[:, 0]] == labels[edges[:, 1]]
     n = len(vertices)
-    kept = edges[same]
-    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
-    _, piece = connected_components(graph, directed=False)
+    piece = label_pieces(labels, edges)
     roots = _UnionFind(piece)
-    connector = LabelConnector(sim, settings.step, settings.connect_checks)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
     added, new_vertices = [], []
     for label in np.unique(labels):
+        if only is not None and int(label) not in only:
+            continue
+        if settings.out_of_time():
+            break  # the audit reports the pieces left apart
         members = np.flatnonzero(labels == label)
         pieces, sizes = np.unique(piece[members], return_counts=True)
         if len(pieces) < 2:

@@ -8,6 +8,7 @@ soon as OMPL hands it over: states passed to callbacks are borrowed.
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from ompl import base as ob
@@ -57,11 +58,13 @@ class _Growth:
         self.budget, self.window, self.progress_every = budget, window, progress_every
         self.seen_labels = {int(self.labels[0])}
         self.last_new_label = 1  # tree size when a label was first seen
+        self.window_from = 1  # tree size the window also counts from: the last zone search that ended (adaptive)
         self.searching = False  # a zone is still being sought (adaptive): the window waits
         self.stop = False  # read by OMPL's termination condition every iteration: a plain attribute is cheapest
 
     def _update_stop(self) -> None:
-        self.stop = self.size >= self.budget or (not self.searching and self.size - self.last_new_label >= self.window)
+        quiet_since = max(self.last_new_label, self.window_from)
+        self.stop = self.size >= self.budget or (not self.searching and self.size - quiet_since >= self.window)
 
     def add(self, state) -> int:
         """Record a new tree vertex; returns its label."""
@@ -170,7 +173,7 @@ class _ZoneGoals(ob.GoalSampleableRegion):
     def __init__(self, si, sim, growth: _Growth, settings, patience: int):
         super().__init__(si)
         self.sim, self.growth, self.patience = sim, growth, patience
-        self.fallback_window = settings.uniform_window
+        self.fallback_window, self.own_window = settings.uniform_window, growth.window
         self.rng = np.random.default_rng(settings.seed)
         self.goals_per_zone, self.tries = settings.probe_goals, settings.probe_tries
         home_label = int(growth.labels[0])  # made before growth: the tree is home alone
@@ -183,6 +186,7 @@ class _ZoneGoals(ob.GoalSampleableRegion):
         self.drawn = 0
         self.reached: list[int] = []
         self.given_up: list[int] = []
+        self.unresolved: set[int] = set()  # given up and not touched since: the uniform window holds for them
         growth.searching = bool(self.order)
 
     def distanceGoal(self, state):
@@ -190,13 +194,36 @@ class _ZoneGoals(ob.GoalSampleableRegion):
         for bit in [b for b in self.order if label & (1 << b)]:
             self.reached.append(bit)
             self._retire(bit)
+        if self.unresolved and label & sum(1 << b for b in self.unresolved):
+            # Growth found a zone the IK search gave up: the targeted window is enough again.
+            self.unresolved -= {b for b in self.unresolved if label & (1 << b)}
+            if not self.unresolved:
+                self.growth.window = self.own_window
+            self.growth.window_from = self.growth.size
+            self.growth._update_stop()
         return float("inf")
 
     def _retire(self, bit: int) -> None:
+        """Stop seeking a zone (touched or given up); the saturation window counts from here."""
         self.order.remove(bit)
         del self.current[bit], self.draws[bit], self.made[bit], self.tries_left[bit]
         self.growth.searching = bool(self.order)
+        self.growth.window_from = self.growth.size
         self.growth._update_stop()
+
+    def report(self) -> dict:
+        """What explore.json says of the zone search: zones by name, the window in force at the end."""
+        names = self.sim.spec.object_names
+        return {
+            "zone_goal_draws": int(self.drawn),
+            "zones_reached": len(self.reached),
+            "zones_reached_names": sorted(names[b] for b in self.reached),
+            "zones_given_up": len(self.given_up),
+            "zones_given_up_names": sorted(names[b] for b in self.given_up),
+            "zones_given_up_touched_later": sorted(names[b] for b in set(self.given_up) - self.unresolved),
+            "window": int(self.growth.window),
+            "window_counted_from": int(max(self.growth.last_new_label, self.growth.window_from)),
+        }
 
     def _goal(self, bit: int) -> np.ndarray | None:
         """The zone's goal to draw now, making the next one if the last had its chances; None: give the zone up."""
@@ -223,6 +250,7 @@ class _ZoneGoals(ob.GoalSampleableRegion):
                 # Uniform growth may still reach what IK found no free goal in:
                 # from now on the (longer) uniform window applies.
                 self.given_up.append(bit)
+                self.unresolved.add(bit)
                 self.growth.window = max(self.growth.window, self.fallback_window)
                 self._retire(bit)
                 continue
@@ -320,7 +348,11 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     spy = _ParentSpy(si, si.getMotionValidator(), growth)
     si.setMotionValidator(spy)
     growth.done()
-    planner.solve(ob.PlannerTerminationCondition(lambda: growth.stop))
+    if settings.deadline is None:
+        planner.solve(ob.PlannerTerminationCondition(lambda: growth.stop))
+    else:
+        deadline = settings.deadline
+        planner.solve(ob.PlannerTerminationCondition(lambda: growth.stop or time.time() >= deadline))
     if show:
         from cpmp_cli import progress
 
@@ -330,12 +362,16 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     del planner, pdef, spy  # OMPL's tree goes before the arrays are copied out
     _release_freed_memory()
     vertices, parents = growth.arrays()
-    saturated = len(vertices) < settings.budget
+    out_of_time = not growth.stop  # OMPL stopped for the deadline, not for the budget or the window
+    saturated = len(vertices) < settings.budget and not out_of_time
+    if out_of_time:
+        stats["out_of_time"] = True
     stats["validity_checks"] = int(checker.checks)
     if settings.sampling == "adaptive":
-        stats["zone_goal_draws"] = int(recorder.drawn)
-        stats["zones_reached"] = len(recorder.reached)
-        stats["zones_given_up"] = len(recorder.given_up)
+        stats.update(recorder.report())
+    else:
+        stats["window"] = int(growth.window)
+        stats["window_counted_from"] = int(growth.last_new_label)
     del growth, recorder, si, space
     return vertices, parents, saturated, stats
 
@@ -362,11 +398,12 @@ class LabelConnector:
     by a number of validity checks (not by time), so results are deterministic.
     """
 
-    def __init__(self, sim, step: float, max_checks: int):
+    def __init__(self, sim, step: float, max_checks: int, deadline: float | None = None):
         import mujoco
 
         self.dimension = len(sim.lower)
         self.max_checks = max_checks
+        self.deadline = deadline  # time.time() past which no query runs (explore --time-limit)
         self.label = 0
         self.checks = 0
         model, data, index, d = sim.model, sim.data, sim.qpos_index, self.dimension
@@ -389,6 +426,8 @@ class LabelConnector:
 
     def connect(self, start: np.ndarray, goal: np.ndarray, label: int | None) -> np.ndarray | None:
         """Waypoints (k, d) from start to goal, every one carrying ``label`` (any, if None); None if not found."""
+        if self.deadline is not None and time.time() >= self.deadline:
+            return None
         self.label = None if label is None else int(label)
         self.checks = 0
         pdef = ob.ProblemDefinition(self.si)
@@ -396,7 +435,8 @@ class LabelConnector:
         planner = og.RRTConnect(self.si)
         planner.setProblemDefinition(pdef)
         planner.setup()
-        planner.solve(ob.PlannerTerminationCondition(lambda: self.checks >= self.max_checks))
+        deadline = self.deadline if self.deadline is not None else float("inf")
+        planner.solve(ob.PlannerTerminationCondition(lambda: self.checks >= self.max_checks or time.time() >= deadline))
         if not pdef.hasExactSolution():
             return None
         path = pdef.getSolutionPath()

@@ -136,6 +136,24 @@ def _explore(path: Path, report: Report) -> None:
         for m in data.get("modes", [])
     ]
     report.table("modes", ("mode", "objects", "states", "stopped by", "reachable from home"), rows)
+    _audit(data.get("audit"), report)
+    attempts = data.get("switch_attempts") or []
+    if attempts:
+        report.table("mode switches sought (one row per piece of a handle zone)",
+                     ("object", "from", "to", "candidates", "sweep blocked", "label joins", "other joins", "result"),
+                     [(a["object"], a["from"], a["to"], a["candidates"], a["sweep_blocked"], a["label_joins_tried"],
+                       a["free_joins_tried"], a["result"]) for a in attempts])
+
+
+def _audit(audit: dict | None, report: Report) -> None:
+    """The completeness audit: what the graph may miss (cpmp_cli/audit.py), one row per finding."""
+    if audit is None:
+        report.line("completeness audit: none (explored before audits: explore it again)")
+    elif audit["complete"]:
+        report.line("completeness audit: no findings")
+    else:
+        report.table("completeness audit: the graph may miss actions", ("finding", "what"),
+                     [(f["kind"], f["message"]) for f in audit["findings"]])
 
 
 def _kb_m(path: Path, report: Report) -> None:
@@ -146,10 +164,13 @@ def _kb_m(path: Path, report: Report) -> None:
                 f"({len(switches)} operate objects), {data.get('label_changing_edges', '-')} label-changing edges")
     report.line(f"home region: {data['home_region']}; touched: {_join(data['touched'])}; "
                 f"unreachable: {_join(data['unreachable'], 'none')}")
-    report.table("regions", ("region", "mode", "labels", "vertices"),
-                 [(r["name"], r.get("mode", "-"), _join(r["labels"], "free"), r["vertices"]) for r in regions])
+    report.table("regions", ("region", "mode", "labels", "vertices", "pieces"),
+                 [(r["name"], r.get("mode", "-"), _join(r["labels"], "free"), r["vertices"], r.get("pieces", 1))
+                  for r in regions])
     report.table("actions", ("action", "from", "to", "events", "edges"),
                  [(a["name"], a["from"], a["to"], _join(a["events"]), len(a["edges"])) for a in actions])
+    if "audit" in data:
+        _audit(data["audit"], report)
 
 
 def _domain(path: Path, report: Report) -> None:

@@ -35,19 +35,30 @@ def make_tree(parents: list[int], labels: list[int], modes: list[int] | None = N
 
 
 def test_a_path_through_a_zone_gives_the_paper_figure_3_regions():
-    # 0-1-2-3-4: free, free, a, a, free. The second free piece is its own region.
-    tree = make_tree([0, 1, 2, 3], [0, 0, 1, 1, 0])
+    # 0-1-2-3-4-5: free, free, a, a, free, b. The free piece past a also reaches b: its own region.
+    tree = make_tree([0, 1, 2, 3, 4], [0, 0, 1, 1, 0, 2])
     ex = extract_actions(tree)
-    assert [r.name for r in ex.regions] == ["free", "touch_a", "free_2"]
+    assert [r.name for r in ex.regions] == ["free", "touch_a", "free_2", "touch_b"]
     assert ex.home_region == "free"
     by_name = {a.name: a for a in ex.actions}
     assert set(by_name) == {
         "go_free_to_touch_a", "go_touch_a_to_free", "go_touch_a_to_free_2", "go_free_2_to_touch_a",
+        "go_free_2_to_touch_b", "go_touch_b_to_free_2",
     }
     assert by_name["go_free_to_touch_a"].events == ("touching(a)",)
     assert by_name["go_touch_a_to_free_2"].events == ("released(a)",)
     assert by_name["go_free_to_touch_a"].edges == ((1, True),)
     assert by_name["go_touch_a_to_free"].edges == ((1, False),)
+
+
+def test_pieces_no_plan_can_tell_apart_are_one_region():
+    # 0-1-2-3-4: free, free, a, a, free. Both free pieces offer only zone a: one region of two pieces.
+    tree = make_tree([0, 1, 2, 3], [0, 0, 1, 1, 0])
+    ex = extract_actions(tree)
+    assert [(r.name, r.pieces, r.vertices) for r in ex.regions] == [("free", 2, 3), ("touch_a", 1, 2)]
+    by_name = {a.name: a for a in ex.actions}
+    assert set(by_name) == {"go_free_to_touch_a", "go_touch_a_to_free"}
+    assert by_name["go_free_to_touch_a"].edges == ((1, True), (3, False))
 
 
 def test_edges_with_the_same_region_pair_are_one_action():
@@ -95,12 +106,25 @@ def test_properties_of_extraction_on_random_trees(tree):
     names = [r.name for r in regions]
     assert len(set(names)) == len(names)
     assert len({a.name for a in ex.actions}) == len(ex.actions)
-    # a region holds one label and is connected by same-label edges
+    # a region holds one mode and label; its pieces are connected by same-label edges
+    from cpmp_cli.graph import key_pieces
+
+    piece = key_pieces(tree.keys, tree.edges)
     for index, region in enumerate(regions):
         members = np.flatnonzero(region_of == index)
         assert set(tree.labels[members]) == {region.mask}
         assert set(tree.modes[members]) == {region.mode}
         assert region.vertices == len(members) and region.representative == members.min()
+        assert region.pieces == len(set(piece[members].tolist()))
+    # every piece of a region offers the same actions: (events, target region) sets agree
+    offers: dict[int, set] = {}
+    for action in ex.actions:
+        for edge_id, forward in action.edges:
+            a = tree.edges[edge_id][0 if forward else 1]
+            offers.setdefault(int(piece[a]), set()).add((action.events, action.target))
+    for index in range(len(regions)):
+        members = np.flatnonzero(region_of == index)
+        assert len({frozenset(offers.get(int(p), set())) for p in set(piece[members].tolist())}) == 1
     keys = tree.keys
     changing = {int(e) for e in np.flatnonzero(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])}
     seen: dict[int, list[bool]] = {}

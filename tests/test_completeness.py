@@ -13,7 +13,7 @@ import pytest
 from conftest import ROOT, assert_certified_edge, run_cpmp
 from cpmp_cli import audit
 from cpmp_cli.explore import ExploreSettings, _join_into_mode
-from cpmp_cli.graph import Tree, interchangeable_pieces, key_pieces
+from cpmp_cli.graph import Tree, interchangeable_pieces, key_pieces, read_tree
 from cpmp_cli.mode_graph import explore_mode, graft, label_pieces
 from cpmp_cli.scene import Simulator, load_scene
 
@@ -344,3 +344,22 @@ def test_a_mode_whose_home_collides_is_grown_from_the_switch_configuration(tmp_p
     assert modes["door_open"]["explorer"]["start"] != "home"
     assert {(s["from"], s["to"]) for s in report["switches"]} >= {("initial", "door_open"), ("door_open", "initial")}
     assert not [f for f in report["audit"]["findings"] if f["kind"] == "mode_not_reached"]
+
+
+def test_a_time_limit_stops_every_phase_and_saves_what_was_found(tmp_path):
+    done = run_cpmp("explore", ROOT / "scenes" / "glasshouse", "--out", tmp_path, "--budget", 200000,
+                    "--time-limit", 3)
+    report = json.loads((tmp_path / "explore.json").read_text())
+    assert report["stopped_by"] == "time" and report["saturated"] is False
+    assert report["settings"]["time_limit"] == 3 and "deadline" not in report["settings"]
+    assert report["states"] < 200000 and "stopped by the time limit" in done.stderr
+    assert any(m["stopped_by"] == "time" for m in report["modes"]) or any(
+        f["kind"] == "mode_not_reached" and "time limit" in f["message"] for f in report["audit"]["findings"])
+    tree, _ = read_tree(tmp_path / "tree.npz")
+    assert len(tree.vertices) >= report["states"] > 1
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf"])
+def test_a_time_limit_must_be_a_positive_number(tmp_path, value):
+    done = run_cpmp("explore", PHONE, "--out", tmp_path, "--time-limit", value, check=False)
+    assert done.returncode == 3 and "--time-limit" in done.stderr and "Traceback" not in done.stderr

@@ -9,8 +9,10 @@ Three kinds of reason, found from the artifacts beside the PDDL files:
   exploration's size ("light_button was never touched in 80000 states of 4 modes");
 - the objects exploration never reached.
 
-When every goal proposition is reachable once deletes are ignored, the
-ordering is what makes the task impossible: the invariants are named then.
+Then, when kb_m.json carries exploration's completeness audit, its findings
+come first, and relaxation (cpmp_cli/relax.py, docs/whynot.md) names the
+causes: the invariants, rules, rule preconditions or audited motion gaps whose
+removal (or addition) makes the task solvable, within a time budget.
 """
 
 from __future__ import annotations
@@ -54,8 +56,12 @@ def _load(path: Path | None) -> dict | None:
         return None
 
 
-def explain(domain: Path, problem: Path) -> list[str]:
-    """Lines saying why the task cannot be solved; empty when nothing can be said."""
+def explain(domain: Path, problem: Path, budget: float | None = None, per_variant: float | None = None) -> list[str]:
+    """Lines saying why the task cannot be solved; empty when nothing can be said.
+
+    ``budget`` and ``per_variant`` bound the relaxation's re-planning (seconds;
+    defaults in cpmp_cli/relax.py; a budget of 0 tries none).
+    """
     try:
         task = read_task(Path(domain), Path(problem))
     except CpmpError:
@@ -69,18 +75,69 @@ def explain(domain: Path, problem: Path) -> list[str]:
     if merge and kb_m_path and merge.get("inputs", {}).get("kb_m.json") != sha256_file(kb_m_path):
         kb_m = None  # another exploration's: its facts would mislead
     explore = _load(kb_m_path.with_name("explore.json")) if kb_m_path else None
-    lines = []
+    lines = _audit_lines(kb_m)
     if missing:
         lines.append(f"no action can make {', '.join(missing)} true, even ignoring every delete effect")
         lines += _rule_reasons(missing, merge, explore)
     elif merge:
-        invariants = merge["kb"]["axioms"]["invariants"]
-        lines.append(
-            "every goal proposition can be made true on its own; their order cannot: "
-            + (f"the invariants {invariants} forbid every way" if invariants else "rule preconditions forbid it")
-        )
+        lines.append("every goal proposition can be made true on its own (ignoring delete effects), "
+                     "but no plan makes the whole goal true")
+    if merge and kb_m:
+        lines += _relaxation_lines(Path(domain), Path(problem), merge, merge_path, kb_m_path, kb_m, budget, per_variant)
     if kb_m and kb_m.get("unreachable"):
         lines.append(f"objects never reached during exploration: {', '.join(kb_m['unreachable'])}")
+    return lines
+
+
+def _audit_lines(kb_m: dict | None) -> list[str]:
+    """Exploration's completeness audit (kb_m.json "audit"), one line per finding."""
+    audit = (kb_m or {}).get("audit") or {}
+    findings = [f for f in audit.get("findings", []) if isinstance(f, dict)]
+    return [f"exploration's audit: {f.get('message') or f.get('kind')}" for f in findings]
+
+
+def _relaxation_lines(
+    domain: Path, problem: Path, merge: dict, merge_path: Path, kb_m_path: Path, kb_m: dict,
+    budget: float | None, per_variant: float | None,
+) -> list[str]:
+    """The causes relaxation finds (cpmp_cli/relax.py), or why it was not tried."""
+    from cpmp_cli import relax
+
+    budget = relax.TOTAL_BUDGET if budget is None else budget
+    per_variant = relax.VARIANT_LIMIT if per_variant is None else per_variant
+    if budget <= 0:
+        return []
+    outputs = merge.get("outputs", {})
+    if outputs.get("domain.pddl") != sha256_file(domain) or outputs.get("problem.pddl") != sha256_file(problem):
+        return ["merge.json does not describe these PDDL files (merged again since?): no relaxation tried"]
+    try:
+        merged = relax.merged_from(merge, merge_path, kb_m_path, kb_m)
+        if not relax.reproduces(merged, merge):
+            return ["re-merging merge.json's KB and task with kb_m.json does not give these PDDL files: "
+                    "no relaxation tried"]
+    except CpmpError as exc:
+        return [f"no relaxation tried: {exc}"]
+    return _attribution_lines(relax.attribute(merged, budget, per_variant), budget, per_variant)
+
+
+def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
+    lines = [f"cause: {c.name}: {c.effect}" for c in found.singles]
+    lines += [f"cause (together): {a.change} and {b.change}: the task is solvable with both changes, "
+              "not with either alone" for a, b in found.pairs]
+    tried = (f"{found.tried} of {found.candidates} single changes (drop an invariant, a rule or a rule's "
+             "precondition; add an audited missing connection)")
+    if found.pairs_total:
+        tried += f", then {found.pairs_tried} of {found.pairs_total} pairs"
+    if not found.singles:
+        lines.append(f"no single cause found{' (nor a pair)' if found.pairs_total and not found.pairs else ''}: "
+                     f"tried {tried} in {found.seconds:.1f} s")
+    else:
+        lines.append(f"relaxation tried {tried} in {found.seconds:.1f} s")
+    if found.out_of_budget:
+        lines.append(f"relaxation stopped at its budget of {budget:g} s: other causes may exist")
+    if found.undecided:
+        lines.append(f"{len(found.undecided)} variant(s) undecided within {per_variant:g} s each: "
+                     + "; ".join(found.undecided[:3]) + (" ..." if len(found.undecided) > 3 else ""))
     return lines
 
 

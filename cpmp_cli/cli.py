@@ -191,6 +191,9 @@ def plan(
         help="factored: partition.json (default: beside the domain if there, else computed with min-fill).",
     ),
     depth: Optional[int] = typer.Option(None, help="factored: segments per node and parent (default 8)."),
+    why_budget: float = typer.Option(
+        30.0, help="Seconds why-not may spend re-planning relaxed variants of a task proven unsolvable (0: none)."
+    ),
 ) -> None:
     """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
     from cpmp_cli.plan import PLANNERS, run_plan
@@ -206,6 +209,8 @@ def plan(
             raise typer.BadParameter(f"unknown alias {fd_alias!r}; Fast Downward's are {', '.join(fd_aliases())}", param_hint="--fd-alias")
     if depth is not None and depth < 1:
         raise typer.BadParameter(f"expected a positive depth, got {depth}", param_hint="--depth")
+    if not 0 <= why_budget < float("inf"):
+        raise typer.BadParameter(f"expected a number of seconds, 0 or more, got {why_budget}", param_hint="--why-budget")
     problem = problem or domain.with_name("problem.pddl")
     if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
         partition_file = domain.with_name("partition.json")
@@ -217,7 +222,7 @@ def plan(
     except UnsolvableError:
         from cpmp_cli.whynot import explain
 
-        for line in explain(domain, problem):  # the reasons, in terms of the scene
+        for line in explain(domain, problem, budget=why_budget):  # the reasons, in terms of the scene
             _say(f"cpmp plan: why: {line}")
         raise
     _say(f"plan: {len(result.steps)} steps from {result.planner} in {result.seconds:.2f} s, validated")

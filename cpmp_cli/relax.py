@@ -5,6 +5,8 @@ The changes tried, each alone (docs/whynot.md):
 - drop one invariant of the KB;
 - drop one rule that merge kept (its effects never happen);
 - drop one kept rule's precondition (it fires whenever its event happens);
+- drop one effect literal of a kept rule with several (``not p`` of a rule
+  that also sets q: the rule no longer undoes p);
 - add one audited missing connection from kb_m.json's ``audit`` findings
   (docs: /work/wt/AUDIT-FORMAT.md, docs/whynot.md): a label-free move between
   the unjoined pieces of an ``unjoined_pieces`` finding, or a hypothetical
@@ -40,8 +42,8 @@ VARIANT_LIMIT = 5.0  # seconds for one variant
 class Change:
     """One relaxation: what it changes and how the report names it."""
 
-    kind: str  # "invariant" | "rule" | "precondition" | "connection"
-    target: str  # the invariant's index, the rule's name or the audit finding's index
+    kind: str  # "invariant" | "rule" | "precondition" | "effect" | "connection"
+    target: str  # the invariant's index, the rule's name, "<rule>:<proposition>" or the audit finding's index
     name: str  # e.g. "rule unset_p (on touching(b))"
     effect: str  # e.g. "the task is solvable without it"
     change: str  # the change as a phrase, for pairs: "dropping rule unset_p"
@@ -81,7 +83,7 @@ class Attribution:
 
 
 def candidates(merged: Merged) -> list[Change]:
-    """Every single change worth trying, in a fixed order: invariants, rules, connections."""
+    """Every single change worth trying, in a fixed order: invariants, rules (whole, pre, effects), connections."""
     kb = merged.kb
     changes = [
         Change("invariant", str(i), f"invariant {fm.to_text(inv)!r} (axioms.invariants[{i}])",
@@ -99,6 +101,13 @@ def candidates(merged: Merged) -> list[Change]:
                 f"the task is solvable if it fires without its precondition {fm.to_text(rule.pre)!r}",
                 f"dropping the precondition of rule {rule.name}",
             ))
+        if len(rule.eff) > 1:  # with one effect, dropping it is dropping the rule
+            for prop, value in rule.eff:
+                text = fm.to_text(fm.literal(prop, value))
+                changes.append(Change(
+                    "effect", f"{rule.name}:{prop}", label, f"the task is solvable if it did not set {text!r}",
+                    f"dropping the effect {text!r} of rule {rule.name}",
+                ))
     for k, finding in enumerate(merged.findings):
         change = _connection(merged, k, finding)
         if change is not None:
@@ -173,6 +182,11 @@ def apply(merged: Merged, changes: tuple[Change, ...]) -> tuple[KnowledgeBase, K
     for change in changes:
         if change.kind == "rule":
             kb = replace(kb, rules=tuple(r for r in kb.rules if r.name != change.target))
+        elif change.kind == "effect":
+            name, prop = change.target.split(":")
+            kb = replace(kb, rules=tuple(
+                replace(r, eff=tuple(e for e in r.eff if e[0] != prop)) if r.name == name else r for r in kb.rules
+            ))
         elif change.kind == "precondition":
             kb = replace(kb, rules=tuple(replace(r, pre=fm.TRUE) if r.name == change.target else r for r in kb.rules))
         elif change.kind == "connection":

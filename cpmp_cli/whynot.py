@@ -124,8 +124,8 @@ def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
     lines = [f"cause: {c.name}: {c.effect}" for c in found.singles]
     lines += [f"cause (together): {a.change} and {b.change}: the task is solvable with both changes, "
               "not with either alone" for a, b in found.pairs]
-    tried = (f"{found.tried} of {found.candidates} single changes (drop an invariant, a rule or a rule's "
-             "precondition; add an audited missing connection)")
+    tried = (f"{found.tried} of {found.candidates} single changes (drop an invariant, a rule, a rule's "
+             "precondition or one of its effects; add an audited missing connection)")
     if found.pairs_total:
         tried += f", then {found.pairs_tried} of {found.pairs_total} pairs"
     if not found.singles:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -203,7 +204,7 @@ def test_two_rules_undoing_each_other_are_named_and_unrelated_ones_are_not(tmp_p
     assert not any("budget" in line for line in lines)
 
 
-def test_an_invariant_that_forbids_every_order_is_named_and_no_other(tmp_path):
+def test_an_invariant_that_forbids_every_order_is_named_with_the_effects_it_is_about(tmp_path):
     objects = ("shower", "handle", "l", "f")
     regions = [_region("free")] + [_region(f"touch_{o}", [f"touching({o})"]) for o in objects]
     kb_m = write_graph(tmp_path / "kb_m.json", regions, [("free", f"touch_{o}") for o in objects], objects)
@@ -211,10 +212,13 @@ def test_an_invariant_that_forbids_every_order_is_named_and_no_other(tmp_path):
     lines = explain(domain, domain.with_name("problem.pddl"))
     assert_named_only(
         lines,
-        named=["invariant 'not shower_on or not door_open' (axioms.invariants[0]): the task is solvable without it"],
-        not_named=["invariants[1]", "not fan or light", "rule"],
+        named=["invariant 'not shower_on or not door_open' (axioms.invariants[0]): the task is solvable without it",
+               # the two effects that invariant is about: without either, it never bites
+               "rule shower_start (on touching(shower)): the task is solvable if it did not set 'shower_on'",
+               "rule door_opens (on touching(handle)): the task is solvable if it did not set 'door_open'"],
+        not_named=["invariants[1]", "not fan or light", "rule light_on", "rule fan_on", "precondition"],
     )
-    assert len(causes(lines)) == 1
+    assert len(causes(lines)) == 3
 
 
 def test_a_motion_gap_from_the_audit_is_listed_first_and_named_as_the_cause(tmp_path):
@@ -331,3 +335,29 @@ def test_plan_prints_the_audit_then_the_causes(tmp_path):
     assert why[0] == f"exploration's audit: {audit[0]['message']}"
     assert_named_only(why, named=["motion gap", "rule unset_p", "rule press_g"], not_named=["rule set_p", "light_on", "fan_on"])
     assert done.stderr.splitlines()[-1].startswith("cpmp plan: error: ")
+    quick = run_cpmp("plan", domain, "--why-budget", 0, check=False)
+    assert quick.returncode == 4
+    assert "why: exploration's audit" in quick.stderr and "cause" not in quick.stderr
+    assert "relaxation" not in quick.stderr
+    bad = run_cpmp("plan", domain, "--why-budget", -1, check=False)
+    assert bad.returncode == 2 and "--why-budget" in bad.stderr
+
+
+def test_on_the_phone_scene_the_effects_that_undo_each_other_are_named_not_the_invariants(phone_run, tmp_path):
+    """Failure 3 of issue 12 on a real exploration: selecting b forgets that a was called and
+    selecting a that b was; the old why-not blamed the KB's five invariants."""
+    kb = PHONE_KB.read_text()
+    kb = kb.replace("eff: [selected_b, not selected_a, not selected_c]",
+                    "eff: [selected_b, not selected_a, not selected_c, not called_a]")
+    kb = kb.replace("eff: [selected_a, not selected_b, not selected_c]",
+                    "eff: [selected_a, not selected_b, not selected_c, not called_b]")
+    shutil.copyfile(phone_run / "kb_m.json", tmp_path / "kb_m.json")
+    domain = merged_task(tmp_path, kb, (PHONE_KB.parent / "phone.tasks.yaml").read_text(), "call_all",
+                         tmp_path / "kb_m.json")
+    lines = explain(domain, domain.with_name("problem.pddl"))
+    assert_named_only(
+        lines,
+        named=["rule select_a (on touching(a)): the task is solvable if it did not set 'not called_b'",
+               "rule select_b (on touching(b)): the task is solvable if it did not set 'not called_a'"],
+        not_named=["invariant", "rule select_c", "push_", "call_c", "motion gap"],
+    )

@@ -57,7 +57,7 @@ class Merged:
     kb: KnowledgeBase
     kb_m: KbM
     task: Task
-    where: str  # the tasks file, for messages
+    where: str  # merge.json, for messages
     kept_rules: tuple[str, ...]  # the rules merge kept (the others never fire)
     findings: tuple[Mapping[str, Any], ...] = ()  # kb_m.json audit findings (cpmp encoding only)
     regions: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # kb_m.json region records
@@ -253,10 +253,19 @@ def attribute(
     return result
 
 
+def _rule_of(change: Change) -> str | None:
+    """The rule a rule, precondition or effect change is about."""
+    return change.target.split(":")[0] if change.kind in ("rule", "precondition", "effect") else None
+
+
+def _covered(a: Change, b: Change) -> bool:
+    """Dropping a rule already drops its precondition and effects: such a pair adds nothing."""
+    return "rule" in (a.kind, b.kind) and _rule_of(a) == _rule_of(b)
+
+
 def _try_pairs(merged: Merged, usable: list[Change], clock: _Clock, result: Attribution) -> None:
-    """Pairs of single changes, skipping a rule with its own precondition (dropping it covers both)."""
-    pairs = [(a, b) for a, b in itertools.combinations(usable, 2)
-             if not ({a.kind, b.kind} == {"rule", "precondition"} and a.target == b.target)]
+    """Pairs of the single changes merge accepted, in order, while the budget lasts."""
+    pairs = [(a, b) for a, b in itertools.combinations(usable, 2) if not _covered(a, b)]
     result.pairs_total = len(pairs)
     for a, b in pairs:
         if clock.limit() <= 0:

@@ -120,10 +120,16 @@ def _relaxation_lines(
     return _attribution_lines(relax.attribute(merged, budget, per_variant), budget, per_variant)
 
 
+MAX_CAUSE_LINES = 12  # a KB with many rules can have many causes; the first ones show the pattern
+
+
 def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
-    lines = [f"cause: {c.name}: {c.effect}" for c in found.singles]
-    lines += [f"cause (together): {a.change} and {b.change}: the task is solvable with both changes, "
-              "not with either alone" for a, b in found.pairs]
+    causes = [f"cause: {c.name}: {c.effect}" for c in found.singles]
+    causes += [f"cause (together): {a.change} and {b.change}: the task is solvable with both changes, "
+               "not with either alone" for a, b in found.pairs]
+    lines = causes[:MAX_CAUSE_LINES]
+    if len(causes) > MAX_CAUSE_LINES:
+        lines.append(f"... and {len(causes) - MAX_CAUSE_LINES} more causes")
     tried = (f"{found.tried} of {found.candidates} single changes (drop an invariant, a rule, a rule's "
              "precondition or one of its effects; add an audited missing connection)")
     if found.pairs_total:
@@ -135,6 +141,9 @@ def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
         lines.append(f"relaxation tried {tried} in {found.seconds:.1f} s")
     if found.out_of_budget:
         lines.append(f"relaxation stopped at its budget of {budget:g} s: other causes may exist")
+    if found.not_compiled:
+        lines.append(f"{len(found.not_compiled)} change(s) merge refused, so not tried: "
+                     + "; ".join(found.not_compiled[:2]) + (" ..." if len(found.not_compiled) > 2 else ""))
     if found.undecided:
         lines.append(f"{len(found.undecided)} variant(s) undecided within {per_variant:g} s each: "
                      + "; ".join(found.undecided[:3]) + (" ..." if len(found.undecided) > 3 else ""))

@@ -361,3 +361,16 @@ def test_on_the_phone_scene_the_effects_that_undo_each_other_are_named_not_the_i
                "rule select_b (on touching(b)): the task is solvable if it did not set 'not called_a'"],
         not_named=["invariant", "rule select_c", "push_", "call_c", "motion gap"],
     )
+
+
+def test_a_change_merge_refuses_is_said_and_not_counted_as_a_cause(tmp_path):
+    """Without its precondition, toggle_on fires with toggle_off on one touch and they disagree on q."""
+    kb = UNDO_KB.replace("  fan: the fan runs\n", "  fan: the fan runs\n  q: the toggle is on\n").replace(
+        "axioms:", "  - {name: toggle_on, on: touching(l), pre: not q, eff: q}\n"
+                   "  - {name: toggle_off, on: touching(l), pre: q, eff: not q}\naxioms:")
+    domain = merged_task(tmp_path, kb, UNDO_TASKS, "press", undo_graph(tmp_path / "kb_m.json"))
+    lines = explain(domain, domain.with_name("problem.pddl"))
+    refused = [line for line in lines if "merge refused" in line]
+    assert len(refused) == 1 and refused[0].startswith("2 change(s) merge refused, so not tried: precondition rule toggle_")
+    assert "disagree on 'q'" in refused[0]
+    assert_named_only(lines, named=["rule unset_p", "rule press_g"], not_named=["toggle", "rule set_p"])

@@ -374,3 +374,22 @@ def test_a_change_merge_refuses_is_said_and_not_counted_as_a_cause(tmp_path):
     assert len(refused) == 1 and refused[0].startswith("2 change(s) merge refused, so not tried: precondition rule toggle_")
     assert "disagree on 'q'" in refused[0]
     assert_named_only(lines, named=["rule unset_p", "rule press_g"], not_named=["toggle", "rule set_p"])
+
+
+def test_a_hypothetical_switch_causes_the_label_events_of_the_regions_it_joins(tmp_path):
+    """h is touched only together with the handle, in the open mode: the switch into that region
+    must cause touching(h) (and the way back released(h)), as extract's moves would."""
+    closed, opened = {"door1": "closed"}, {"door1": "open"}
+    regions = [_region("free", state=closed), _region("touch_door1", ["touching(door1)"], state=closed),
+               _region("door1_open__touch_door1_h", ["touching(door1)", "touching(h)"], mode="door1_open", state=opened)]
+    audit = [{"kind": "missing_switch", "object": "door1", "from": "initial", "to": "door1_open",
+              "regions_from": ["touch_door1"], "regions_to": ["door1_open__touch_door1_h"], "message": "no switch"}]
+    kb_m = write_graph(tmp_path / "kb_m.json", regions, [("free", "touch_door1")], ("door1", "h"), audit,
+                       {"door1": {"states": ["closed", "open"], "initial": "closed"}})
+    domain = merged_task(tmp_path, PRESS_KB, PRESS_TASKS, "press", kb_m)
+    merge_json = domain.with_name("merge.json")
+    merged = relax.merged_from(json.loads(merge_json.read_text()), merge_json, kb_m, json.loads(kb_m.read_text()))
+    (change,) = [c for c in relax.candidates(merged) if c.kind == "connection"]
+    assert sorted(m.events for m in change.moves) == [("closed(door1)", "released(h)"), ("open(door1)", "touching(h)")]
+    assert causes(explain(domain, domain.with_name("problem.pddl"))) == [
+        "cause: missing switch (no switch): the task is solvable with a switch of door1 between those regions"]

@@ -215,17 +215,18 @@ class _Clock:
         return max(0.0, min(self.per_variant, self.end - time.monotonic()))
 
 
-def _solvable(merged: Merged, changes: tuple[Change, ...], clock: _Clock, result: Attribution) -> bool:
+def _solvable(merged: Merged, changes: tuple[Change, ...], clock: _Clock, result: Attribution) -> bool | None:
+    """Whether the variant is solvable; None (and recorded why) when merge refuses it or it stays undecided."""
     label = " + ".join(f"{c.kind} {c.name}" for c in changes)
     try:
         task = compile_variant(merged, changes)
     except InputError as exc:
         result.not_compiled.append(f"{label}: {exc.detail}")
-        return False
+        return None
     verdict = decide(task, clock.limit())
     if verdict.solvable is None:
         result.undecided.append(label)
-    return bool(verdict.solvable)
+    return verdict.solvable
 
 
 def attribute(
@@ -236,19 +237,19 @@ def attribute(
     result = Attribution()
     changes = candidates(merged)
     result.candidates = len(changes)
-    usable = []
+    unsolvable = []  # changes proven not to suffice alone: the ones pairs are made of
     for change in changes:
         if clock.limit() <= 0:
             result.out_of_budget = True
             break
         result.tried += 1
-        before = len(result.not_compiled)
-        if _solvable(merged, (change,), clock, result):
+        solvable = _solvable(merged, (change,), clock, result)
+        if solvable:
             result.singles.append(change)
-        elif len(result.not_compiled) == before:
-            usable.append(change)
+        elif solvable is False:
+            unsolvable.append(change)
     if pairs and not result.singles and not result.out_of_budget:
-        _try_pairs(merged, usable, clock, result)
+        _try_pairs(merged, unsolvable, clock, result)
     result.seconds = time.monotonic() - clock.start
     return result
 
@@ -263,9 +264,9 @@ def _covered(a: Change, b: Change) -> bool:
     return "rule" in (a.kind, b.kind) and _rule_of(a) == _rule_of(b)
 
 
-def _try_pairs(merged: Merged, usable: list[Change], clock: _Clock, result: Attribution) -> None:
-    """Pairs of the single changes merge accepted, in order, while the budget lasts."""
-    pairs = [(a, b) for a, b in itertools.combinations(usable, 2) if not _covered(a, b)]
+def _try_pairs(merged: Merged, singles: list[Change], clock: _Clock, result: Attribution) -> None:
+    """Pairs of the single changes proven not to suffice alone, in order, while the budget lasts."""
+    pairs = [(a, b) for a, b in itertools.combinations(singles, 2) if not _covered(a, b)]
     result.pairs_total = len(pairs)
     for a, b in pairs:
         if clock.limit() <= 0:

@@ -135,7 +135,8 @@ def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
     if found.pairs_total:
         tried += f", then {found.pairs_tried} of {found.pairs_total} pairs"
     if not found.singles:
-        lines.append(f"no single cause found{' (nor a pair)' if found.pairs_total and not found.pairs else ''}: "
+        every_pair = found.pairs_total and found.pairs_tried == found.pairs_total and not found.undecided
+        lines.append(f"no single cause found{' (nor a pair)' if every_pair and not found.pairs else ''}: "
                      f"tried {tried} in {found.seconds:.1f} s")
     else:
         lines.append(f"relaxation tried {tried} in {found.seconds:.1f} s")

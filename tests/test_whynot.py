@@ -393,3 +393,16 @@ def test_a_hypothetical_switch_causes_the_label_events_of_the_regions_it_joins(t
     assert sorted(m.events for m in change.moves) == [("closed(door1)", "released(h)"), ("open(door1)", "touching(h)")]
     assert causes(explain(domain, domain.with_name("problem.pddl"))) == [
         "cause: missing switch (no switch): the task is solvable with a switch of door1 between those regions"]
+
+
+def test_no_pair_is_only_claimed_when_every_pair_was_decided():
+    from cpmp_cli.whynot import _attribution_lines
+
+    cut = relax.Attribution(candidates=4, tried=4, pairs_total=6, pairs_tried=3, out_of_budget=True)
+    lines = _attribution_lines(cut, budget=2, per_variant=1)
+    assert lines[0].startswith("no single cause found: tried 4 of 4 single changes") and ", then 3 of 6 pairs" in lines[0]
+    assert lines[1] == "relaxation stopped at its budget of 2 s: other causes may exist"
+    undecided = relax.Attribution(candidates=4, tried=4, pairs_total=6, pairs_tried=6, undecided=["rule x"])
+    assert "(nor a pair)" not in _attribution_lines(undecided, 2, 1)[0]
+    done = relax.Attribution(candidates=4, tried=4, pairs_total=6, pairs_tried=6)
+    assert _attribution_lines(done, 2, 1)[0].startswith("no single cause found (nor a pair)")

@@ -406,3 +406,17 @@ def test_no_pair_is_only_claimed_when_every_pair_was_decided():
     assert "(nor a pair)" not in _attribution_lines(undecided, 2, 1)[0]
     done = relax.Attribution(candidates=4, tried=4, pairs_total=6, pairs_tried=6)
     assert _attribution_lines(done, 2, 1)[0].startswith("no single cause found (nor a pair)")
+
+
+def test_the_naive_encoding_is_relaxed_on_its_own_moves(tmp_path):
+    """merge --naive compiles every object as reachable: why-not re-merges it the same way."""
+    objects = ("shower", "handle", "l", "f")
+    regions = [_region("free")] + [_region(f"touch_{o}", [f"touching({o})"]) for o in objects]
+    kb_m = write_graph(tmp_path / "kb_m.json", regions, [("free", "touch_l")], objects,
+                       audit=[gap("initial", [], ["free", "touch_l"])])
+    (tmp_path / "kb.yaml").write_text(BATH_KB)
+    (tmp_path / "kb.tasks.yaml").write_text(BATH_TASKS)
+    domain = run_merge(kb_m, tmp_path / "kb.yaml", tmp_path / "kb.tasks.yaml", "fresh", tmp_path / "fresh", naive=True).domain
+    lines = explain(domain, domain.with_name("problem.pddl"))
+    assert_named_only(lines, named=["invariant 'not shower_on or not door_open'"], not_named=["motion gap", "invariants[1]"])
+    assert any(line.startswith("relaxation tried 13 of 13 single changes") for line in lines)

@@ -83,9 +83,11 @@ class Attribution:
 
 
 def candidates(merged: Merged) -> list[Change]:
-    """Every single change worth trying, in a fixed order: invariants, rules (whole, pre, effects), connections."""
+    """Every single change worth trying, in a fixed order: the audited connections first (a graph
+    known to have gaps is the likelier culprit than the KB), then invariants, then rules."""
     kb = merged.kb
-    changes = [
+    changes = [c for k, f in enumerate(merged.findings) if (c := _connection(merged, k, f)) is not None]
+    changes += [
         Change("invariant", str(i), f"invariant {fm.to_text(inv)!r} (axioms.invariants[{i}])",
                "the task is solvable without it", f"dropping invariant axioms.invariants[{i}]")
         for i, inv in enumerate(kb.invariants)
@@ -108,10 +110,6 @@ def candidates(merged: Merged) -> list[Change]:
                     "effect", f"{rule.name}:{prop}", label, f"the task is solvable if it did not set {text!r}",
                     f"dropping the effect {text!r} of rule {rule.name}",
                 ))
-    for k, finding in enumerate(merged.findings):
-        change = _connection(merged, k, finding)
-        if change is not None:
-            changes.append(change)
     return changes
 
 

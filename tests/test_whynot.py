@@ -232,6 +232,7 @@ def test_a_motion_gap_from_the_audit_is_listed_first_and_named_as_the_cause(tmp_
         not_named=["touch_l_2", "touching(l)", "rule set_p", "light_on", "fan_on", "invariant"],
     )
     assert any(line.startswith("relaxation tried 11 of 11 single changes") for line in lines)
+    assert causes(lines)[0].startswith("cause: motion gap")  # a known gap in the graph is named before the KB
 
 
 def door_graph(path: Path, audit) -> Path:

@@ -421,3 +421,76 @@ def test_the_naive_encoding_is_relaxed_on_its_own_moves(tmp_path):
     lines = explain(domain, domain.with_name("problem.pddl"))
     assert_named_only(lines, named=["invariant 'not shower_on or not door_open'"], not_named=["motion gap", "invariants[1]"])
     assert any(line.startswith("relaxation tried 13 of 13 single changes") for line in lines)
+
+
+# --------------------------------------------------------------------------- an independent planner agrees
+
+
+def _random_kb(rng) -> str:
+    """A small random KB over p0..p3, its rules triggered by touching o1..o3."""
+    props = [f"p{i}" for i in range(4)]
+
+    def literals(n):
+        chosen = rng.sample(props, n)
+        return [f"not {p}" if rng.random() < 0.5 else p for p in chosen]
+
+    lines = ["name: random", "propositions:"] + [f"  {p}: proposition {p}" for p in props] + ["rules:"]
+    for k in range(5):
+        pre = " and ".join(literals(rng.randint(0, 2))) or "true"
+        eff = ", ".join(literals(rng.randint(1, 2)))
+        lines.append(f"  - {{name: r{k}, on: touching(o{rng.randint(1, 3)}), pre: {pre}, eff: [{eff}]}}")
+    if rng.random() < 0.7:
+        a, b = literals(2)
+        lines += ["axioms:", "  invariants:", f"    - {a} or {b}"]
+    return "\n".join(lines) + "\n"
+
+
+def _pyperplan_solves(task, folder: Path) -> bool:
+    from pyperplan.planner import SEARCHES, search_plan
+
+    from cpmp_cli.pddl import domain_text, problem_text
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "domain.pddl").write_text(domain_text(task))
+    (folder / "problem.pddl").write_text(problem_text(task))
+    return search_plan(str(folder / "domain.pddl"), str(folder / "problem.pddl"), SEARCHES["bfs"], None) is not None
+
+
+def test_the_causes_are_exactly_the_changes_pyperplan_can_solve(tmp_path):
+    """On random KBs over a star graph, every change relaxation names, and no other, gives a task
+    that pyperplan's breadth-first search (an independent planner) solves."""
+    import random
+
+    from cpmp_cli.errors import InputError
+
+    rng = random.Random(12)
+    objects = ("o1", "o2", "o3")
+    regions = [_region("free")] + [_region(f"touch_{o}", [f"touching({o})"]) for o in objects]
+    kb_m = write_graph(tmp_path / "kb_m.json", regions, [("free", f"touch_{o}") for o in objects], objects)
+    checked = with_causes = 0
+    for n in range(100):
+        folder = tmp_path / f"kb{n}"
+        folder.mkdir()
+        tasks = f"t:\n  init: [{', '.join(sorted(rng.sample(['p0', 'p1', 'p2', 'p3'], rng.randint(0, 2))))}]\n" \
+                f"  goal: p{rng.randint(0, 3)} and not p{rng.randint(0, 3)}\n"
+        try:
+            domain = merged_task(folder, _random_kb(rng), tasks, "t", kb_m)
+        except InputError:
+            continue  # rules that disagree, a broken initial state, a contradictory goal
+        merge_json = domain.with_name("merge.json")
+        merged = relax.merged_from(json.loads(merge_json.read_text()), merge_json, kb_m, json.loads(kb_m.read_text()))
+        if _pyperplan_solves(relax.compile_variant(merged, ()), folder / "base"):
+            continue
+        found = relax.attribute(merged, budget=60, per_variant=10, pairs=False)
+        expected = []
+        for k, change in enumerate(relax.candidates(merged)):
+            try:
+                task = relax.compile_variant(merged, (change,))
+            except InputError:
+                continue
+            if _pyperplan_solves(task, folder / f"v{k}"):
+                expected.append(change)
+        assert found.singles == expected, f"KB {n}: {(folder / 'kb.yaml').read_text()}"
+        checked += 1
+        with_causes += bool(expected)
+    assert checked >= 12 and 3 <= with_causes <= checked - 3  # enough tasks of both kinds to mean something

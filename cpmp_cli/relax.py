@@ -74,7 +74,7 @@ class Attribution:
     pairs_total: int = 0
     pairs_tried: int = 0
     undecided: list[str] = field(default_factory=list)  # changes whose variant hit the per-variant limit
-    not_compiled: list[str] = field(default_factory=list)  # changes merge refuses (e.g. rules then disagree)
+    not_compiled: list[tuple[str, str]] = field(default_factory=list)  # (change, why merge refused it)
     out_of_budget: bool = False
     seconds: float = 0.0
 
@@ -215,11 +215,11 @@ class _Clock:
 
 def _solvable(merged: Merged, changes: tuple[Change, ...], clock: _Clock, result: Attribution) -> bool | None:
     """Whether the variant is solvable; None (and recorded why) when merge refuses it or it stays undecided."""
-    label = " + ".join(f"{c.kind} {c.name}" for c in changes)
+    label = " and ".join(c.change for c in changes)
     try:
         task = compile_variant(merged, changes)
     except InputError as exc:
-        result.not_compiled.append(f"{label}: {exc.detail}")
+        result.not_compiled.append((label, exc.detail))
         return None
     verdict = decide(task, clock.limit())
     if verdict.solvable is None:

@@ -143,8 +143,9 @@ def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
     if found.out_of_budget:
         lines.append(f"relaxation stopped at its budget of {budget:g} s: other causes may exist")
     if found.not_compiled:
-        lines.append(f"{len(found.not_compiled)} change(s) merge refused, so not tried: "
-                     + "; ".join(found.not_compiled[:2]) + (" ..." if len(found.not_compiled) > 2 else ""))
+        changes = [change for change, _ in found.not_compiled]
+        lines.append(f"{len(changes)} change(s) merge refused, so not tried: {', '.join(changes[:4])}"
+                     + (", ..." if len(changes) > 4 else "") + f" (the first because {found.not_compiled[0][1]})")
     if found.undecided:
         lines.append(f"{len(found.undecided)} variant(s) undecided within {per_variant:g} s each: "
                      + "; ".join(found.undecided[:3]) + (" ..." if len(found.undecided) > 3 else ""))

@@ -372,7 +372,9 @@ def test_a_change_merge_refuses_is_said_and_not_counted_as_a_cause(tmp_path):
     domain = merged_task(tmp_path, kb, UNDO_TASKS, "press", undo_graph(tmp_path / "kb_m.json"))
     lines = explain(domain, domain.with_name("problem.pddl"))
     refused = [line for line in lines if "merge refused" in line]
-    assert len(refused) == 1 and refused[0].startswith("2 change(s) merge refused, so not tried: precondition rule toggle_")
+    assert len(refused) == 1 and refused[0].startswith(
+        "2 change(s) merge refused, so not tried: dropping the precondition of rule toggle_on, "
+        "dropping the precondition of rule toggle_off (the first because rules ")
     assert "disagree on 'q'" in refused[0]
     assert_named_only(lines, named=["rule unset_p", "rule press_g"], not_named=["toggle", "rule set_p"])
 

@@ -8,7 +8,7 @@ The changes tried, each alone (docs/whynot.md):
 - drop one effect literal of a kept rule with several (``not p`` of a rule
   that also sets q: the rule no longer undoes p);
 - add one audited missing connection from kb_m.json's ``audit`` findings
-  (docs: /work/wt/AUDIT-FORMAT.md, docs/whynot.md): a label-free move between
+  (docs/artifacts.md, docs/completeness.md, docs/whynot.md): a label-free move between
   the unjoined pieces of an ``unjoined_pieces`` finding, or a hypothetical
   switch (both ways) between the regions of a ``missing_switch`` finding.
 

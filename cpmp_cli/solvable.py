@@ -28,8 +28,9 @@ from pathlib import Path
 from cpmp_cli.errors import CpmpError, LimitReachedError, UnsolvableError
 from cpmp_cli.pddl import StripsTask, domain_text, problem_text
 
-# 200k states of a few hundred bits each fit in well under 100 MB and take a
-# few seconds in Python; beyond that Fast Downward's C++ search is the better tool.
+# A cap on the states the Python search keeps (one int and one parent link each),
+# so its memory stays bounded; beyond it Fast Downward's C++ search is the better tool.
+# The phone's unsolvable variants have a few hundred reachable states.
 MAX_SEARCH_STATES = 200_000
 _CLOCK_EVERY = 512  # expansions between two looks at the clock
 

@@ -264,6 +264,11 @@ class CollisionChecker:
     function is generated with one assignment per joint (``qpos[7] = state[2]``),
     which costs ~0.45 us for four joints where slicing the OMPL state into a
     list and assigning that costs ~1.3 us; MuJoCo's own check is 3-8 us.
+
+    It tests ``data.ncon == 0`` on the Simulator's model, which has cpmp's
+    collision rule built in (``scene.collision_model``, docs/collision.md), so
+    it answers exactly ``not sim.collides(q)`` (tests/test_collision.py checks
+    that on random states) at no extra cost per check.
     """
 
     def __init__(self, sim):

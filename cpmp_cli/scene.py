@@ -19,6 +19,8 @@ import yaml
 from cpmp_cli.errors import InputError
 
 SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
+# Optional: body pairs whose contacts never count (docs/collision.md); `cpmp init` writes the robot's own.
+IGNORE_KEY = "ignore_contacts"
 ROBOT_KEYS = {"joints", "end_effector", "home"}
 # Optional robot keys: the limits decode times the path with (cpmp_cli.trajectory has the defaults).
 ROBOT_LIMIT_KEYS = {
@@ -78,6 +80,7 @@ class SceneSpec:
     max_velocity: tuple[float, ...] | None = None  # per robot joint, as declared (None: the default)
     max_acceleration: tuple[float, ...] | None = None
     operate_speed: float | None = None
+    ignored_pairs: tuple[tuple[str, str], ...] = ()  # body pairs whose contacts never count, each sorted
 
     @property
     def object_names(self) -> tuple[str, ...]:
@@ -148,6 +151,64 @@ def load_model(mjcf_path: Path) -> mujoco.MjModel:
     except ValueError as exc:  # MuJoCo's own message names the element and line
         message = " ".join(str(exc).split())
         raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+
+
+def _compile_spec(mjcf_path: Path, ignored_pairs) -> mujoco.MjModel:
+    """The MJCF compiled with one ``<exclude>`` per ignored body pair (MuJoCo then never generates their contacts)."""
+    try:
+        mj_spec = mujoco.MjSpec.from_file(str(mjcf_path))
+        for a, b in ignored_pairs:
+            mj_spec.add_exclude(bodyname1=a, bodyname2=b)
+        return mj_spec.compile()
+    except ValueError as exc:
+        message = " ".join(str(exc).split())
+        raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+
+
+def robot_bodies(model: mujoco.MjModel, joints) -> np.ndarray:
+    """Per body, True when a robot joint moves it: the body of a robot joint and every body below it."""
+    moved = np.zeros(model.nbody, dtype=bool)
+    moved[[int(model.jnt_bodyid[model.joint(j).id]) for j in joints]] = True
+    for body in range(1, model.nbody):  # parents come before their children in MuJoCo's body order
+        moved[body] |= moved[model.body_parentid[body]]
+    return moved
+
+
+def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> mujoco.MjModel:
+    """The scene's model with cpmp's collision rule built in (docs/collision.md), so ``ncon > 0`` is the rule.
+
+    A geom with contype = conaffinity = 0 is visual and never collides. Every
+    other geom is a collision geom and gets new bitmasks: robot geoms (moved by
+    a robot joint) ``1/1``, the others ``1/0``. MuJoCo then generates a contact
+    for robot-robot and robot-other pairs and never for two non-robot geoms
+    (world, fixed bodies, articulated objects), whatever bitmasks the file had.
+    The ignored body pairs become ``<exclude>`` elements; MuJoCo already drops
+    geoms of one rigid body and of a body and its (non-world) parent.
+    The rule thus costs nothing per check: explore's checker, smoothing and
+    replay all test ``data.ncon`` on this model.
+    """
+    if spec.ignored_pairs or model is None:
+        model = _compile_spec(spec.mjcf_path, spec.ignored_pairs)
+    moved = robot_bodies(model, spec.joints)[model.geom_bodyid]
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    model.geom_contype[:] = np.where(collides, 1, 0)
+    model.geom_conaffinity[:] = np.where(collides & moved, 1, 0)
+    # MuJoCo's broadphase first pairs bodies by the union of their geoms' bitmasks, computed when compiling
+    model.body_contype[:] = 0
+    model.body_conaffinity[:] = 0
+    np.bitwise_or.at(model.body_contype, model.geom_bodyid, model.geom_contype)
+    np.bitwise_or.at(model.body_conaffinity, model.geom_bodyid, model.geom_conaffinity)
+    return model
+
+
+def geom_label(model: mujoco.MjModel, geom: int) -> str:
+    """A geom's name, or for an unnamed one ``body/geomK`` (its K-th geom; an unnamed body is ``bodyN``)."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    if name:
+        return name
+    body = int(model.geom_bodyid[geom])
+    body_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body{body}"
+    return f"{body_name}/geom{geom - int(model.body_geomadr[body])}"
 
 
 def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
@@ -263,11 +324,30 @@ def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, rob
     )
 
 
+def _parse_ignored_pairs(pairs, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, str], ...]:
+    """``ignore_contacts: [[body, body], ...]``: MuJoCo body (URDF link) names, sorted pairs, no duplicates."""
+    if not isinstance(pairs, list):
+        raise InputError(where, f"{IGNORE_KEY} must be a list of [body, body] pairs, found {type(pairs).__name__}")
+    body_names = [n for n in _names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody) if n]
+    parsed = set()
+    for k, pair in enumerate(pairs):
+        item = f"{IGNORE_KEY}[{k}]"
+        if not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(b, str) for b in pair):
+            raise InputError(where, f"{item} must be a pair of body names [a, b], found {pair!r}")
+        for body in pair:
+            if body not in body_names:
+                raise InputError(where, f"{item}: no body '{body}' in the MJCF.{_closest(body, body_names)}")
+        if pair[0] == pair[1]:
+            raise InputError(where, f"{item} names body '{pair[0]}' twice (a body never collides with itself)")
+        parsed.add(tuple(sorted(pair)))
+    return tuple(sorted(parsed))
+
+
 def load_scene(path: Path) -> SceneSpec:
     """Read and validate ``scene.yaml`` (or a folder holding it) and its MJCF."""
     yaml_path = resolve_scene_path(path)
     data = _read_yaml(yaml_path)
-    _check_keys(data, SCENE_KEYS, SCENE_KEYS, yaml_path, "the scene")
+    _check_keys(data, SCENE_KEYS | {IGNORE_KEY}, SCENE_KEYS, yaml_path, "the scene")
     mjcf_path = (yaml_path.parent / str(data["mjcf"])).resolve()
     if not mjcf_path.is_file():
         raise InputError(yaml_path, f"mjcf: no such file '{data['mjcf']}' beside the scene file")
@@ -285,6 +365,7 @@ def load_scene(path: Path) -> SceneSpec:
         home=home,
         objects=objects,
         **limits,
+        ignored_pairs=_parse_ignored_pairs(data.get(IGNORE_KEY, []), model, yaml_path),
     )
     _check_home(spec, Simulator(spec, model))
     return spec
@@ -306,7 +387,7 @@ class Simulator:
 
     def __init__(self, spec: SceneSpec, model: mujoco.MjModel | None = None):
         self.spec = spec
-        self.model = model if model is not None else load_model(spec.mjcf_path)
+        self.model = collision_model(spec, model)  # the collision rule lives in this model's bitmasks and excludes
         self.data = mujoco.MjData(self.model)
         joint_ids = [self.model.joint(j).id for j in spec.joints]
         self.qpos_index = np.array([self.model.jnt_qposadr[j] for j in joint_ids], dtype=np.intp)
@@ -355,16 +436,17 @@ class Simulator:
         mujoco.mj_kinematics(self.model, self.data)
 
     def collides(self, q) -> bool:
+        """True when a contact counts at ``q`` (docs/collision.md; ``collision_model`` builds the rule in)."""
         self.set_configuration(q)
         mujoco.mj_collision(self.model, self.data)
         return self.data.ncon > 0
 
     def contact_pairs(self, q) -> list[tuple[str, str]]:
-        """Sorted names of the geom pairs in contact at ``q``."""
+        """Sorted labels (``geom_label``) of the geom pairs whose contact counts at ``q``."""
         self.collides(q)
         pairs = set()
         for contact in self.data.contact[: self.data.ncon]:
-            names = sorted(self.model.geom(g).name for g in (contact.geom1, contact.geom2))
+            names = sorted(geom_label(self.model, g) for g in (contact.geom1, contact.geom2))
             pairs.add((names[0], names[1]))
         return sorted(pairs)
 

@@ -1,0 +1,201 @@
+"""cpmp's collision rule (docs/collision.md) on a small scene built to break it.
+
+The scene has every case the rule separates: a planar three-link arm on a
+pedestal whose first link's geom is unnamed; a table with the bitmasks that
+once let an arm pass through it (contype = conaffinity = 2, which MuJoCo's own
+filter never pairs with a default 1/1 arm geom); a cabinet whose door panel
+always overlaps it (two non-robot geoms: never counts); and a link pair that
+folds onto itself, ignored in scene.yaml. The rule is checked against a
+reference written from its definition on the raw model's contacts, and OMPL's
+generated checker (rrt.CollisionChecker) against the Simulator, on random states.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from cpmp_cli import rrt
+from cpmp_cli.errors import InputError
+from cpmp_cli.scene import Simulator, geom_label, load_scene, robot_bodies
+
+SCENE_XML = """<mujoco model="collision_rule">
+  <compiler angle="radian"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 0.1"/>
+    <geom name="table" type="box" pos="0 -0.75 0.15" size="0.4 0.2 0.2" contype="2" conaffinity="2"/>
+    <geom name="cabinet" type="box" pos="0 0.95 0.3" size="0.3 0.05 0.3"/>
+    <body name="door" pos="-0.3 0.88 0.3">
+      <joint name="door_hinge" type="hinge" axis="0 0 1" range="0 1.5"/>
+      <geom name="door_panel" type="box" pos="0.3 0 0" size="0.3 0.03 0.25"/>
+      <site name="handle" type="sphere" pos="0.5 -0.05 0" size="0.05"/>
+    </body>
+    <site name="spot" type="sphere" pos="0.9 0 0.3" size="0.05"/>
+    <body name="base">
+      <geom name="pedestal" type="cylinder" pos="0 0 0.12" size="0.05 0.12"/>
+      <body name="link1" pos="0 0 0.3">
+        <joint name="j1" type="hinge" axis="0 0 1" range="-3.1 3.1"/>
+        <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+        <body name="link2" pos="0.3 0 0">
+          <joint name="j2" type="hinge" axis="0 0 1" range="-2.9 2.9"/>
+          <geom name="link2_g" type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+          <body name="link3" pos="0.3 0 0">
+            <joint name="j3" type="hinge" axis="0 0 1" range="-2.9 2.9"/>
+            <geom name="link3_g" type="capsule" fromto="0 0 0 0.3 0 0" size="0.03"/>
+            <geom name="link3_visual" type="sphere" pos="0.3 0 0" size="0.25" contype="0" conaffinity="0"/>
+            <body name="tool" pos="0.3 0 0">
+              <geom name="tool_g" type="box" size="0.02 0.02 0.02"/>
+              <site name="ee" size="0.01"/>
+            </body>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+SCENE_YAML = """name: collision_rule
+mjcf: scene.xml
+robot:
+  joints: [j1, j2, j3]
+  end_effector: ee
+  home: [0.0, 0.0, 0.0]
+objects:
+  spot: {kind: switch, zone: spot}
+  door: {kind: articulated, zone: handle, joint: door_hinge, states: {closed: 0.0, open: 1.4}}
+ignore_contacts:
+  - [link3, link1]
+"""
+NO_IGNORED = SCENE_YAML.replace("ignore_contacts:\n  - [link3, link1]\n", "")
+
+
+def write_scene(folder: Path, yaml_text: str = SCENE_YAML) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "scene.xml").write_text(SCENE_XML)
+    (folder / "scene.yaml").write_text(yaml_text)
+    return folder
+
+
+@pytest.fixture
+def sim(tmp_path) -> Simulator:
+    return Simulator(load_scene(write_scene(tmp_path / "scene")))
+
+
+def reference_collides(raw: mujoco.MjModel, data: mujoco.MjData, moved: np.ndarray, ignored, q, qpos_index) -> bool:
+    """The rule as written, applied to every contact of the raw model with every geom made collidable."""
+    data.qpos[qpos_index] = q
+    mujoco.mj_kinematics(raw, data)
+    mujoco.mj_collision(raw, data)
+    for contact in data.contact[: data.ncon]:
+        bodies = [int(raw.geom_bodyid[g]) for g in (contact.geom1, contact.geom2)]
+        names = tuple(sorted(raw.body(b).name for b in bodies))
+        if (moved[bodies[0]] or moved[bodies[1]]) and names not in ignored:
+            return True
+    return False
+
+
+def moved_bodies(model: mujoco.MjModel, joints) -> np.ndarray:
+    """Per body: does a robot joint sit on it or on one of its ancestors (walked up to the world)."""
+    joint_bodies = {int(model.jnt_bodyid[model.joint(j).id]) for j in joints}
+    moved = []
+    for body in range(model.nbody):
+        chain = [body]
+        while chain[-1] != 0:
+            chain.append(int(model.body_parentid[chain[-1]]))
+        moved.append(bool(joint_bodies & set(chain)))
+    return np.array(moved)
+
+
+def raw_model(xml: str = SCENE_XML) -> mujoco.MjModel:
+    """The scene compiled with the table's bitmasks made default: every collision geom pairs with every other."""
+    return mujoco.MjModel.from_xml_string(xml.replace(' contype="2" conaffinity="2"', ""))
+
+
+def random_states(sim: Simulator, count: int, seed: int = 3) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(sim.lower, sim.upper, size=(count, len(sim.lower)))
+
+
+def test_the_rule_matches_its_definition_and_omples_checker_matches_the_rule(sim):
+    raw = raw_model()
+    data = mujoco.MjData(raw)
+    door = raw.jnt_qposadr[raw.joint("door_hinge").id]
+    moved = moved_bodies(raw, sim.spec.joints)
+    assert np.array_equal(moved, robot_bodies(raw, sim.spec.joints))
+    checker = rrt.CollisionChecker(sim)
+    outcomes = []
+    for mode in (("closed",), ("open",)):
+        sim.set_mode(mode)
+        data.qpos[door] = sim.data.qpos[sim.object_qpos["door"]]
+        for q in random_states(sim, 1500):
+            expected = reference_collides(raw, data, moved, set(sim.spec.ignored_pairs), q, sim.qpos_index)
+            assert sim.collides(q) == expected, (mode, q.tolist(), sim.contact_pairs(q))
+            assert checker.is_valid(q.tolist()) is (not expected), (mode, q.tolist())
+            outcomes.append(expected)
+    # both outcomes occur, so neither side can pass by answering always the same
+    assert 0.05 < np.mean(outcomes) < 0.95
+
+
+def test_door_touching_its_cabinet_never_counts_but_the_arm_touching_the_door_does(sim):
+    raw = raw_model()
+    data = mujoco.MjData(raw)
+    mujoco.mj_kinematics(raw, data)
+    mujoco.mj_collision(raw, data)
+    touching = {tuple(sorted(geom_label(raw, g) for g in (c.geom1, c.geom2))) for c in data.contact[: data.ncon]}
+    assert ("cabinet", "door_panel") in touching  # the raw model has the contact...
+    assert not sim.collides(np.zeros(3))  # ...the rule does not count it
+    # the arm swung onto the closed door's panel: robot vs articulated object counts
+    toward_door = np.array([1.45, 0.0, 0.0])
+    assert sim.collides(toward_door)
+    assert ("door_panel", "link3_g") in sim.contact_pairs(toward_door)
+
+
+def test_a_table_with_foreign_bitmasks_still_stops_the_arm(sim):
+    """contype = conaffinity = 2 never pairs with a 1/1 geom in MuJoCo's own filter: the rule ignores bitmasks."""
+    down = np.array([-np.pi / 2, 0.0, 0.0])  # the arm points at the table
+    assert sim.collides(down)
+    assert all("table" in pair for pair in sim.contact_pairs(down))
+    assert ("table", "tool_g") in sim.contact_pairs(down)  # a body below the last joint is the robot's too
+
+
+def test_visual_geoms_never_collide(sim):
+    """link3_visual (contype = conaffinity = 0) is a 0.25 m sphere at the fingertip: here it overlaps the door."""
+    near_door = np.array([1.0, 0.0, 0.0])
+    assert not sim.collides(near_door), sim.contact_pairs(near_door)
+    raw = raw_model(SCENE_XML.replace(' contype="0" conaffinity="0"', ""))
+    data = mujoco.MjData(raw)
+    data.qpos[sim.qpos_index] = near_door
+    mujoco.mj_forward(raw, data)
+    assert any(raw.geom("link3_visual").id in (c.geom1, c.geom2) for c in data.contact[: data.ncon])  # it would
+
+
+def test_ignored_pair_only_ignores_that_pair(tmp_path):
+    folded = np.array([0.0, 2.8, 2.8])  # link3 folds back onto link1
+    with_ignore = Simulator(load_scene(write_scene(tmp_path / "a")))
+    assert not with_ignore.collides(folded)
+    without = Simulator(load_scene(write_scene(tmp_path / "b", NO_IGNORED)))
+    assert without.collides(folded)
+    assert without.contact_pairs(folded) == [("link1/geom0", "link3_g")]  # the unnamed geom: body and index
+
+
+def test_home_in_collision_names_an_unnamed_geom_by_body_and_index(tmp_path):
+    text = NO_IGNORED.replace("home: [0.0, 0.0, 0.0]", "home: [0.0, 2.8, 2.8]")
+    folder = write_scene(tmp_path / "s", text)
+    with pytest.raises(InputError) as caught:
+        load_scene(folder)
+    assert str(caught.value).endswith("geoms link1/geom0-link3_g touch")
+
+
+@pytest.mark.parametrize("entry, fragment", [
+    ("  - [link3, lnk1]\n", "ignore_contacts[0]: no body 'lnk1' in the MJCF. (did you mean 'link1'?)"),
+    ("  - [link3]\n", "ignore_contacts[0] must be a pair of body names [a, b], found ['link3']"),
+    ("  - [link3, link3]\n", "ignore_contacts[0] names body 'link3' twice"),
+])
+def test_bad_ignored_pairs_are_one_line_naming_the_entry(tmp_path, entry, fragment):
+    folder = write_scene(tmp_path / "s", SCENE_YAML.replace("  - [link3, link1]\n", entry))
+    with pytest.raises(InputError) as caught:
+        load_scene(folder)
+    assert fragment in str(caught.value) and "\n" not in str(caught.value)

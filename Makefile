@@ -8,6 +8,8 @@
 #   make glasshouse           every stage of the glasshouse scene for water_and_light into build/glasshouse/
 #   make glasshouse-pictures  its video, key frames, exploration and decomposition pictures
 #   make glasshouse WORKERS=2 SAMPLING=adaptive SPACE=ef   explorer options (BUILD=dir to keep runs apart)
+#   make ur5                  every stage of the UR5 workcell (scenes/ur5, made by cpmp init) for read_papers
+#   make ur5-scene            regenerate scenes/ur5's robot from example-robot-data into build/ur5-init/ (docs/robots.md)
 
 PYTHON ?= python3
 VENV := .venv
@@ -40,7 +42,14 @@ GLASSHOUSE_TASK ?= water_and_light
 GLASSHOUSE_BUDGET ?= 10000
 GH_TASK := $(GLASSHOUSE_OUT)/$(GLASSHOUSE_TASK)
 
-.PHONY: all demo test phone glasshouse glasshouse-pictures setup clean
+# The UR5 workcell: a mesh arm from example-robot-data; adaptive sampling finds its zones in a small budget.
+UR5_OUT := $(BUILD)/ur5
+UR5_TASK ?= read_papers
+UR5_BUDGET ?= 3000
+UR5_SAMPLING ?= adaptive
+UR5_TASK_DIR := $(UR5_OUT)/$(UR5_TASK)
+
+.PHONY: all demo test phone glasshouse glasshouse-pictures ur5 ur5-scene setup clean
 .DELETE_ON_ERROR:
 
 all: demo
@@ -125,6 +134,27 @@ $(GH_TASK)/partition.json: $(GH_TASK)/domain.pddl $(GLASSHOUSE_OUT)/kb_m.json
 
 $(GH_TASK)/decomposition.png: $(GH_TASK)/partition.json
 	$(CPMP) picture $< --out $@
+
+ur5: $(UR5_TASK_DIR)/replay.json
+
+$(UR5_OUT)/tree.npz: scenes/ur5/scene.yaml scenes/ur5/scene.xml | $(INSTALLED)
+	$(CPMP) explore scenes/ur5 --out $(UR5_OUT) --budget $(UR5_BUDGET) --seed $(SEED) --sampling $(UR5_SAMPLING) --workers $(WORKERS)
+
+$(UR5_OUT)/kb_m.json: $(UR5_OUT)/tree.npz
+	$(CPMP) extract $< --out $(UR5_OUT)
+
+$(UR5_TASK_DIR)/domain.pddl: $(UR5_OUT)/kb_m.json kb/ur5.yaml kb/ur5.tasks.yaml
+	$(CPMP) merge $< --kb kb/ur5.yaml --task $(UR5_TASK) --out $(UR5_TASK_DIR)
+
+$(UR5_TASK_DIR)/plan.txt: $(UR5_TASK_DIR)/domain.pddl
+	$(CPMP) plan $< --out $(UR5_TASK_DIR)
+
+$(UR5_TASK_DIR)/replay.json: $(UR5_TASK_DIR)/plan.txt
+	$(CPMP) decode $< --scene scenes/ur5 --kb-m $(UR5_OUT)/kb_m.json --out $(UR5_TASK_DIR)
+
+# What `cpmp init` makes of the UR5 before the hand edits of scenes/ur5/README.md (compare with scenes/ur5/).
+ur5-scene: | $(INSTALLED)
+	$(CPMP) init "$$($(BIN)/python -c 'import mujoco, pathlib; print(pathlib.Path(mujoco.__file__).parents[1] / "cmeel.prefix/share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf")')" --out $(BUILD)/ur5-init
 
 clean:
 	rm -rf $(BUILD)

@@ -226,8 +226,9 @@ def exploration_picture(inputs: ExplorationInputs, target: Path) -> list[dict]:
         if sorted(r.get("name") for r in kb_m.get("regions", [])) != sorted(r.name for r in regions):
             raise InputError(inputs.kb_m, "its regions differ from the tree's: extract it again")
     sim = Simulator(spec)
-    plane = scene_plane(sim, inputs.plane)
-    ee = sim.end_effectors(tree.vertices)[:, [plane.across, plane.up]]
+    reach = sim.end_effectors(tree.vertices)
+    plane = scene_plane(sim, inputs.plane, reach)  # a vertical plane when the workspace's heights matter
+    ee = reach[:, [plane.across, plane.up]]
     route = None
     if inputs.path is not None:
         path = artifacts.read_json(inputs.path, "path")

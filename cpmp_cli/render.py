@@ -257,11 +257,37 @@ def zone_centres(sim: Simulator) -> np.ndarray:
     return np.array([sim.zone_center(bit) for bit in range(len(sim.spec.objects))]).reshape(-1, 3)
 
 
-def scene_plane(sim: Simulator, name: str | None = None) -> Plane:
-    """The plane pictures project onto: given by ``name`` ('xy', 'yz', 'xz') or the zones' least spread axis.
+FLAT_SHARE = 0.25  # a workspace thinner than this share of its width, along a near-vertical axis, is flat
+VERTICAL_COS = math.cos(math.radians(30))  # "near-vertical": within 30 degrees of the z axis
 
-    A top-down plane (normal z) is chosen when the zones are as spread in
-    height as across, or when there are fewer than three of them.
+
+def heights_matter(points: np.ndarray) -> bool:
+    """False only for a flat horizontal workspace: its thinnest principal axis near vertical and thin.
+
+    ``points`` (k, 3) are where the robot works: zone centres and the
+    end-effector's positions. Their principal axes (the covariance's
+    eigenvectors) say how the workspace spreads; a top-down view hides
+    nothing only when it barely spreads in height.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(points) < 3:
+        return False
+    centred = points - points.mean(axis=0)
+    values, vectors = np.linalg.eigh(centred.T @ centred / len(points))  # ascending eigenvalues
+    thin, wide = math.sqrt(max(float(values[0]), 0.0)), math.sqrt(max(float(values[-1]), 0.0))
+    flat_and_level = abs(float(vectors[2, 0])) >= VERTICAL_COS and thin <= FLAT_SHARE * wide
+    return not flat_and_level
+
+
+def scene_plane(sim: Simulator, name: str | None = None, reach: np.ndarray | None = None) -> Plane:
+    """The plane pictures project onto: given by ``name`` ('xy', 'yz', 'xz') or chosen from the workspace.
+
+    The zones' least spread axis is the normal; a top-down plane (normal z)
+    when the zones are as spread in height as across, or fewer than three. But
+    when the end-effector's positions ``reach`` (k, 3) with the zones make a
+    workspace whose heights matter (``heights_matter``), a top-down plane
+    would hide them: the plane is then vertical, its normal the horizontal
+    axis the zones (or, without two zones, the workspace) spread least along.
     """
     centres = zone_centres(sim)
     if name is not None:
@@ -271,6 +297,11 @@ def scene_plane(sim: Simulator, name: str | None = None) -> Plane:
     else:
         spread = np.ptp(centres, axis=0)
         normal = 2 if spread[2] <= spread.min() + 1e-9 else int(np.argmin(spread))
+    if name is None and normal == 2 and reach is not None:
+        workspace = np.vstack([centres.reshape(-1, 3), np.asarray(reach, dtype=float).reshape(-1, 3)])
+        if heights_matter(workspace):  # look across the zones (so none hides another), else across the workspace
+            across = centres if len(centres) >= 2 else workspace
+            normal = int(np.argmin(np.ptp(across[:, :2], axis=0)))
     side = (centres.mean(axis=0) - robot_base(sim))[normal] if len(centres) else 1.0
     facing = 1 if side >= 0 else -1
     if normal == 2:
@@ -448,7 +479,7 @@ def choose_camera(sim: Simulator, poses: Poses, settings: RenderSettings) -> Cam
     """The automatic camera for the scene and path, with the settings' overrides applied."""
     reach = sim.end_effectors(poses.q)
     sim.set_mode(sim.spec.initial_mode)
-    auto = auto_camera(sim, reach, settings.width / settings.height, scene_plane(sim, settings.plane))
+    auto = auto_camera(sim, reach, settings.width / settings.height, scene_plane(sim, settings.plane, reach))
     return Camera(
         settings.lookat if settings.lookat is not None else auto.lookat,
         settings.distance if settings.distance is not None else auto.distance,

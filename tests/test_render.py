@@ -20,7 +20,7 @@ from PIL import Image
 from conftest import GLASSHOUSE_SCENE, PHONE_SCENE, ROOT, run_cpmp
 from cpmp_cli import artifacts, pictures
 from cpmp_cli.plan import read_plan
-from cpmp_cli.render import Poses, frame_indices, path_poses, scene_plane
+from cpmp_cli.render import Poses, auto_camera, frame_indices, heights_matter, path_poses, scene_plane
 from cpmp_cli.scene import Simulator, load_scene
 
 SMALL = ("--width", "160", "--height", "120", "--fps", "10", "--rate", "8", "--hold", "0.2")
@@ -115,6 +115,30 @@ def test_the_planes_come_from_the_zones():
     # the keypad wall faces the robot along +x: seen from the robot, +y points left
     assert (phone.name, phone.normal, phone.facing, phone.across_sign) == ("yz", 0, 1, -1)
     assert scene_plane(Simulator(load_scene(PHONE_SCENE)), "xz").name == "xz"
+
+
+def test_heights_matter_unless_the_workspace_is_flat_and_level():
+    rng = np.random.default_rng(2)
+    table = np.c_[rng.uniform(-1, 1, (300, 2)), rng.uniform(0.3, 0.35, 300)]  # 5 cm of height over 2 m
+    assert not heights_matter(table)
+    assert heights_matter(table[:, [0, 2, 1]])  # the same points on a wall: thin along y, tall
+    assert heights_matter(rng.uniform(-1, 1, (300, 3)))  # a 3D cloud
+    tilted = table @ np.array([[1, 0, 0], [0, np.cos(1.0), -np.sin(1.0)], [0, np.sin(1.0), np.cos(1.0)]])
+    assert heights_matter(tilted)  # flat but 57 degrees off level: a top view would squash it
+
+
+def test_a_3d_workspace_is_not_seen_from_above():
+    """The UR5's zones are nearly level (what the zones alone say: top-down); its arm works in 3D."""
+    sim = Simulator(load_scene(ROOT / "scenes" / "ur5"))
+    reach = sim.end_effectors(np.random.default_rng(0).uniform(sim.lower, sim.upper, (400, len(sim.lower))))
+    assert scene_plane(sim).name == "xy"
+    plane = scene_plane(sim, None, reach)
+    assert plane.name == "yz"  # across the zones: the lamp and the fan differ in y, not in x
+    assert auto_camera(sim, reach, 4 / 3, plane).elevation == -20.0
+    assert scene_plane(sim, "xy", reach).name == "xy"  # an option still overrides
+    glasshouse = Simulator(load_scene(GLASSHOUSE_SCENE))  # a planar arm: its workspace is flat and level
+    flat = glasshouse.end_effectors(np.random.default_rng(0).uniform(glasshouse.lower, glasshouse.upper, (400, 4)))
+    assert scene_plane(glasshouse, None, flat).name == "xy"
 
 
 def test_frames_are_evenly_spaced_in_time_and_step_ends_are_held():

@@ -111,6 +111,8 @@ def _resolve_mesh(filename: str, urdf: Path, link: str) -> Path:
 
 def _urdf_for_mujoco(path: Path, root: ET.Element) -> str:
     """The URDF with visuals dropped, mesh paths absolute, and MuJoCo's compiler options inserted."""
+    if root.find("link") is None:
+        raise InputError(path, "the URDF has no <link>: nothing to import")
     if any(tag.tag.startswith("{") and "xacro" in tag.tag for tag in root.iter()):
         raise InputError(path, "is a xacro file: expand it first (xacro FILE > robot.urdf)")
     for link in root.findall("link"):
@@ -135,8 +137,8 @@ def _compile(spec: mujoco.MjSpec, where: Path) -> mujoco.MjModel:
         raise InputError(where, f"MuJoCo rejected the robot: {' '.join(str(exc).split())}") from None
 
 
-def read_robot(path: Path) -> tuple[mujoco.MjSpec, dict[str, float]]:
-    """The robot as an MjSpec (meshes at absolute paths) and the URDF's joint velocity limits (name -> rad/s)."""
+def read_robot(path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel, dict[str, float]]:
+    """The robot as an MjSpec (meshes at absolute paths), compiled, and the URDF's velocity limits (name -> rad/s)."""
     path = Path(path)
     text, root = _read_xml(path)
     velocities = {}
@@ -154,8 +156,7 @@ def read_robot(path: Path) -> tuple[mujoco.MjSpec, dict[str, float]]:
             raise InputError(path, f"root element <{root.tag}>; expected <robot> (a URDF) or <mujoco> (an MJCF)")
     except ValueError as exc:
         raise InputError(path, f"MuJoCo rejected the robot: {' '.join(str(exc).split())}") from None
-    _compile(spec, path)
-    return spec, velocities
+    return spec, _compile(spec, path), velocities
 
 
 def _absolute_assets(spec: mujoco.MjSpec, path: Path) -> None:
@@ -184,7 +185,8 @@ def _default_ee_body(model: mujoco.MjModel) -> str:
                                                           model.body_jntadr[body] + model.body_jntnum[body])]
         blocked[body] = blocked[parent] or any(word in n for n in names for word in GRIPPER_WORDS)
         depth[body] = depth[parent] + 1
-    depth[blocked] = -1
+    if (depth[~blocked] > 0).any() and _chain_joints(model, int(np.flatnonzero(depth == depth[~blocked].max())[-1])):
+        depth[blocked] = -1  # a robot whose every joint is a "finger" (a finger robot) keeps them
     return model.body(int(np.flatnonzero(depth == depth.max())[-1])).name
 
 
@@ -230,26 +232,25 @@ def _copy_assets(spec: mujoco.MjSpec, folder: Path) -> int:
     return len(used)
 
 
-def _add_scene(spec: mujoco.MjSpec, ee_body: str, site: str) -> None:
+def _add_scene(spec: mujoco.MjSpec, ee_body: str, site: str, floor_z: float) -> None:
     spec.body(ee_body).add_site(name=site, size=[0.01, 0, 0], rgba=[1, 0, 0, 1])
     world = spec.worldbody
     names = {g.name for g in spec.geoms}
     if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.geoms):
         world.add_geom(name="floor" if "floor" not in names else "cpmp_floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                       size=[3, 3, 0.1], rgba=[0.85, 0.85, 0.85, 1])
+                       size=[3, 3, 0.1], pos=[0, 0, floor_z], rgba=[0.85, 0.85, 0.85, 1])
     world.add_light(pos=[0, 0, 3], dir=[0, 0, -1])
     spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960  # cpmp render's frame size
 
 
-def _lower_floor_to_base(spec: mujoco.MjSpec, where: Path) -> None:
-    """Put the floor 1 mm below the lowest point of the robot's base: its fixed links and the first moving ones.
+def _floor_height(model: mujoco.MjModel) -> float:
+    """The floor's height: 1 mm below the lowest point of the robot's base (its fixed links and first moving ones).
 
     A floor at z = 0 may cut the collision shape of a first link that turns on
     its base (spheres or a hull reaching below the base's bottom): every
-    configuration would then collide. The base stands on the floor.
+    configuration would then collide. The base stands on the floor. Read on
+    the robot as compiled (the zero pose): compiling meshes is init's costliest step.
     """
-    floor = next((g for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE), None)
-    model = _compile(spec, where)
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     weld, parent = model.body_weldid, model.body_parentid
@@ -261,8 +262,7 @@ def _lower_floor_to_base(spec: mujoco.MjSpec, where: Path) -> None:
         center, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
         rotation = data.geom_xmat[g].reshape(3, 3)
         lowest.append((data.geom_xpos[g] + rotation @ center)[2] - np.abs(rotation[2]) @ half)
-    if floor is not None and lowest:
-        floor.pos = [0, 0, round(float(min(lowest)) - 0.001, 4)]
+    return round(float(min(lowest)) - 0.001, 4) if lowest else 0.0
 
 
 def _mounted_xml(xml: str, source: Path) -> str:
@@ -487,8 +487,7 @@ def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path
     started = time.perf_counter()
     robot_file = Path(robot_file)
     srdf_pairs = read_srdf(srdf) if srdf else {}
-    spec, velocities = read_robot(robot_file)
-    model = _compile(spec, robot_file)
+    spec, model, velocities = read_robot(robot_file)
     ee_body = _ee_body(model, ee_link, robot_file)
     joints = _chain_joints(model, model.body(ee_body).id)
     if not joints:
@@ -500,9 +499,7 @@ def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path
         work = Path(tmp)
         meshes = _copy_assets(spec, work)
         site = _site_name(model)
-        _add_scene(spec, ee_body, site)
-        _lower_floor_to_base(spec, robot_file)
-        _compile(spec, robot_file)
+        _add_scene(spec, ee_body, site, _floor_height(model))
         (work / "scene.xml").write_text(_mounted_xml(spec.to_xml(), robot_file), encoding="utf-8")
         scene_model = mujoco.MjModel.from_xml_path(str(work / "scene.xml"))
         matrix = collision_matrix(scene_model, joints, samples, seed, srdf_pairs)

@@ -204,6 +204,7 @@ def test_an_mjcf_robot_works_too(tmp_path):
     ("bad_root", "root element <sdf>; expected <robot> (a URDF) or <mujoco> (an MJCF)"),
     ("ee_link", "--ee-link: no link 'tol' (did you mean 'tool'?)"),
     ("srdf", "not valid XML"),
+    ("no_links", "the URDF has no <link>: nothing to import"),
 ])
 def test_bad_robot_files_are_one_line_exit_3_and_write_nothing(tmp_path, case, fragment):
     text = {
@@ -213,6 +214,7 @@ def test_bad_robot_files_are_one_line_exit_3_and_write_nothing(tmp_path, case, f
         "xacro": tiny_urdf().replace('<robot name="tinyarm">', '<robot name="tinyarm" xmlns:xacro="http://www.ros.org/wiki/xacro">'
                                      '<xacro:property name="a" value="1"/>'),
         "bad_root": "<sdf version='1.6'/>",
+        "no_links": '<robot name="x"></robot>',
     }.get(case, tiny_urdf())
     urdf = write_package(tmp_path / "pkg", text)
     (urdf.parent.parent / "meshes" / "cube.dae").write_text("<COLLADA>")

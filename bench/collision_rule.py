@@ -14,7 +14,7 @@ Also counted: how many states each model calls valid (equal for the phone and
 the glasshouse, whose artifacts the rule must not change). Medians of the
 per-repeat ratio rule / file; the machine is shared, so read the ratio.
 
-    .venv/bin/python bench/collision_rule.py                  # phone, glasshouse (and scenes/ur5_buttons)
+    .venv/bin/python bench/collision_rule.py                  # phone, glasshouse, ur5
     .venv/bin/python bench/collision_rule.py --states 20000 --repeats 7
 
 Writes bench/results/collision_rule.{csv,json,md,png}. Nothing here asserts on time.
@@ -39,7 +39,7 @@ from cpmp_cli import rrt  # noqa: E402
 from cpmp_cli.scene import Simulator, load_model, load_scene  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
-SCENES = ("phone", "glasshouse", "ur5_buttons")
+SCENES = ("phone", "glasshouse", "ur5")
 
 
 class _FileModelSim:

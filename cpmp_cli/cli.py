@@ -75,6 +75,31 @@ def _stage(command: Callable) -> Callable:
 
 @app.command()
 @_stage
+def init(
+    robot_file: Path = typer.Argument(..., help="The robot: a URDF (.urdf) or an MJCF (.xml)."),
+    out: Path = typer.Option(..., "--out", "-o", help="Scene folder to write scene.xml, scene.yaml and meshes/ into."),
+    ee_link: Optional[str] = typer.Option(None, "--ee-link", help="Link (body) the end-effector site goes on (default: the last link)."),
+    srdf: Optional[Path] = typer.Option(None, "--srdf", help="An SRDF whose disable_collisions pairs are ignored too."),
+    seed: int = typer.Option(1, help="Seed of the random configurations (self-collision matrix, home search)."),
+    samples: int = typer.Option(10000, help="Random configurations the self-collision matrix samples."),
+) -> None:
+    """A scene folder from a robot: MuJoCo compiles it; joints, end-effector site, free home, self-collision matrix."""
+    from cpmp_cli.robot_init import run_init
+
+    if samples < 1:
+        raise typer.BadParameter("must be at least 1", param_hint="--samples")
+    result = run_init(robot_file, out, ee_link=ee_link, srdf=srdf, seed=seed, samples=samples)
+    ignored = ", ".join(f"{n} {why}" for why, n in sorted(result.ignored.items())) or "none"
+    _say(
+        f"init: {len(result.joints)} joints ({', '.join(result.joints)}), end-effector on {result.ee_link}, home "
+        + ("searched (the zero pose collides)" if result.home_searched else "the zero pose")
+        + f"; {result.robot_pairs} link pairs, ignored: {ignored}; {result.meshes} mesh files; "
+        f"{result.seconds:.1f} s; wrote {result.scene_dir}/scene.xml and scene.yaml"
+    )
+
+
+@app.command()
+@_stage
 def explore(
     scene: Path = typer.Argument(..., help="Scene folder (with scene.yaml) or a scene .yaml file."),
     out: Path = typer.Option(Path("build"), "--out", "-o", help="Folder for tree.npz and explore.json."),
@@ -108,31 +133,6 @@ def explore(
     )
     if report["unreachable"]:
         _say(f"explore: never touched (out of reach?): {', '.join(report['unreachable'])}")
-
-
-@app.command()
-@_stage
-def init(
-    robot_file: Path = typer.Argument(..., help="The robot: a URDF (.urdf) or an MJCF (.xml)."),
-    out: Path = typer.Option(..., "--out", "-o", help="Scene folder to write scene.xml, scene.yaml and meshes/ into."),
-    ee_link: Optional[str] = typer.Option(None, "--ee-link", help="Link (body) the end-effector site goes on (default: the last link)."),
-    srdf: Optional[Path] = typer.Option(None, "--srdf", help="An SRDF whose disable_collisions pairs are ignored too."),
-    seed: int = typer.Option(1, help="Seed of the random configurations (self-collision matrix, home search)."),
-    samples: int = typer.Option(10000, help="Random configurations the self-collision matrix samples."),
-) -> None:
-    """A scene folder from a robot: MuJoCo compiles it; joints, end-effector site, free home, self-collision matrix."""
-    from cpmp_cli.robot_init import run_init
-
-    if samples < 1:
-        raise typer.BadParameter("must be at least 1", param_hint="--samples")
-    result = run_init(robot_file, out, ee_link=ee_link, srdf=srdf, seed=seed, samples=samples)
-    ignored = ", ".join(f"{n} {why}" for why, n in sorted(result.ignored.items())) or "none"
-    _say(
-        f"init: {len(result.joints)} joints ({', '.join(result.joints)}), end-effector on {result.ee_link}, home "
-        + ("searched (the zero pose collides)" if result.home_searched else "the zero pose")
-        + f"; {result.robot_pairs} link pairs, ignored: {ignored}; {result.meshes} mesh files; "
-        f"{result.seconds:.1f} s; wrote {result.scene_dir}/scene.xml and scene.yaml"
-    )
 
 
 @app.command()

@@ -14,7 +14,7 @@ from conftest import PHONE_KB, PHONE_SCENE, run_cpmp
 from cpmp_cli.cli import app
 from cpmp_cli.plan import format_plan, read_plan
 
-COMMANDS = ["explore", "extract", "merge", "partition", "plan", "decode", "render", "picture", "show"]
+COMMANDS = ["init", "explore", "extract", "merge", "partition", "plan", "decode", "render", "picture", "show"]
 PHONE_TASKS = ["call_all", "call_all_derived", "call_b", "unlock_only"]
 
 
@@ -69,6 +69,7 @@ def test_no_arguments_shows_help():
 @pytest.mark.parametrize(
     "command,options",
     [
+        ("init", ["--out", "--ee-link", "--srdf", "--seed", "--samples"]),
         ("explore", ["--budget", "--seed", "--range", "--step", "--out"]),
         ("extract", ["--out"]),
         ("merge", ["--kb", "--task", "--tasks", "--flavour", "--out"]),

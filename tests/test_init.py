@@ -240,3 +240,11 @@ def test_ur5_of_example_robot_data(tmp_path):
     assert ("base_link", "shoulder_link") in spec.ignored_pairs
     assert sorted(p.name for p in (out / "meshes").iterdir()) == [
         "base.stl", "forearm.stl", "shoulder.stl", "upperarm.stl", "wrist1.stl", "wrist2.stl", "wrist3.stl"]
+
+
+def test_same_robot_and_seed_give_the_same_bytes(tmp_path):
+    urdf = write_package(tmp_path / "pkg", tiny_urdf(j2_rpy="0 2.6 0"))  # a searched home: the seed matters
+    for run in ("a", "b"):
+        run_cpmp("init", urdf, "--out", tmp_path / run / "scene", "--samples", "300", "--seed", "4")
+    for name in ("scene.xml", "scene.yaml", "meshes/cube.stl"):
+        assert (tmp_path / "a" / "scene" / name).read_bytes() == (tmp_path / "b" / "scene" / name).read_bytes(), name

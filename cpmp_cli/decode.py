@@ -544,14 +544,15 @@ def _check_merge_shape(merge: dict, where: Path) -> None:
 
 
 def _check_scene(spec, meta: dict, tree_path: Path) -> None:
-    """Refuse an MJCF changed since exploration: the graph's collision certificates would not hold.
+    """Refuse an MJCF (or a mesh it loads) changed since exploration: the graph's collision certificates would not hold.
 
     scene.yaml may change (e.g. its velocity limits); what decode needs of it,
     the joints and objects, is compared with the tree's separately.
     """
     recorded = meta.get("inputs", {})
     for name, path in spec.input_files.items():
-        if name == "scene.xml" and name in recorded and recorded[name] != artifacts.sha256_file(path):
+        geometry = name != "scene.yaml"  # scene.xml and the meshes it loads
+        if geometry and name in recorded and recorded[name] != artifacts.sha256_file(path):
             raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
 
 

@@ -97,7 +97,32 @@ class SceneSpec:
 
     @property
     def input_files(self) -> dict[str, Path]:
-        return {"scene.yaml": self.yaml_path, "scene.xml": self.mjcf_path}
+        """The files the scene is made of, by name: scene.yaml, scene.xml and the mesh files it loads."""
+        return {"scene.yaml": self.yaml_path, "scene.xml": self.mjcf_path, **mesh_files(self.mjcf_path)}
+
+
+def mesh_files(mjcf_path: Path) -> dict[str, Path]:
+    """``<asset><mesh file=...>`` of an MJCF (its compiler's meshdir applied), by their path relative to it.
+
+    Their hashes join the artifacts' ``inputs``: a changed mesh changes every
+    collision certificate, as a changed scene.xml does. A file MuJoCo reads but
+    this plain reading misses (an ``<include>``d asset) is not listed.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(mjcf_path).getroot()
+    except (ET.ParseError, OSError):
+        return {}
+    compiler = root.find("compiler")
+    folder = (compiler.get("meshdir") or compiler.get("assetdir") or "") if compiler is not None else ""
+    found = {}
+    for mesh in root.iter("mesh"):
+        file = mesh.get("file")
+        if file and not Path(file).is_absolute():
+            path = mjcf_path.parent / folder / file
+            found[(Path(folder) / file).as_posix()] = path
+    return dict(sorted(found.items()))
 
 
 def _closest(name: str, valid: list[str]) -> str:

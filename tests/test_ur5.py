@@ -11,6 +11,8 @@ geoms) in every configuration.
 from __future__ import annotations
 
 import json
+import shutil
+import struct
 from pathlib import Path
 
 import mujoco
@@ -77,3 +79,21 @@ def test_the_decoded_path_is_free_under_an_independent_check(ur5_run):
             sim.set_object_value(name, value)
         q = np.array(sample["q"])
         assert not sim.collides(q), sim.contact_pairs(q)
+
+
+def test_a_mesh_changed_since_exploration_is_refused(ur5_run, tmp_path):
+    explored = json.loads((ur5_run / "explore.json").read_text())["inputs"]
+    assert "meshes/wrist3.stl" in explored  # the meshes are inputs, as scene.xml is
+    scene = tmp_path / "ur5"
+    shutil.copytree(SCENE, scene)
+    task = ur5_run / "read_papers"
+    run_cpmp("decode", task / "plan.txt", "--scene", scene, "--kb-m", ur5_run / "kb_m.json", "--out", tmp_path / "same")
+    mesh = scene / "meshes" / "wrist3.stl"
+    data = bytearray(mesh.read_bytes())
+    x = struct.unpack_from("<f", data, 84 + 12)[0]  # binary STL: the first triangle's first vertex
+    struct.pack_into("<f", data, 84 + 12, x + 0.01)  # moved by 1 cm
+    mesh.write_bytes(bytes(data))
+    done = run_cpmp("decode", task / "plan.txt", "--scene", scene, "--kb-m", ur5_run / "kb_m.json",
+                    "--out", tmp_path / "changed", check=False)
+    assert done.returncode == 3
+    assert "meshes/wrist3.stl: changed since" in done.stderr and done.stderr.count("\n") == 1

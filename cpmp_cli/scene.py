@@ -102,26 +102,19 @@ class SceneSpec:
 
 
 def mesh_files(mjcf_path: Path) -> dict[str, Path]:
-    """``<asset><mesh file=...>`` of an MJCF (its compiler's meshdir applied), by their path relative to it.
+    """The mesh files an MJCF loads (its meshdir applied), by their path relative to it.
 
     Their hashes join the artifacts' ``inputs``: a changed mesh changes every
-    collision certificate, as a changed scene.xml does. A file MuJoCo reads but
-    this plain reading misses (an ``<include>``d asset) is not listed.
+    collision certificate, as a changed scene.xml does. MuJoCo's own parser
+    reads the file (includes and all), without compiling it.
     """
-    import xml.etree.ElementTree as ET
-
     try:
-        root = ET.parse(mjcf_path).getroot()
-    except (ET.ParseError, OSError):
-        return {}
-    compiler = root.find("compiler")
-    folder = (compiler.get("meshdir") or compiler.get("assetdir") or "") if compiler is not None else ""
-    found = {}
-    for mesh in root.iter("mesh"):
-        file = mesh.get("file")
-        if file and not Path(file).is_absolute():
-            path = mjcf_path.parent / folder / file
-            found[(Path(folder) / file).as_posix()] = path
+        mj_spec = mujoco.MjSpec.from_file(str(mjcf_path))
+    except ValueError:
+        return {}  # load_scene has refused such a file already
+    folder = Path(mj_spec.meshdir or "")
+    found = {(folder / m.file).as_posix(): mjcf_path.parent / folder / m.file
+             for m in mj_spec.meshes if m.file and not Path(m.file).is_absolute()}
     return dict(sorted(found.items()))
 
 

@@ -19,7 +19,8 @@ EXIT_CODES_HELP = (
     "Exit codes: 0 ok; 2 bad command line; 3 input error (a file is malformed, "
     "inconsistent or names something unknown); 4 unsolvable (proven); 5 no plan "
     "within the limits; 6 replay failed; 7 an external planner failed or gave an "
-    "invalid plan; 70 internal error (rerun with --debug)."
+    "invalid plan; 70 internal error (rerun with --debug); 130/143 interrupted by "
+    "SIGINT/SIGTERM."
 )
 
 app = typer.Typer(
@@ -180,12 +181,26 @@ def plan(
     domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
     problem: Optional[Path] = typer.Argument(None, help="problem.pddl (default: beside the domain)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for plan.txt (default: the domain's)."),
-    planner: str = typer.Option("fd", help="fd (Fast Downward), factored (Algorithm 4) or external (see --command)."),
+    planner: str = typer.Option(
+        "fd", help="fd (Fast Downward), factored (Algorithm 4), external (see --command) or up:NAME"
+        " (a unified-planning engine: up:pyperplan, up:tamer, up:enhsp, up:lpg, up:symk, ...).",
+    ),
     command: Optional[str] = typer.Option(
         None, help="External planner command with {domain} {problem} {plan} placeholders."
     ),
-    time_limit: float = typer.Option(300.0, help="Wall-clock limit for the planner (s)."),
+    plan_file: Optional[str] = typer.Option(
+        None, "--plan-file",
+        help="external: the file the planner writes instead of {plan}, in its working folder"
+        " ({problem} and {domain} allowed: '{problem}.soln' for pyperplan).",
+    ),
+    time_limit: float = typer.Option(300.0, help="Wall-clock limit for the whole stage: reading, planning, validating (s)."),
     fd_alias: str = typer.Option("lama-first", help="Fast Downward alias."),
+    optimal: bool = typer.Option(
+        False, "--optimal", help="An optimal plan: Fast Downward's seq-opt-lmcut (STRIPS flavour), or an optimal up:NAME engine.",
+    ),
+    validator: str = typer.Option(
+        "auto", help="auto (cpmp's simulator for cpmp's files, Fast Downward's translator for other PDDL), cpmp, fd or up (unified-planning's validator).",
+    ),
     partition_file: Optional[Path] = typer.Option(
         None, "--partition",
         help="factored: partition.json (default: beside the domain if there, else computed with min-fill).",
@@ -193,12 +208,19 @@ def plan(
     depth: Optional[int] = typer.Option(None, help="factored: segments per node and parent (default 8)."),
 ) -> None:
     """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
-    from cpmp_cli.plan import PLANNERS, run_plan
+    from cpmp_cli.errors import StoppedBySignal
+    from cpmp_cli.plan import PLANNERS, UP_PREFIX, VALIDATORS, run_plan, sigterm_as_interrupt
 
-    if planner not in PLANNERS:
-        raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)}", param_hint="--planner")
+    if planner not in PLANNERS and not (planner.startswith(UP_PREFIX) and len(planner) > len(UP_PREFIX)):
+        raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)} or up:NAME", param_hint="--planner")
     if planner != "factored" and (partition_file is not None or depth is not None):
         raise typer.BadParameter("--partition and --depth are options of --planner factored", param_hint="--planner")
+    if planner != "external" and plan_file is not None:
+        raise typer.BadParameter("--plan-file is an option of --planner external", param_hint="--plan-file")
+    if validator not in VALIDATORS:
+        raise typer.BadParameter(f"unknown validator {validator!r}; choose one of {list(VALIDATORS)}", param_hint="--validator")
+    if optimal and fd_alias != "lama-first":
+        raise typer.BadParameter("--optimal chooses Fast Downward's configuration; give --fd-alias or --optimal, not both", param_hint="--optimal")
     if planner == "fd" and fd_alias != "lama-first":
         from cpmp_cli.plan import fd_aliases
 
@@ -210,17 +232,24 @@ def plan(
     if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
         partition_file = domain.with_name("partition.json")
     try:
-        result = run_plan(
-            domain, problem, out or domain.parent, planner=planner, command=command,
-            time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
-        )
+        with sigterm_as_interrupt():
+            result = run_plan(
+                domain, problem, out or domain.parent, planner=planner, command=command,
+                time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
+                optimal=optimal, validator=validator, plan_file=plan_file,
+            )
     except UnsolvableError:
         from cpmp_cli.whynot import explain
 
         for line in explain(domain, problem):  # the reasons, in terms of the scene
             _say(f"cpmp plan: why: {line}")
         raise
-    _say(f"plan: {len(result.steps)} steps from {result.planner} in {result.seconds:.2f} s, validated")
+    except KeyboardInterrupt as stop:  # Ctrl-C, or SIGTERM (plan.Interrupted)
+        import signal
+
+        raise StoppedBySignal(getattr(stop, "signum", signal.SIGINT), "the planner was stopped, plan.txt left as it was") from None
+    steps = f"{len(result.steps)} steps" + (" (optimal)" if result.optimal else "")
+    _say(f"plan: {steps} from {result.planner} in {result.seconds:.2f} s, validated ({result.validator})")
 
 
 @app.command()

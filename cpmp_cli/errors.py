@@ -20,6 +20,8 @@ class ExitCode(IntEnum):
     REPLAY_FAILED = 6  # the decoded path collides or misses the plan's events
     TOOL_FAILED = 7  # an external planner crashed or returned an invalid plan
     INTERNAL_ERROR = 70  # a bug in cpmp: rerun with --debug for the traceback
+    INTERRUPTED = 130  # stopped by SIGINT (Ctrl-C): 128 + the signal's number, as shells report it
+    TERMINATED = 143  # stopped by SIGTERM (kill PID, a time-out in the caller's script)
 
 
 class CpmpError(Exception):
@@ -64,3 +66,14 @@ class ToolFailedError(CpmpError):
     """An external tool (planner) crashed, or returned a plan that does not validate."""
 
     exit_code = ExitCode.TOOL_FAILED
+
+
+class StoppedBySignal(CpmpError):
+    """The user (or a script) stopped the stage with SIGINT or SIGTERM; its children were stopped too."""
+
+    def __init__(self, signum: int, what: str):
+        import signal
+
+        name = signal.Signals(signum).name
+        self.exit_code = ExitCode.TERMINATED if signum == signal.SIGTERM else ExitCode.INTERRUPTED
+        super().__init__(f"interrupted by {name}: {what}")

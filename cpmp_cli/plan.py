@@ -1,16 +1,27 @@
 """The ``plan`` stage: solve domain.pddl + problem.pddl and write plan.txt.
 
-Pipeline: parse the task with unified-planning (bad PDDL fails before any
-planner time is spent), run the chosen planner as a subprocess in a temporary
-directory under a wall-clock limit, parse its plan, validate the plan against
-the task, and only then write ``plan.txt`` atomically in the IPC plan format::
+Phases, all inside one ``--time-limit`` (a phase past it stops with exit 5):
+
+1. read the task for validation: cpmp's own grounded files with
+   cpmp_cli/pddl_read.py (milliseconds), any other PDDL with Fast Downward's
+   translator (cpmp_cli/sas.py); ``--validator up`` uses unified-planning's
+   validator instead, in a child process. Bad PDDL fails here, before any
+   planner time is spent; unified-planning is never imported by this process.
+2. run the chosen planner in a temporary folder, on a leash
+   (cpmp_cli/leash.py: it dies with cpmp, even on SIGKILL, and takes its
+   process group and the folder with it);
+3. read its plan (plain IPC, FD's ``sas_plan``, or timestamped
+   ``0.000: (a b) [1.000]`` lines), replay it on the task, and only then write
+   ``plan.txt`` atomically in the plain IPC format with a provenance line::
 
     (pick-key)
     (go-r1-r2)
     ; cost = 2 (unit cost)
+    ; cpmp: planned for domain.pddl sha256=... problem.pddl sha256=...
 
-Planners are looked up in :data:`PLANNERS`; its keys are the CLI's
-``--planner`` choices.
+Planners are looked up in :data:`PLANNERS` (the CLI's ``--planner`` choices),
+plus ``up:NAME`` for any installed unified-planning OneshotPlanner engine.
+docs/planners.md describes them, the validators and the recipes.
 """
 
 from __future__ import annotations
@@ -23,30 +34,36 @@ import math
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import Callable, Iterator
 
 from cpmp_cli.artifacts import sha256_file, write_text_atomic
 from cpmp_cli.errors import InputError, LimitReachedError, ToolFailedError, UnsolvableError
-
-if TYPE_CHECKING:  # unified-planning takes ~1 s to import; load it only when validating
-    from unified_planning.model import Problem
 
 log = logging.getLogger(__name__)
 
 PLAN_FILE_NAME = "plan.txt"
 
-# PDDL's <name>: a letter, then letters, digits, '-' and '_' (compared lowercased).
-_NAME = re.compile(r"[a-z][a-z0-9_-]*")
-_ACTION_LINE = re.compile(r"\((?P<body>[^();]*)\)\s*(?:;.*)?")
-_UNIT_COST_LINE = re.compile(r";\s*cost\s*=\s*(?P<cost>\d+)\s*\(unit cost\)\s*")
-_EXPECTED_LINE = "expected '(action arg ...)', a ';' comment or an empty line"
+# A name in a plan: letters, digits, '-' and '_' (compared lowercased). PDDL's
+# grammar wants a letter first, but Fast Downward and the IPC domains of
+# pddlgym use objects such as ``0`` and ``1a``, so a digit may come first.
+_NAME = re.compile(r"[a-z0-9][a-z0-9_-]*", re.IGNORECASE)
+_NUMBER = r"(?:\d+(?:\.\d*)?|\.\d+)"
+# ``(act a b)``, optionally ``t: (act a b) [d]`` (PDDL 2.1 planners such as LPG), and a trailing comment.
+_ACTION_LINE = re.compile(
+    rf"(?:(?P<time>{_NUMBER})\s*:\s*)?\((?P<body>[^();]*)\)\s*(?:\[\s*(?P<duration>{_NUMBER})\s*\])?\s*(?:;.*)?"
+)
+_UNIT_COST_LINE = re.compile(r";\s*cost\s*=\s*(?P<cost>\d+)\s*\(unit cost\)\s*", re.IGNORECASE)
+_EXPECTED_LINE = "expected '(action arg ...)' or 't: (action arg ...) [d]', a ';' comment or an empty line"
 
 
 @dataclass(frozen=True)
@@ -54,8 +71,10 @@ class PlanResult:
     """What ``run_plan`` produced: the validated steps and how long the planner ran."""
 
     steps: tuple[str, ...]  # e.g. ("go a b", "press"), lowercase, single-spaced, no parentheses
-    planner: str  # a key of PLANNERS
+    planner: str  # a key of PLANNERS, or up:NAME
     seconds: float  # wall time of the planner subprocess
+    validator: str = "cpmp"  # which reader validated the plan: cpmp, fd or up
+    optimal: bool = False  # planned with an optimal configuration (--optimal)
 
 
 @dataclass(frozen=True)
@@ -65,11 +84,19 @@ class PlanJob:
     domain: Path  # absolute
     problem: Path  # absolute
     workdir: Path
-    time_limit: float  # seconds of wall time
+    time_limit: float  # seconds of wall time left for the planner
     command: str | None = None  # template for the external planner
     fd_alias: str = "lama-first"
     partition: Path | None = None  # the factored planner's partition.json (None: computed)
     depth: int | None = None  # the factored planner's depth bound (None: its default)
+    optimal: bool = False  # an optimal configuration (fd: seq-opt-lmcut; up: an optimal engine)
+    engine: str | None = None  # up:NAME's NAME
+    plan_file: str | None = None  # external: the file the planner writes, if not {plan}
+    limit_shown: float | None = None  # the whole --time-limit, for messages (None: time_limit)
+
+    @property
+    def limit_text(self) -> str:
+        return f"{self.limit_shown if self.limit_shown is not None else self.time_limit:g} s (--time-limit)"
 
 
 # A runner solves the job and returns the plan file it left inside job.workdir.
@@ -80,16 +107,22 @@ Runner = Callable[[PlanJob], Path]
 
 
 def parse_plan_text(text: str, source: str) -> tuple[str, ...]:
-    """Steps of an IPC / Fast Downward ``sas_plan`` plan; ``source`` names it in errors.
+    """Steps of a plan in the IPC formats in use; ``source`` names it in errors.
 
-    Accepts ``(act arg ...)`` lines in any case, ``;`` comments (whole-line or
-    trailing) and blank lines. A ``; cost = N (unit cost)`` line must agree with
-    the number of steps, which catches a truncated file.
+    Accepts ``(act arg ...)`` lines in any case (Fast Downward's ``sas_plan``,
+    pyperplan's ``.soln``), timestamped lines ``0: (act arg) [1]`` or
+    ``0.000: (act arg) [1.000]`` (LPG and other PDDL 2.1 planners: steps are
+    taken in the order of their times, ties in file order), ``;`` comments
+    (whole-line or trailing) and blank lines. A ``; cost = N (unit cost)``
+    line must agree with the number of steps, which catches a truncated file.
+    Errors quote the line as written.
     """
-    steps: list[str] = []
+    steps: list[tuple[float | None, str]] = []
     unit_cost: tuple[int, int] | None = None  # (line number, cost)
+    timed_line: int | None = None  # a line with a time, if any
+    untimed_line: int | None = None
     for number, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip().lower()
+        line = raw.strip()
         if not line:
             continue
         if line.startswith(";"):
@@ -97,17 +130,31 @@ def parse_plan_text(text: str, source: str) -> tuple[str, ...]:
             if match:
                 unit_cost = (number, int(match["cost"]))
             continue
-        steps.append(_parse_action_line(line, f"{source}, line {number}"))
+        when, step = _parse_action_line(line, f"{source}, line {number}")
+        if when is None:
+            untimed_line = untimed_line or number
+        else:
+            timed_line = timed_line or number
+        if timed_line is not None and untimed_line is not None:
+            raise InputError(
+                f"{source}, line {max(timed_line, untimed_line)}",
+                f"steps with a time ('t: (action ...)', line {timed_line}) and without one (line {untimed_line})"
+                " in one plan: expected every step timed or none",
+            )
+        steps.append((when, step))
+    if timed_line is not None:
+        steps.sort(key=lambda item: item[0])  # stable: simultaneous steps keep the file's order
     if unit_cost is not None and unit_cost[1] != len(steps):
         raise InputError(
             f"{source}, line {unit_cost[0]}",
             f"the cost line says {unit_cost[1]} unit-cost steps but the plan has {len(steps)}"
             " (is the file truncated?)",
         )
-    return tuple(steps)
+    return tuple(step for _, step in steps)
 
 
-def _parse_action_line(line: str, where: str) -> str:
+def _parse_action_line(line: str, where: str) -> tuple[float | None, str]:
+    """(time or None, "act arg ...") of one plan line, quoted as written in errors."""
     match = _ACTION_LINE.fullmatch(line)
     tokens = match["body"].split() if match else []
     if not tokens:
@@ -115,9 +162,10 @@ def _parse_action_line(line: str, where: str) -> str:
     for token in tokens:
         if not _NAME.fullmatch(token):
             raise InputError(
-                where, f"{token!r} is not a PDDL name (a letter, then letters, digits, '-', '_')"
+                where, f"{token!r} is not a PDDL name (letters, digits, '-', '_') in {line[:60]!r}"
             )
-    return " ".join(tokens)
+    when = float(match["time"]) if match["time"] is not None else None
+    return when, " ".join(tokens).lower()
 
 
 def read_plan(path: Path) -> tuple[str, ...]:
@@ -156,97 +204,257 @@ def read_provenance(path: Path) -> dict[str, str] | None:
     return None
 
 
+# --------------------------------------------------------------------------- the time limit
+
+
+class _DeadlineReached(BaseException):
+    """Raised by SIGALRM inside an in-process phase (BaseException: no ``except Exception`` swallows it)."""
+
+
+@dataclass
+class Clock:
+    """One wall-clock budget for every phase of ``plan``: reading, planning, validating."""
+
+    limit: float  # seconds
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.start = self.start or time.monotonic()
+
+    @property
+    def shown(self) -> str:
+        return f"{self.limit:g} s (--time-limit)"
+
+    def remaining(self, what: str) -> float:
+        """Seconds left; LimitReachedError naming ``what`` if none are."""
+        left = self.start + self.limit - time.monotonic()
+        if left <= 0:
+            raise LimitReachedError(f"{what} did not finish within {self.shown}")
+        return left
+
+    @contextmanager
+    def phase(self, what: str) -> Iterator[None]:
+        """Run in-process work that stops at the deadline (SIGALRM), with LimitReachedError naming it."""
+        left = self.remaining(what)
+        if threading.current_thread() is not threading.main_thread():
+            yield  # signals reach the main thread only: check afterwards
+            self.remaining(what)
+            return
+
+        def expire(signum, frame):
+            raise _DeadlineReached
+
+        previous = signal.signal(signal.SIGALRM, expire)
+        signal.setitimer(signal.ITIMER_REAL, left)
+        try:
+            yield
+        except _DeadlineReached:
+            raise LimitReachedError(f"{what} did not finish within {self.shown}") from None
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
+
+
 # --------------------------------------------------------------------------- validation
 
+VALIDATORS = ("auto", "cpmp", "fd", "up")
+FailureOf = Callable[[tuple[str, ...]], "str | None"]  # why a plan fails, or None
 
-def load_task(domain: Path, problem: Path) -> "Problem":
-    """Parse the two PDDL files with unified-planning; InputError names the bad file."""
-    from unified_planning.io import PDDLReader
-    from unified_planning.shortcuts import get_environment
 
-    get_environment().credits_stream = None  # UP prints a banner on stdout otherwise
+def is_grounded_dialect(domain: Path) -> bool:
+    """True for the grounded dialect cpmp writes (cpmp_cli/pddl_read.py reads it): no types, no
+    variables outside ``(:predicates ...)``. Anything else is read by Fast Downward's translator."""
+    text = "\n".join(line.split(";", 1)[0] for line in _read_text(domain).lower().splitlines())
+    if ":types" in text:
+        return False
+    start = text.find("(:predicates")
+    if start >= 0:
+        depth, end = 0, start
+        for end in range(start, len(text)):
+            depth += {"(": 1, ")": -1}.get(text[end], 0)
+            if depth == 0:
+                break
+        text = text[:start] + text[end + 1:]
+    return "?" not in text
+
+
+def _read_text(path: Path) -> str:
+    return Path(path).read_text(encoding="utf-8", errors="replace")
+
+
+def _validator(domain: Path, problem: Path, choice: str = "auto", clock: Clock | None = None) -> FailureOf:
+    """Read the task now (bad PDDL raises InputError naming the file) and return its plan checker.
+
+    ``auto``: cpmp's own reader and simulator for cpmp's grounded dialect,
+    Fast Downward's translator for any other PDDL; ``cpmp``, ``fd`` and ``up``
+    force one (``up``: unified-planning's validator, in a child process).
+    """
+    clock = clock or Clock(300.0)
+    domain, problem = Path(domain).absolute(), Path(problem).absolute()
     for path in (domain, problem):
-        if not Path(path).is_file():
+        if not path.is_file():
             raise InputError(path, "no such file (expected a PDDL file)")
-    # PDDLReader's errors do not say which file they are in: parse the domain
-    # alone first, so an error in the second parse belongs to the problem.
-    _parse_pddl(domain, lambda: PDDLReader().parse_problem(str(domain)))
-    return _parse_pddl(problem, lambda: PDDLReader().parse_problem(str(domain), str(problem)))
+    _check_domain_names(domain, problem)
+    if choice == "auto":
+        choice = "cpmp" if is_grounded_dialect(domain) else "fd"
+    if choice == "cpmp":
+        return _cpmp_validator(domain, problem, clock)
+    if choice == "fd":
+        return _fd_validator(domain, problem, clock)
+    if choice == "up":
+        checker = functools.partial(_up_failure, domain, problem, clock)
+        checker.kind = "up"  # type: ignore[attr-defined]
+        return checker
+    raise InputError("--validator", f"unknown validator {choice!r}; choose one of {list(VALIDATORS)}")
 
 
-def _parse_pddl(path: Path, parse: Callable[[], "Problem"]) -> "Problem":
-    try:
-        return parse()
-    # PDDLReader raises SyntaxError, pyparsing's ParseException, UP's own
-    # exceptions, KeyError...: any of them means this file is not PDDL UP reads.
-    except Exception as exc:  # noqa: BLE001
-        detail = " ".join(str(exc).split()) or type(exc).__name__
-        raise InputError(path, f"cannot parse as PDDL: {detail}") from None
+def _cpmp_validator(domain: Path, problem: Path, clock: Clock) -> FailureOf:
+    from cpmp_cli.pddl_read import read_task
+
+    with clock.phase("reading the PDDL with cpmp's reader"):
+        strips = read_task(domain, problem)
+
+    def simulated_failure(steps: tuple[str, ...]) -> str | None:
+        with clock.phase("validating the plan"):
+            return _strips_failure(strips, steps)
+
+    simulated_failure.kind = "cpmp"  # type: ignore[attr-defined]
+    return simulated_failure
 
 
-def plan_failure(task: "Problem", steps: tuple[str, ...]) -> str | None:
-    """Why ``steps`` do not solve ``task`` (first failing step or unmet goals), or None."""
-    from unified_planning.plans import SequentialPlan
-    from unified_planning.shortcuts import PlanValidator
+def _strips_failure(task, steps: tuple[str, ...]) -> str | None:
+    """Replay ``steps`` on a grounded StripsTask (derived predicates evaluated in every state)."""
+    from cpmp_cli.pddl import _closure, _unmet
 
-    instances = []
+    state = frozenset(task.init)
     for number, step in enumerate(steps, start=1):
-        instance = _action_instance(task, step)
-        if isinstance(instance, str):
-            return f"step {number} ({step}): {instance}"
-        instances.append(instance)
-    with PlanValidator(name="sequential_plan_validator") as validator:
-        result = validator.validate(task, SequentialPlan(instances))
-    if result.status.name == "VALID":
+        action = task.action(step)
+        if action is None:
+            name, *args = step.split()
+            if args and task.action(name) is not None:
+                return f"step {number} ({step}): action {name!r} takes 0 arguments, the plan gives {len(args)}"
+            return f"step {number} ({step}): the domain has no action {step!r}"
+        unmet = _unmet(_closure(task, state), action.pre, action.pre_neg)
+        if unmet:
+            return f"step {number} ({step}) is not applicable: preconditions [{', '.join(unmet)}] do not hold"
+        state = (state - set(action.delete)) | set(action.add)
+    unmet = _unmet(_closure(task, state), task.goal, task.goal_neg)
+    if unmet:
+        return f"after all {len(steps)} steps the goal does not hold (unmet: {', '.join(unmet)})"
+    return None
+
+
+def _fd_validator(domain: Path, problem: Path, clock: Clock) -> FailureOf:
+    """Ground with FD's translator (a leashed child, within the clock) and replay on its SAS task."""
+    from cpmp_cli.sas import TRANSLATE_OPTIONS, read_sas, replay_failure
+
+    label = "Fast Downward's translator (validation)"
+    with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+        sas = Path(tmp) / "output.sas"
+        argv = [sys.executable, str(_fd_driver()), "--sas-file", str(sas), "--translate",
+                str(domain), str(problem), "--translate-options", *TRANSLATE_OPTIONS]
+        finished = _run_limited(argv, Path(tmp), clock.remaining(label), label, clock.limit)
+        if finished.returncode == _FD_TRANSLATE_UNSOLVABLE:
+            unsolvable = "Fast Downward's translator proved the task unsolvable"
+            return lambda steps: unsolvable
+        if finished.returncode != 0 or not sas.is_file():
+            raise InputError(f"{domain} + {problem}", f"Fast Downward's translator cannot read them as PDDL"
+                             f" (exit code {finished.returncode}): {finished.last_line()}")
+        with clock.phase("reading the translator's SAS task"):
+            task = read_sas(sas)
+
+    def replayed_failure(steps: tuple[str, ...]) -> str | None:
+        with clock.phase("validating the plan"):
+            return replay_failure(task, steps)
+
+    replayed_failure.kind = "fd"  # type: ignore[attr-defined]
+    return replayed_failure
+
+
+def _up_failure(domain: Path, problem: Path, clock: Clock, steps: tuple[str, ...]) -> str | None:
+    """unified-planning's sequential plan validator, in a leashed child process within the clock."""
+    label = "unified-planning's validator"
+    with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+        plan, status = Path(tmp) / "plan.txt", Path(tmp) / "status.json"
+        plan.write_text(format_plan(steps), encoding="utf-8")
+        argv = [sys.executable, "-m", "cpmp_cli.up_run", "validate", str(domain), str(problem), str(plan), str(status)]
+        finished = _run_limited(argv, Path(tmp), clock.remaining(label), label, clock.limit)
+        record = _status_record(status, finished, label)
+    if record["status"] == "input":
+        raise InputError(record.get("where", str(domain)), record.get("message", ""))
+    if record["status"] == "valid":
         return None
-    return _describe_invalid(result, instances, steps)
+    if record["status"] == "invalid":
+        return record["message"]
+    raise ToolFailedError(f"{label} failed: {record.get('message', finished.last_line())}")
 
 
-def _action_instance(task: "Problem", step: str):
-    """The UP ActionInstance for ``step``, or a string saying why there is none."""
-    from unified_planning.exceptions import UPException
-    from unified_planning.plans import ActionInstance
-
-    name, *args = step.split()
-    if not task.has_action(name):
-        return f"the domain has no action {name!r}"
-    action = task.action(name)
-    if len(args) != len(action.parameters):
-        return f"action {name!r} takes {len(action.parameters)} arguments, the plan gives {len(args)}"
-    unknown = [arg for arg in args if not task.has_object(arg)]
-    if unknown:
-        return f"unknown object {unknown[0]!r}"
+def _status_record(status: Path, finished: "_Finished", label: str) -> dict:
+    """The JSON status a cpmp child wrote; ToolFailedError if it wrote none (it crashed)."""
     try:
-        return ActionInstance(action, [task.object(arg) for arg in args])
-    except UPException as exc:  # an object of the wrong type
-        return str(exc)
+        return json.loads(status.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        _check_exit(finished, label)
+        raise ToolFailedError(f"{label} exited with code 0 but wrote no status: {finished.last_line()}") from None
 
 
-def _describe_invalid(result, instances: list, steps: tuple[str, ...]) -> str:
-    messages = " ".join(m.message for m in (result.log_messages or []))
-    reason = result.reason.name if result.reason is not None else result.status.name
-    if reason == "INAPPLICABLE_ACTION":
-        number = next(i for i, inst in enumerate(instances, 1) if inst is result.inapplicable_action)
-        pre = re.search(r"Preconditions (\[.*\]) of", messages)
-        why = f"preconditions {pre[1]} do not hold" if pre else messages
-        return f"step {number} ({steps[number - 1]}) is not applicable: {why}"
-    if reason == "UNSATISFIED_GOALS":
-        goals = re.search(r"Goals (\[.*\]) are not", messages)
-        return f"after all {len(steps)} steps the goals {goals[1] if goals else ''} do not hold"
-    return f"{reason.lower()}: {messages}"
-
-
-def validate_plan(domain: Path, problem: Path, steps: tuple[str, ...]) -> None:
+def validate_plan(domain: Path, problem: Path, steps: tuple[str, ...], validator: str = "auto") -> None:
     """Raise ToolFailedError naming the first failing step unless ``steps`` solve the task.
 
     Bad PDDL raises InputError naming the file.
     """
-    failure = plan_failure(load_task(Path(domain), Path(problem)), tuple(steps))
+    failure = _validator(Path(domain), Path(problem), validator)(tuple(steps))
     if failure is not None:
         raise ToolFailedError(f"the plan does not solve {problem}: {failure}")
 
 
+def load_task(domain: Path, problem: Path):
+    """unified-planning's Problem for the two files (imports UP: for tests and tools, not the CLI)."""
+    from cpmp_cli import up_run
+
+    return up_run.load_task(Path(domain), Path(problem))
+
+
+def plan_failure(task, steps: tuple[str, ...]) -> str | None:
+    """unified-planning's verdict on ``steps`` for a Problem from :func:`load_task`."""
+    from cpmp_cli import up_run
+
+    return up_run.plan_failure(task, tuple(steps))
+
+
+# --------------------------------------------------------------------------- interruption
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM, raised like SIGINT's KeyboardInterrupt so that every ``finally`` stops the planner."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block SIGTERM interrupts like Ctrl-C does (a second one is ignored while cleaning up)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        signal.signal(signum, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 # --------------------------------------------------------------------------- subprocesses
+
+LEASH = Path(__file__).with_name("leash.py")
+_LEASH_STOP_SECONDS = 5.0  # how long a stopped leash may take to kill its planner before it is killed itself
 
 
 @dataclass(frozen=True)
@@ -264,32 +472,54 @@ class _Finished:
         return "(no output)"
 
 
-def _run_limited(argv: list[str], cwd: Path, time_limit: float, label: str) -> _Finished:
-    """Run ``argv`` in its own session; past ``time_limit`` s kill its whole process group.
+def _run_limited(argv: list[str], cwd: Path, time_limit: float, label: str,
+                 limit_shown: float | None = None) -> _Finished:
+    """Run ``argv`` on a leash (cpmp_cli/leash.py); past ``time_limit`` s stop it and its whole group.
 
-    Output goes to files, not pipes: a grandchild holding a pipe open could
-    otherwise block us after the planner itself has exited.
+    The leash ties the planner to this process: if cpmp dies, even by SIGKILL,
+    the planner's process group is killed and ``cwd`` removed. Output goes to
+    files, not pipes: a grandchild holding a pipe open could otherwise block
+    us after the planner itself has exited. ``limit_shown`` is the limit the
+    message names (the whole --time-limit, when ``time_limit`` is what is left of it).
     """
+    _check_program(argv[0], label)
     out_path, err_path = cwd / ".cpmp-stdout", cwd / ".cpmp-stderr"
+    leash = [sys.executable, "-S", str(LEASH), str(os.getpid()), str(cwd), "--", *argv]
     with open(out_path, "wb") as out, open(err_path, "wb") as err:
         try:
             proc = subprocess.Popen(
-                argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=out, stderr=err,
-                start_new_session=True,
+                leash, cwd=cwd, stdin=subprocess.DEVNULL, stdout=out, stderr=err, start_new_session=True,
             )
         except OSError as exc:
-            raise ToolFailedError(f"{label}: cannot run {argv[0]!r}: {exc.strerror or exc}") from None
+            raise ToolFailedError(f"{label}: cannot start {sys.executable!r}: {exc.strerror or exc}") from None
+        finished = False
         try:
             finished = _wait_unreaped(proc.pid, time_limit)
         finally:
-            # The leader is a zombie now (or still running), so its group id
-            # cannot have been reused: this reaches every straggler it left.
-            _kill_group(proc.pid)
-            proc.wait()
+            _stop_leash(proc, finished)
     if not finished:
-        raise LimitReachedError(f"{label} did not finish within {time_limit:g} s (--time-limit)")
+        shown = limit_shown if limit_shown is not None else time_limit
+        raise LimitReachedError(f"{label} did not finish within {shown:g} s (--time-limit)")
     read = lambda p: p.read_text(encoding="utf-8", errors="replace")  # noqa: E731
     return _Finished(proc.returncode, read(out_path), read(err_path))
+
+
+def _check_program(program: str, label: str) -> None:
+    """A missing program is the user's template's fault: say so before starting anything."""
+    found = shutil.which(program) if os.sep not in program else (program if os.access(program, os.X_OK) else None)
+    if found is None:
+        raise ToolFailedError(f"{label}: cannot run {program!r}: no such executable program")
+
+
+def _stop_leash(proc: subprocess.Popen, finished: bool) -> None:
+    """Reap a leash that exited; ask a running one (SIGTERM) to kill its planner's group, then reap it."""
+    if not finished:
+        try:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=_LEASH_STOP_SECONDS)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # its planner dies too: its parent-death signal is SIGKILL
+    proc.wait()
 
 
 def _wait_unreaped(pid: int, time_limit: float) -> bool:
@@ -303,13 +533,6 @@ def _wait_unreaped(pid: int, time_limit: float) -> bool:
         time.sleep(min(delay, remaining))
         delay = min(delay * 2, 0.02)
     return True
-
-
-def _kill_group(pgid: int) -> None:
-    try:
-        os.killpg(pgid, signal.SIGKILL)
-    except ProcessLookupError:
-        pass  # every member has already exited
 
 
 def _check_exit(finished: _Finished, label: str) -> None:
@@ -327,6 +550,7 @@ def _check_exit(finished: _Finished, label: str) -> None:
 # Exit codes from up_fast_downward/downward/driver/returncodes.py (FD 26.6).
 # 1-3 mean a plan was found before a limit hit: the plan is used.
 _FD_PLAN_FOUND = {0, 1, 2, 3}
+_FD_TRANSLATE_UNSOLVABLE = 10
 _FD_UNSOLVABLE = {10: "translate-unsolvable", 11: "search-unsolvable"}
 _FD_LIMITS = {
     12: "search-unsolved-incomplete",
@@ -337,6 +561,8 @@ _FD_LIMITS = {
     23: "search-out-of-time",
     24: "search-out-of-memory-and-time",
 }
+_FD_SEARCH_UNSUPPORTED = 34
+FD_OPTIMAL_ALIAS = "seq-opt-lmcut"  # A* with LM-cut: optimal on unit-cost STRIPS, no axioms
 
 
 def _fd_driver() -> Path:
@@ -359,13 +585,14 @@ def run_fast_downward(job: PlanJob) -> Path:
     """Solve with Fast Downward's driver script; returns the plan file in job.workdir."""
     label = "Fast Downward"
     plan = job.workdir / "sas_plan"
+    alias = FD_OPTIMAL_ALIAS if job.optimal else job.fd_alias
     argv = [
-        sys.executable, str(_fd_driver()), "--alias", job.fd_alias,
+        sys.executable, str(_fd_driver()), "--alias", alias,
         # FD's own (CPU-time) limit: portfolio aliases refuse to run without one.
         "--overall-time-limit", f"{max(1, math.ceil(job.time_limit))}s",
         "--plan-file", str(plan), str(job.domain), str(job.problem),
     ]
-    finished = _run_limited(argv, job.workdir, job.time_limit, label)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
     code = finished.returncode
     if code in _FD_UNSOLVABLE:
         raise UnsolvableError(
@@ -374,6 +601,13 @@ def run_fast_downward(job: PlanJob) -> Path:
         )
     if code in _FD_LIMITS:
         raise LimitReachedError(_fd_limit_message(job, code))
+    if code == _FD_SEARCH_UNSUPPORTED:
+        raise InputError(
+            "--optimal" if job.optimal else "--fd-alias",
+            f"Fast Downward's {alias!r} cannot solve {job.domain}: {finished.last_line()}"
+            + (" (axioms come from :derived predicates and from disjunctive or quantified conditions;"
+               " merge with --flavour strips)" if "axiom" in finished.last_line().lower() else ""),
+        )
     if code not in _FD_PLAN_FOUND:
         _check_exit(finished, label)
     return _fd_plan_file(plan, finished)
@@ -381,7 +615,7 @@ def run_fast_downward(job: PlanJob) -> Path:
 
 def _fd_limit_message(job: PlanJob, code: int) -> str:
     meaning = _FD_LIMITS[code]
-    hint = f" within {job.time_limit:g} s (--time-limit)" if "time" in meaning else ""
+    hint = f" within {job.limit_text}" if "time" in meaning else ""
     if code == 12:
         hint = f"; alias {job.fd_alias!r} is incomplete, try another --fd-alias"
     return f"Fast Downward found no plan for {job.problem}{hint} (exit code {code}, {meaning})"
@@ -405,10 +639,12 @@ def _fd_plan_file(plan: Path, finished: _Finished) -> Path:
 PLACEHOLDERS = ("{domain}", "{problem}", "{plan}")
 
 
-def external_argv(command: str, domain: Path, problem: Path, plan: Path) -> list[str]:
+def external_argv(command: str, domain: Path, problem: Path, plan: Path, plan_named: bool = False) -> list[str]:
     """Split the template like a shell would (no shell runs) and fill in absolute paths.
 
-    Placeholders are filled per word after splitting, so paths with spaces stay one argument.
+    Placeholders are filled per word after splitting, so paths with spaces stay
+    one argument. ``{plan}`` is required unless the plan file is named
+    otherwise (``plan_named``: ``--plan-file``).
     """
     try:
         words = shlex.split(command)
@@ -416,27 +652,48 @@ def external_argv(command: str, domain: Path, problem: Path, plan: Path) -> list
         raise InputError("--command", f"cannot split the command template: {exc}") from None
     if not words:
         raise InputError("--command", "the command template is empty")
-    if not any("{plan}" in word for word in words):
-        raise InputError("--command", "the template must contain {plan}, where the planner writes its plan")
+    if not plan_named and not any("{plan}" in word for word in words):
+        raise InputError("--command", "the template must contain {plan}, where the planner writes its plan"
+                         " (or name the file it writes with --plan-file)")
     values = {"{domain}": domain, "{problem}": problem, "{plan}": plan}
     for key, value in values.items():
         words = [word.replace(key, str(value.absolute())) for word in words]
     return words
 
 
+def _external_plan_path(job: PlanJob, domain: Path, problem: Path) -> Path:
+    """Where the external planner leaves its plan: ``{plan}``, or ``--plan-file`` inside its folder."""
+    if job.plan_file is None:
+        return job.workdir / "plan.out"
+    name = job.plan_file.replace("{problem}", problem.name).replace("{domain}", domain.name)
+    path = (job.workdir / name).resolve()
+    if job.workdir.resolve() not in path.parents:
+        raise InputError("--plan-file", f"{job.plan_file!r} is outside the planner's working folder;"
+                         " expected a name relative to it, such as '{problem}.soln' or 'sas_plan'")
+    return path
+
+
 def run_external(job: PlanJob) -> Path:
-    """Run the user's planner command template; it must write its plan at ``{plan}``."""
+    """Run the user's planner command template in the temporary folder, on copies of the two files.
+
+    The copies live in that folder, so a planner that writes beside its input
+    (pyperplan's ``problem.pddl.soln``) leaves nothing in the artifact folder.
+    """
     if not job.command:
         raise InputError(
             "--command", "the external planner needs a command template with " + " ".join(PLACEHOLDERS)
         )
-    plan = job.workdir / "plan.out"
-    argv = external_argv(job.command, job.domain, job.problem, plan)
+    domain, problem = job.workdir / "domain.pddl", job.workdir / "problem.pddl"
+    plan = _external_plan_path(job, domain, problem)
+    argv = external_argv(job.command, domain, problem, job.workdir / "plan.out", job.plan_file is not None)
+    shutil.copyfile(job.domain, domain)
+    shutil.copyfile(job.problem, problem)
     label = f"external planner {Path(argv[0]).name!r}"
-    finished = _run_limited(argv, job.workdir, job.time_limit, label)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
     _check_exit(finished, label)
     if not plan.is_file():
-        raise ToolFailedError(f"{label} exited with code 0 but wrote no plan at {{plan}}")
+        where = "{plan}" if job.plan_file is None else f"--plan-file {job.plan_file!r}"
+        raise ToolFailedError(f"{label} exited with code 0 but wrote no plan at {where}")
     return plan
 
 
@@ -457,12 +714,8 @@ def run_factored(job: PlanJob) -> Path:
         argv += ["--partition", str(Path(job.partition).absolute())]
     if job.depth is not None:
         argv += ["--depth", str(job.depth)]
-    finished = _run_limited(argv, job.workdir, job.time_limit, label)
-    try:
-        record = json.loads(status.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        _check_exit(finished, label)
-        raise ToolFailedError(f"{label} exited with code 0 but wrote no status: {finished.last_line()}") from None
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    record = _status_record(status, finished, label)
     kind = record.get("status")
     if kind == "input":
         raise InputError(record.get("where", str(job.domain)), record.get("detail", record.get("message", "")))
@@ -472,6 +725,37 @@ def run_factored(job: PlanJob) -> Path:
         _check_exit(finished, label)
         raise ToolFailedError(f"{label} failed: {record.get('message', finished.last_line())}")
     return plan
+
+
+# --------------------------------------------------------------------------- unified-planning engines
+
+UP_PREFIX = "up:"
+
+
+def run_unified_planning(job: PlanJob) -> Path:
+    """A unified-planning OneshotPlanner engine (``--planner up:NAME``) through UP's own API, in a child."""
+    label = f"unified-planning engine {job.engine!r}"
+    plan, status = job.workdir / "plan.out", job.workdir / "status.json"
+    argv = [sys.executable, "-m", "cpmp_cli.up_run", "solve", str(job.engine), str(job.domain), str(job.problem),
+            str(plan), str(status), "--timeout", f"{job.time_limit:.3f}"]
+    if job.optimal:
+        argv.append("--optimal")
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    record = _status_record(status, finished, label)
+    kind, message = record.get("status"), record.get("message", "")
+    if kind == "solved" and plan.is_file():
+        return plan
+    if kind == "input":
+        raise InputError(record.get("where", str(job.domain)), message)
+    if kind == "unknown-engine":
+        raise InputError("--planner", message)
+    if kind == "not-optimal":
+        raise InputError("--optimal", message)
+    if kind == "unsolvable":
+        raise UnsolvableError(f"{job.problem}: {message}")
+    if kind in ("timeout", "memout", "incomplete"):
+        raise LimitReachedError(f"{message} (within {job.limit_text})" if kind == "timeout" else message)
+    raise ToolFailedError(message or f"{label} failed: {finished.last_line()}")
 
 
 PLANNERS: dict[str, Runner] = {
@@ -494,76 +778,72 @@ def run_plan(
     fd_alias: str = "lama-first",
     partition: Path | None = None,
     depth: int | None = None,
+    optimal: bool = False,
+    validator: str = "auto",
+    plan_file: str | None = None,
 ) -> PlanResult:
-    """Solve the task, validate the plan and write ``out_dir/plan.txt``.
+    """Solve the task, validate the plan and write ``out_dir/plan.txt``, all within ``time_limit`` s.
 
     Raises InputError (bad PDDL or options), UnsolvableError (proven unsolvable),
-    LimitReachedError (time or memory limit), ToolFailedError (the planner
-    crashed or returned a plan that does not validate). plan.txt is written only
-    for a validated plan, so a failure leaves any previous plan.txt intact.
+    LimitReachedError (time or memory limit, in any phase), ToolFailedError (the
+    planner crashed or returned a plan that does not validate). plan.txt is
+    written only for a validated plan, so a failure leaves any previous plan.txt intact.
     """
     runner = _runner(planner)
     if not time_limit > 0 or math.isinf(time_limit):
         raise InputError("--time-limit", f"expected a positive number of seconds, got {time_limit}")
+    clock = Clock(time_limit)
     domain, problem = Path(domain).absolute(), Path(problem).absolute()
-    failure_of = _validator(domain, problem)
-    job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias, partition, depth)
+    if optimal:
+        _check_optimal(planner, domain)
+    failure_of = _validator(domain, problem, validator, clock)
+    engine = planner[len(UP_PREFIX):] if planner.startswith(UP_PREFIX) else None
+    job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias, partition, depth,
+                  optimal, engine, plan_file, limit_shown=time_limit)
+    label = "the planner" if engine is None and planner != "fd" else planner
     with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
         start = time.perf_counter()
-        plan_file = runner(replace(job, workdir=Path(tmp)))
+        found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
         seconds = time.perf_counter() - start
-        steps = _read_planner_plan(plan_file, planner)
+        with clock.phase("reading the planner's plan"):
+            steps = _read_planner_plan(found, planner)
     failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")
     # The provenance comment goes last: plan.txt's first lines stay the IPC plan planners write.
     write_text_atomic(Path(out_dir) / PLAN_FILE_NAME, format_plan(steps) + provenance_line(domain, problem))
-    log.info("planner %s: %d steps in %.2f s, validated", planner, len(steps), seconds)
-    return PlanResult(steps, planner, seconds)
+    kind = getattr(failure_of, "kind", validator)
+    log.info("planner %s: %d steps in %.2f s, validated by %s", planner, len(steps), seconds, kind)
+    return PlanResult(steps, planner, seconds, kind, optimal)
+
+
+def _check_optimal(planner: str, domain: Path) -> None:
+    """--optimal needs a planner with an optimal configuration, and (for FD) a task without axioms."""
+    if planner in ("external", "factored"):
+        raise InputError("--optimal", f"planner {planner!r} has no optimal configuration cpmp can choose;"
+                         " use --planner fd or an optimal up:NAME engine (up:fast-downward-opt, up:symk-opt, ...)")
+    if planner == "fd" and re.search(r"\(\s*:derived\b", _read_text(domain), re.IGNORECASE):
+        raise InputError("--optimal", f"{domain} has derived predicates (:derived, the ADL flavour):"
+                         f" Fast Downward's optimal configurations ({FD_OPTIMAL_ALIAS}) do not support axioms;"
+                         " merge with --flavour strips for an optimal plan")
 
 
 def _check_domain_names(domain: Path, problem: Path) -> None:
     """A problem must name the domain it is given with (planners disagree on what else to do)."""
-    read = lambda p: Path(p).read_text(encoding="utf-8", errors="replace")  # noqa: E731
-    declared = re.search(r"\(\s*domain\s+([^\s()]+)\s*\)", read(domain), re.IGNORECASE)
-    named = re.search(r"\(\s*:domain\s+([^\s()]+)\s*\)", read(problem), re.IGNORECASE)
+    declared = re.search(r"\(\s*domain\s+([^\s()]+)\s*\)", _read_text(domain), re.IGNORECASE)
+    named = re.search(r"\(\s*:domain\s+([^\s()]+)\s*\)", _read_text(problem), re.IGNORECASE)
     if declared and named and declared[1].lower() != named[1].lower():
         raise InputError(problem, f"(:domain {named[1]}) but {domain} defines domain {declared[1]}")
 
 
-def _validator(domain: Path, problem: Path) -> Callable[[tuple[str, ...]], str | None]:
-    """Why a plan fails (or None), by unified-planning's validator where its reader can.
-
-    unified-planning's PDDL reader has no ``:derived``, so the ADL flavour is
-    checked by cpmp's own reader and step-by-step simulation of the same files.
-    """
-    for path in (domain, problem):
-        if not Path(path).is_file():
-            raise InputError(path, "no such file (expected a PDDL file)")
-    _check_domain_names(domain, problem)
-    if ":derived-predicates" in Path(domain).read_text(encoding="utf-8", errors="replace"):
-        from cpmp_cli.pddl import simulate
-        from cpmp_cli.pddl_read import read_task
-
-        strips = read_task(domain, problem)
-
-        def simulated_failure(steps: tuple[str, ...]) -> str | None:
-            run = simulate(strips, steps)
-            if run.failed_step is not None:
-                return f"step {run.failed_step + 1} ({steps[run.failed_step]}): {run.failure}"
-            return None if run.goal_reached else f"after all {len(steps)} steps the goal does not hold"
-
-        return simulated_failure
-    task = load_task(domain, problem)
-    return lambda steps: plan_failure(task, steps)
-
-
 def _runner(planner: str) -> Runner:
+    if planner.startswith(UP_PREFIX) and len(planner) > len(UP_PREFIX):
+        return run_unified_planning
     try:
         return PLANNERS[planner]
     except KeyError:
         raise InputError(
-            "--planner", f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)}"
+            "--planner", f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)} or up:NAME"
         ) from None
 
 

@@ -87,29 +87,15 @@ def simulate(domain: Path, problem: Path, steps: tuple[str, ...]) -> bool:
 # ----------------------------------------------------------- planners
 
 
-def pyperplan_command(tmp_path: Path) -> str:
-    # pyperplan writes <problem>.soln beside the problem: copy the problem into
-    # the planner's cwd (our temp dir) so the fixtures stay untouched.
-    wrapper = script(
-        tmp_path,
-        "pyperplan_wrapper.py",
-        """
-        import os, shutil, subprocess, sys
-        domain, problem, plan = sys.argv[1:4]
-        local = os.path.abspath("problem.pddl")
-        shutil.copy(problem, local)
-        subprocess.run([sys.executable, "-m", "pyperplan", "-s", "astar", domain, local],
-                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        if os.path.exists(local + ".soln"):
-            os.replace(local + ".soln", plan)
-        """,
-    )
-    return f"{wrapper} {{domain}} {{problem}} {{plan}}"
+def pyperplan_options(tmp_path: Path) -> dict:
+    """pyperplan as an external planner: it has no plan-file option and writes <problem>.soln beside
+    the problem it is given, which cpmp makes a copy in the planner's temporary folder."""
+    return {"command": f"{sys.executable} -m pyperplan -s astar {{domain}} {{problem}}", "plan_file": "{problem}.soln"}
 
 
 PLANNER_OPTIONS = {
     "fd": lambda tmp_path: {},
-    "external": lambda tmp_path: {"command": pyperplan_command(tmp_path)},
+    "external": pyperplan_options,
     "factored": lambda tmp_path: {},  # partition computed on the fly (min-fill)
 }
 
@@ -189,14 +175,14 @@ def test_external_wrong_plan_fails_and_keeps_previous_plan(tmp_path):
 
 def test_external_incomplete_plan_names_unmet_goal(tmp_path):
     short = script(tmp_path, "short.py", "import sys; open(sys.argv[1], 'w').write('(pick-key)\\n')")
-    with pytest.raises(ToolFailedError, match=r"after all 1 steps the goals \[pressed\] do not hold"):
+    with pytest.raises(ToolFailedError, match=r"after all 1 steps the goal does not hold \(unmet: pressed\)"):
         run_plan(*task("corridor"), tmp_path, planner="external", command=f"{short} {{plan}}")
 
 
 def test_external_exit_zero_without_plan_fails(tmp_path):
     # pyperplan does exactly this on an unsolvable task: exit 0, no .soln.
     with pytest.raises(ToolFailedError, match="wrote no plan"):
-        run_plan(*task("unreachable"), tmp_path, planner="external", command=pyperplan_command(tmp_path))
+        run_plan(*task("unreachable"), tmp_path, planner="external", **pyperplan_options(tmp_path))
 
 
 def test_external_nonzero_exit_reports_last_stderr_line(tmp_path):
@@ -224,7 +210,7 @@ def test_paths_with_spaces_stay_one_argument(tmp_path):
     for name in ("domain.pddl", "problem.pddl"):
         (spaced / name).write_text((FIXTURES / "corridor" / name).read_text())
     result = run_plan(spaced / "domain.pddl", spaced / "problem.pddl", tmp_path,
-                      planner="external", command=pyperplan_command(tmp_path))
+                      planner="external", **pyperplan_options(tmp_path))
     assert result.steps == CORRIDOR_PLAN
 
 
@@ -274,7 +260,7 @@ def test_parser_accepts_ipc_and_fd_formats():
 
 @pytest.mark.parametrize(
     "garbage",
-    ["hello world", "(unclosed", "()", "(a (b))", "(1abc)", "pick-key", "(a) (b)", "[a]"],
+    ["hello world", "(unclosed", "()", "(a (b))", "(a.b)", "pick-key", "(a) (b)", "[a]", "0: (a) [x]", "t: (a)"],
 )
 def test_parser_rejects_garbage_naming_file_and_line(garbage, tmp_path):
     path = tmp_path / "plan.txt"
@@ -316,12 +302,12 @@ def test_unparsable_pddl_is_an_input_error_naming_the_file(tmp_path):
     bad_problem.write_text("(define (problem p) (:domain corridor) (:init (at-r9)) (:goal (pressed)))")
     with pytest.raises(InputError) as info:
         run_plan(domain, bad_problem, tmp_path)
-    assert info.value.where == str(bad_problem)
+    assert info.value.where == f"{bad_problem}, line 1"  # cpmp's reader names the line too
     bad_domain = tmp_path / "domain.pddl"
     bad_domain.write_text("(define (domain")
     with pytest.raises(InputError) as info:
         validate_plan(bad_domain, problem, ())
-    assert info.value.where == str(bad_domain)
+    assert info.value.where.startswith(f"{bad_domain}, line ")
 
 
 def test_unknown_planner_names_the_choices(tmp_path):

@@ -15,11 +15,12 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import Any, BinaryIO, Callable, Mapping
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, BinaryIO, Callable, Mapping
 
 from cpmp_cli.errors import InputError
+
+if TYPE_CHECKING:  # numpy is imported where .npz files are read or written: `cpmp plan` needs none
+    import numpy as np
 
 FORMAT_VERSION = 1
 
@@ -116,6 +117,8 @@ def read_json(path: Path, kind: str) -> dict[str, Any]:
 
 def write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> None:
     """Write arrays plus a JSON ``meta`` member as a deterministic ``.npz`` archive."""
+    import numpy as np
+
     members = dict(arrays)
     members["meta"] = np.frombuffer(dumps_canonical(dict(meta)).encode("utf-8"), dtype=np.uint8)
 
@@ -132,6 +135,8 @@ def write_npz(path: Path, arrays: Mapping[str, np.ndarray], meta: Mapping[str, A
 
 def read_npz(path: Path, kind: str, required: tuple[str, ...]) -> tuple[dict[str, np.ndarray], dict]:
     """Read an archive written by :func:`write_npz`; check its kind, version and members."""
+    import numpy as np
+
     path = Path(path)
     if not path.is_file():
         raise InputError(path, f"no such file (expected a cpmp {kind} archive)")

@@ -27,7 +27,7 @@ docs/planners.md describes them, the validators and the recipes.
 from __future__ import annotations
 
 import functools
-import importlib.resources
+import importlib.util
 import json
 import logging
 import math
@@ -565,13 +565,21 @@ _FD_SEARCH_UNSUPPORTED = 34
 FD_OPTIMAL_ALIAS = "seq-opt-lmcut"  # A* with LM-cut: optimal on unit-cost STRIPS, no axioms
 
 
+@functools.lru_cache(maxsize=1)
 def _fd_driver() -> Path:
-    driver = importlib.resources.files("up_fast_downward") / "downward" / "fast-downward.py"
-    if not driver.is_file():
+    """Fast Downward's driver script inside the up-fast-downward package.
+
+    Found with ``find_spec``, which does not run the package: its
+    ``__init__`` imports unified-planning (3-4 s on this machine).
+    """
+    spec = importlib.util.find_spec("up_fast_downward")
+    folders = list(spec.submodule_search_locations or []) if spec is not None else []
+    driver = Path(folders[0]) / "downward" / "fast-downward.py" if folders else None
+    if driver is None or not driver.is_file():
         raise ToolFailedError(
-            f"Fast Downward's driver is missing ({driver}); reinstall up-fast-downward"
+            f"Fast Downward's driver is missing ({driver or 'no up_fast_downward package'}); reinstall up-fast-downward"
         )
-    return Path(str(driver))  # a regular installed package: the resource is a real file
+    return driver
 
 
 @functools.lru_cache(maxsize=1)

@@ -610,15 +610,21 @@ def run_fast_downward(job: PlanJob) -> Path:
     if code in _FD_LIMITS:
         raise LimitReachedError(_fd_limit_message(job, code))
     if code == _FD_SEARCH_UNSUPPORTED:
-        raise InputError(
-            "--optimal" if job.optimal else "--fd-alias",
-            f"Fast Downward's {alias!r} cannot solve {job.domain}: {finished.last_line()}"
-            + (" (axioms come from :derived predicates and from disjunctive or quantified conditions;"
-               " merge with --flavour strips)" if "axiom" in finished.last_line().lower() else ""),
-        )
+        raise InputError("--optimal" if job.optimal else "--fd-alias", _fd_unsupported_message(alias, job, finished))
     if code not in _FD_PLAN_FOUND:
         _check_exit(finished, label)
     return _fd_plan_file(plan, finished)
+
+
+def _fd_unsupported_message(alias: str, job: PlanJob, finished: _Finished) -> str:
+    """FD's reason (its search says "This configuration does not support axioms!" before its last line)."""
+    lines = [line.strip() for line in (finished.stdout + "\n" + finished.stderr).splitlines()]
+    reason = next((line for line in lines if "not support" in line.lower()), finished.last_line())
+    hint = ""
+    if "axiom" in reason.lower():
+        hint = (" (FD makes axioms of :derived predicates and of quantified or disjunctive conditions;"
+                " cpmp's STRIPS flavour has none: merge with --flavour strips)")
+    return f"Fast Downward's {alias!r} cannot solve {job.domain}: {reason}{hint}"
 
 
 def _fd_limit_message(job: PlanJob, code: int) -> str:

@@ -313,3 +313,237 @@ def test_unparsable_pddl_is_an_input_error_naming_the_file(tmp_path):
 def test_unknown_planner_names_the_choices(tmp_path):
     with pytest.raises(InputError, match=r"--planner.*\['external', 'factored', 'fd'\]"):
         run_plan(*task("corridor"), tmp_path, planner="nope")
+
+
+# ----------------------------------------------------------- IPC plan formats
+
+
+def test_parser_accepts_timestamped_plans_in_time_order():
+    lpg = "; Version LPG-td-1.4\n; Time 0.01\n\n0:   (PICK-KEY) [1]\n1:   (go-r1-r2) [1]\n"
+    assert parse_plan_text(lpg, "p") == ("pick-key", "go-r1-r2")
+    val = "0.000: (go A b) [1.000] ; first\n2.500: (press)   [0.5]\n1.000: (unlock) [1.000]\n"
+    assert parse_plan_text(val, "p") == ("go a b", "unlock", "press")
+    ties = "0: (b) [1]\n0: (a) [1]\n"
+    assert parse_plan_text(ties, "p") == ("b", "a"), "simultaneous steps keep the file's order"
+
+
+def test_parser_refuses_a_plan_mixing_timed_and_untimed_steps():
+    with pytest.raises(InputError, match=r"p, line 3: steps with a time .* expected every step timed or none"):
+        parse_plan_text("0: (a) [1]\n; note\n(b)\n", "p")
+
+
+def test_parser_errors_quote_the_line_as_written():
+    with pytest.raises(InputError, match=r"found '\(Pick-Key\) \(Press\)'"):
+        parse_plan_text("(Pick-Key) (Press)\n", "p")
+    with pytest.raises(InputError, match=r"'A\.B' is not a PDDL name .* in '0: \(Go A\.B\) \[1\]'"):
+        parse_plan_text("0: (Go A.B) [1]\n", "p")
+
+
+def test_object_names_may_start_with_a_digit():
+    assert parse_plan_text("(stack 1a 2B)\n", "p") == ("stack 1a 2b",)
+
+
+def test_external_timestamped_plan_is_validated_and_written_plain(tmp_path):
+    lpg = script(tmp_path, "lpg.py", """
+        import sys
+        steps = ["PICK-KEY", "GO-R1-R2", "UNLOCK", "GO-R2-R3", "PRESS"]
+        with open(sys.argv[1], "w") as f:
+            f.write("; Version LPG-td-1.4\\n; Seed 1\\n\\n")
+            f.writelines(f"{i}.000:   ({s})  [1.000]\\n" for i, s in enumerate(steps))
+    """)
+    result = run_plan(*task("corridor"), tmp_path, planner="external", command=f"{lpg} {{plan}}")
+    assert result.steps == CORRIDOR_PLAN
+    lines = (tmp_path / "plan.txt").read_text().splitlines()
+    assert lines[:-1] == [f"({step})" for step in CORRIDOR_PLAN] + ["; cost = 5 (unit cost)"]
+    assert lines[-1].startswith("; cpmp: planned for domain.pddl sha256=")
+
+
+def test_pyperplan_through_plan_file_leaves_nothing_beside_the_problem(tmp_path):
+    art = tmp_path / "artifacts"
+    art.mkdir()
+    for name in ("domain.pddl", "problem.pddl"):
+        (art / name).write_text((FIXTURES / "corridor" / name).read_text())
+    result = run_plan(art / "domain.pddl", art / "problem.pddl", art, planner="external", **pyperplan_options(tmp_path))
+    assert result.steps == CORRIDOR_PLAN
+    assert sorted(os.listdir(art)) == ["domain.pddl", "plan.txt", "problem.pddl"]
+
+
+def test_plan_file_must_stay_inside_the_planner_folder(tmp_path):
+    with pytest.raises(InputError, match=r"--plan-file: '\.\./x' is outside"):
+        run_plan(*task("corridor"), tmp_path, planner="external", command="true", plan_file="../x")
+
+
+def test_external_plan_file_missing_names_the_option(tmp_path):
+    with pytest.raises(ToolFailedError, match=r"wrote no plan at --plan-file 'sas_plan'"):
+        run_plan(*task("corridor"), tmp_path, planner="external", command="true {domain}", plan_file="sas_plan")
+
+
+# ----------------------------------------------------------- validators
+
+
+SHARED_NAMES_PLAN = ("pick-up 2b", "stack 2b 3c", "pick-up 1a", "stack 1a 2b")
+
+
+@pytest.mark.parametrize("validator", ["auto", "cpmp", "fd", "up"])
+def test_every_validator_accepts_the_plan_and_names_the_first_failure(validator):
+    domain, problem = task("corridor")
+    check = plan_mod._validator(domain, problem, validator)
+    assert getattr(check, "kind") == ("cpmp" if validator == "auto" else validator)
+    assert check(CORRIDOR_PLAN) is None
+    assert check(("pick-key", "go-r1-r2", "go-r2-r3")).startswith("step 3 (go-r2-r3) is not applicable")
+    if validator == "up":
+        return  # a child process and 2-5 s a call: the rest is the same code for every validator
+    assert "goal does not hold" in check(CORRIDOR_PLAN[:-1])
+    assert check(()) is not None
+    assert check(("fly",)).startswith("step 1 (fly)")
+
+
+def test_pddl_outside_cpmps_dialect_is_validated_by_fast_downwards_translator(tmp_path):
+    """Typed, lifted PDDL with an action named like a predicate and objects starting with a digit."""
+    domain, problem = task("shared-names")
+    assert not plan_mod.is_grounded_dialect(domain)
+    check = plan_mod._validator(domain, problem)
+    assert check.kind == "fd"
+    assert check(SHARED_NAMES_PLAN) is None
+    assert check(SHARED_NAMES_PLAN[:2]).startswith("after all 2 steps the goal does not hold")
+    assert check(("stack 2b 3c",)).startswith("step 1 (stack 2b 3c) is not applicable: preconditions [holding(2b)]")
+    assert check(("stack 2b 2b",)).startswith("step 1 (stack 2b 2b): no such grounded operator")
+    result = run_plan(domain, problem, tmp_path)
+    assert check(result.steps) is None and len(result.steps) == 4
+    with pytest.raises(InputError, match="Name pick-up already defined"):  # why the default avoids UP's reader
+        plan_mod._validator(domain, problem, "up")(SHARED_NAMES_PLAN)
+
+
+def test_fast_downwards_translator_errors_are_input_errors(tmp_path):
+    domain, problem = task("shared-names")
+    bad = tmp_path / "problem.pddl"
+    bad.write_text(problem.read_text().replace("(handempty)", "(hand-empty)"))
+    with pytest.raises(InputError, match=r"problem\.pddl: Fast Downward's translator cannot read them"):
+        plan_mod._validator(domain, bad)
+
+
+def test_the_default_path_never_imports_unified_planning(tmp_path):
+    probe = ("import sys; from cpmp_cli.plan import run_plan; "
+             f"run_plan({str(task('corridor')[0])!r}, {str(task('corridor')[1])!r}, {str(tmp_path)!r}); "
+             "print(sorted(m for m in sys.modules if m.startswith(('unified_planning', 'up_', 'numpy'))))")
+    done = __import__("subprocess").run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"
+
+
+# ----------------------------------------------------------- the time limit covers every phase
+
+
+def big_task(tmp_path: Path, copies: int) -> tuple[Path, Path]:
+    from conftest import load_bench
+
+    scaling = load_bench("scaling_domains")
+    domain, problem, _ = scaling.write_instance(scaling.generate("keypads", copies), tmp_path / f"keypads-{copies}")
+    return domain, problem
+
+
+def test_reading_a_large_domain_stops_at_the_time_limit(tmp_path):
+    domain, problem = big_task(tmp_path, 150)  # ~4300 actions: cpmp's reader takes well over 0.05 s
+    start = time.monotonic()
+    with pytest.raises(LimitReachedError, match=r"reading the PDDL with cpmp's reader did not finish within 0\.05 s"):
+        run_plan(domain, problem, tmp_path, time_limit=0.05)
+    assert time.monotonic() - start < 2
+
+
+def test_unified_plannings_validator_stops_at_the_time_limit(tmp_path):
+    domain, problem = big_task(tmp_path, 150)  # UP's reader takes minutes on it
+    instant = script(tmp_path, "instant.py", "import sys; open(sys.argv[1], 'w').write('(a)\\n')")
+    start = time.monotonic()
+    with pytest.raises(LimitReachedError, match=r"unified-planning's validator did not finish within 3 s \(--time-limit\)"):
+        run_plan(domain, problem, tmp_path, time_limit=3, validator="up", planner="external", command=f"{instant} {{plan}}")
+    assert time.monotonic() - start < 8
+
+
+# ----------------------------------------------------------- --optimal
+
+
+def pyperplan_optimum(domain: Path, problem: Path, tmp_path: Path) -> int:
+    """The length of pyperplan's A* + LM-cut plan (optimal on unit costs): an independent optimum."""
+    folder = tmp_path / "pyperplan"
+    folder.mkdir()
+    for path in (domain, problem):
+        (folder / path.name).write_text(path.read_text())
+    __import__("subprocess").run([sys.executable, "-m", "pyperplan", "-s", "astar", "-H", "lmcut",
+                                  "domain.pddl", "problem.pddl"], cwd=folder, check=True, capture_output=True)
+    return len(read_plan(folder / "problem.pddl.soln"))
+
+
+def test_optimal_fd_plan_is_as_short_as_an_independent_optimum(phone_run, tmp_path):
+    domain, problem = phone_run / "call_all" / "domain.pddl", phone_run / "call_all" / "problem.pddl"
+    optimal = run_plan(domain, problem, tmp_path, optimal=True)
+    assert optimal.optimal and len(optimal.steps) == pyperplan_optimum(domain, problem, tmp_path)
+    assert len(optimal.steps) <= len(run_plan(domain, problem, tmp_path).steps)
+
+
+def test_optimal_refuses_derived_predicates_with_one_line(tmp_path):
+    domain = tmp_path / "domain.pddl"
+    domain.write_text(textwrap.dedent("""
+        (define (domain d) (:requirements :strips :derived-predicates)
+          (:predicates (a) (b))
+          (:derived (b) (a))
+          (:action go :parameters () :precondition (and) :effect (a)))
+    """))
+    problem = tmp_path / "problem.pddl"
+    problem.write_text("(define (problem p) (:domain d) (:init) (:goal (b)))")
+    assert run_plan(domain, problem, tmp_path).steps == ("go",)  # lama-first reads axioms
+    with pytest.raises(InputError, match=r"--optimal: .*domain\.pddl has derived predicates .* --flavour strips"):
+        run_plan(domain, problem, tmp_path, optimal=True)
+
+
+def test_optimal_maps_fast_downwards_axiom_refusal_to_an_input_error(tmp_path):
+    """A universal precondition becomes an axiom in FD's translator: seq-opt-lmcut refuses it (exit 34)."""
+    domain, problem = task("shared-names")
+    quantified = tmp_path / "domain.pddl"
+    quantified.write_text(domain.read_text().replace(
+        ":equality :negative-preconditions)", ":equality :negative-preconditions :universal-preconditions)").replace(
+        ":precondition (holding ?x)", ":precondition (and (holding ?x) (forall (?b - block) (not (on ?b ?x))))"))
+    assert len(run_plan(quantified, problem, tmp_path).steps) == 4
+    with pytest.raises(InputError, match=r"--optimal: Fast Downward's 'seq-opt-lmcut' cannot solve .*does not support axioms"):
+        run_plan(quantified, problem, tmp_path, optimal=True)
+
+
+@pytest.mark.parametrize("planner", ["external", "factored"])
+def test_optimal_needs_a_planner_with_an_optimal_configuration(planner, tmp_path):
+    with pytest.raises(InputError, match=f"--optimal: planner '{planner}' has no optimal configuration"):
+        run_plan(*task("corridor"), tmp_path, planner=planner, command="x {plan}", optimal=True)
+
+
+# ----------------------------------------------------------- unified-planning engines (up:NAME)
+
+
+def test_up_engine_solves_and_its_plan_is_validated(tmp_path):
+    result = run_plan(*task("corridor"), tmp_path, planner="up:pyperplan")
+    assert result.steps == CORRIDOR_PLAN and result.planner == "up:pyperplan"
+    assert simulate(*task("corridor"), read_plan(tmp_path / "plan.txt"))
+
+
+def test_up_optimal_engine(tmp_path):
+    result = run_plan(*task("corridor"), tmp_path, planner="up:fast-downward-opt", optimal=True)
+    assert result.optimal and len(result.steps) == 5
+
+
+def test_up_engine_proving_unsolvable_raises_unsolvable(tmp_path):
+    with pytest.raises(UnsolvableError, match="UNSOLVABLE_PROVEN"):
+        run_plan(*task("deadlock"), tmp_path, planner="up:fast-downward")
+    assert not (tmp_path / "plan.txt").exists()
+
+
+def test_up_unknown_engine_lists_the_installed_ones(tmp_path):
+    with pytest.raises(InputError, match=r"--planner: no unified-planning OneshotPlanner engine 'nope' .*installed: .*pyperplan"):
+        run_plan(*task("corridor"), tmp_path, planner="up:nope")
+
+
+def test_up_non_optimal_engine_with_optimal_names_optimal_ones(tmp_path):
+    with pytest.raises(InputError, match=r"--optimal: engine 'pyperplan' guarantees no optimal plans;.*pyperplan-opt"):
+        run_plan(*task("corridor"), tmp_path, planner="up:pyperplan", optimal=True)
+
+
+def test_up_engine_past_the_time_limit_is_stopped(tmp_path):
+    start = time.monotonic()
+    with pytest.raises(LimitReachedError, match=r"unified-planning engine 'tamer' did not finish within 0\.5 s"):
+        run_plan(*task("corridor"), tmp_path, planner="up:tamer", time_limit=0.5)  # importing UP alone takes longer
+    assert time.monotonic() - start < 5

@@ -312,7 +312,10 @@ def _cpmp_validator(domain: Path, problem: Path, clock: Clock) -> FailureOf:
     from cpmp_cli.pddl_read import read_task
 
     with clock.phase("reading the PDDL with cpmp's reader"):
-        strips = read_task(domain, problem)
+        try:
+            strips = read_task(domain, problem)
+        except InputError as exc:  # the reader names the file and line; say what kind of file was expected
+            raise InputError(exc.where, f"cannot read as PDDL (cpmp's grounded dialect): {exc.detail}") from None
 
     def simulated_failure(steps: tuple[str, ...]) -> str | None:
         with clock.phase("validating the plan"):

@@ -209,7 +209,7 @@ def plan(
 ) -> None:
     """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
     from cpmp_cli.errors import StoppedBySignal
-    from cpmp_cli.plan import PLANNERS, UP_PREFIX, VALIDATORS, run_plan, sigterm_as_interrupt
+    from cpmp_cli.plan import PLANNERS, UP_PREFIX, VALIDATORS, process_start, run_plan, sigterm_as_interrupt
 
     if planner not in PLANNERS and not (planner.startswith(UP_PREFIX) and len(planner) > len(UP_PREFIX)):
         raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)} or up:NAME", param_hint="--planner")
@@ -236,7 +236,7 @@ def plan(
             result = run_plan(
                 domain, problem, out or domain.parent, planner=planner, command=command,
                 time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
-                optimal=optimal, validator=validator, plan_file=plan_file,
+                optimal=optimal, validator=validator, plan_file=plan_file, started=process_start(),
             )
     except UnsolvableError:
         from cpmp_cli.whynot import explain

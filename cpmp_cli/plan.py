@@ -47,7 +47,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from cpmp_cli.artifacts import sha256_file, write_text_atomic
-from cpmp_cli.errors import InputError, LimitReachedError, ToolFailedError, UnsolvableError
+from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, ToolFailedError, UnsolvableError
 
 log = logging.getLogger(__name__)
 
@@ -93,6 +93,7 @@ class PlanJob:
     engine: str | None = None  # up:NAME's NAME
     plan_file: str | None = None  # external: the file the planner writes, if not {plan}
     limit_shown: float | None = None  # the whole --time-limit, for messages (None: time_limit)
+    abort: Callable[[], bool] | None = None  # polled while the planner runs: True stops it (_Aborted)
 
     @property
     def limit_text(self) -> str:
@@ -253,6 +254,20 @@ class Clock:
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
             signal.signal(signal.SIGALRM, previous)
+
+
+def process_start() -> float | None:
+    """When this process started, as a time.monotonic() value (Linux /proc), or None.
+
+    The CLI starts --time-limit's clock there, so Python's and the CLI's own
+    start-up count against the limit too.
+    """
+    try:
+        fields = Path("/proc/self/stat").read_text().rsplit(")", 1)[1].split()
+        started_after_boot = int(fields[19]) / os.sysconf("SC_CLK_TCK")
+        return time.monotonic() - (time.clock_gettime(time.CLOCK_BOOTTIME) - started_after_boot)
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
 
 
 # --------------------------------------------------------------------------- validation
@@ -475,15 +490,20 @@ class _Finished:
         return "(no output)"
 
 
+class _Aborted(Exception):
+    """The planner was stopped because ``abort()`` said so (reading the task failed meanwhile)."""
+
+
 def _run_limited(argv: list[str], cwd: Path, time_limit: float, label: str,
-                 limit_shown: float | None = None) -> _Finished:
+                 limit_shown: float | None = None, abort: Callable[[], bool] | None = None) -> _Finished:
     """Run ``argv`` on a leash (cpmp_cli/leash.py); past ``time_limit`` s stop it and its whole group.
 
     The leash ties the planner to this process: if cpmp dies, even by SIGKILL,
     the planner's process group is killed and ``cwd`` removed. Output goes to
     files, not pipes: a grandchild holding a pipe open could otherwise block
     us after the planner itself has exited. ``limit_shown`` is the limit the
-    message names (the whole --time-limit, when ``time_limit`` is what is left of it).
+    message names (the whole --time-limit, when ``time_limit`` is what is left of it);
+    ``abort``, polled while waiting, stops the planner early (raises _Aborted).
     """
     _check_program(argv[0], label)
     out_path, err_path = cwd / ".cpmp-stdout", cwd / ".cpmp-stderr"
@@ -497,9 +517,11 @@ def _run_limited(argv: list[str], cwd: Path, time_limit: float, label: str,
             raise ToolFailedError(f"{label}: cannot start {sys.executable!r}: {exc.strerror or exc}") from None
         finished = False
         try:
-            finished = _wait_unreaped(proc.pid, time_limit)
+            finished = _wait_unreaped(proc.pid, time_limit, abort)
         finally:
             _stop_leash(proc, finished)
+    if finished is None:
+        raise _Aborted(label)
     if not finished:
         shown = limit_shown if limit_shown is not None else time_limit
         raise LimitReachedError(f"{label} did not finish within {shown:g} s (--time-limit)")
@@ -525,14 +547,16 @@ def _stop_leash(proc: subprocess.Popen, finished: bool) -> None:
     proc.wait()
 
 
-def _wait_unreaped(pid: int, time_limit: float) -> bool:
-    """Wait until ``pid`` exits without reaping it (WNOWAIT); False on timeout."""
+def _wait_unreaped(pid: int, time_limit: float, abort: Callable[[], bool] | None = None) -> bool | None:
+    """Wait until ``pid`` exits without reaping it (WNOWAIT); False on timeout, None if ``abort()``."""
     deadline = time.monotonic() + time_limit
     delay = 0.001
     while os.waitid(os.P_PID, pid, os.WEXITED | os.WNOWAIT | os.WNOHANG) is None:
         remaining = deadline - time.monotonic()
         if remaining <= 0:
             return False
+        if abort is not None and abort():
+            return None
         time.sleep(min(delay, remaining))
         delay = min(delay * 2, 0.02)
     return True
@@ -603,7 +627,7 @@ def run_fast_downward(job: PlanJob) -> Path:
         "--overall-time-limit", f"{max(1, math.ceil(job.time_limit))}s",
         "--plan-file", str(plan), str(job.domain), str(job.problem),
     ]
-    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown, job.abort)
     code = finished.returncode
     if code in _FD_UNSOLVABLE:
         raise UnsolvableError(
@@ -706,7 +730,7 @@ def run_external(job: PlanJob) -> Path:
     shutil.copyfile(job.domain, domain)
     shutil.copyfile(job.problem, problem)
     label = f"external planner {Path(argv[0]).name!r}"
-    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown, job.abort)
     _check_exit(finished, label)
     if not plan.is_file():
         where = "{plan}" if job.plan_file is None else f"--plan-file {job.plan_file!r}"
@@ -731,7 +755,7 @@ def run_factored(job: PlanJob) -> Path:
         argv += ["--partition", str(Path(job.partition).absolute())]
     if job.depth is not None:
         argv += ["--depth", str(job.depth)]
-    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown, job.abort)
     record = _status_record(status, finished, label)
     kind = record.get("status")
     if kind == "input":
@@ -757,7 +781,7 @@ def run_unified_planning(job: PlanJob) -> Path:
             str(plan), str(status), "--timeout", f"{job.time_limit:.3f}"]
     if job.optimal:
         argv.append("--optimal")
-    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown)
+    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown, job.abort)
     record = _status_record(status, finished, label)
     kind, message = record.get("status"), record.get("message", "")
     if kind == "solved" and plan.is_file():
@@ -785,6 +809,41 @@ PLANNERS: dict[str, Runner] = {
 # --------------------------------------------------------------------------- the stage
 
 
+class _Background:
+    """``work()`` in a daemon thread (reading the task while the planner runs); its result or error."""
+
+    def __init__(self, work: Callable[[], object]):
+        self._done = threading.Event()
+        self._value: object = None
+        self._error: BaseException | None = None
+        threading.Thread(target=self._run, args=(work,), daemon=True, name="cpmp-plan-reader").start()
+
+    def _run(self, work: Callable[[], object]) -> None:
+        try:
+            self._value = work()
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+            self._error = exc
+        finally:
+            self._done.set()
+
+    def failed(self) -> bool:
+        return self._done.is_set() and self._error is not None
+
+    def raise_failure(self, clock: Clock) -> None:
+        """The work's error, if it fails within the time left (a bad PDDL file, say); else nothing."""
+        left = clock.start + clock.limit - time.monotonic()
+        if self._done.wait(max(0.0, left)) and self._error is not None:
+            raise self._error
+
+    def result(self, clock: Clock, what: str):
+        if not self._done.wait(max(0.0, clock.start + clock.limit - time.monotonic())):
+            raise LimitReachedError(f"{what} did not finish within {clock.shown}")
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
+
 def run_plan(
     domain: Path,
     problem: Path,
@@ -798,6 +857,7 @@ def run_plan(
     optimal: bool = False,
     validator: str = "auto",
     plan_file: str | None = None,
+    started: float | None = None,
 ) -> PlanResult:
     """Solve the task, validate the plan and write ``out_dir/plan.txt``, all within ``time_limit`` s.
 
@@ -805,25 +865,36 @@ def run_plan(
     LimitReachedError (time or memory limit, in any phase), ToolFailedError (the
     planner crashed or returned a plan that does not validate). plan.txt is
     written only for a validated plan, so a failure leaves any previous plan.txt intact.
+    ``started`` (a time.monotonic() value) starts the clock earlier: the CLI passes its process's start.
     """
     runner = _runner(planner)
     if not time_limit > 0 or math.isinf(time_limit):
         raise InputError("--time-limit", f"expected a positive number of seconds, got {time_limit}")
-    clock = Clock(time_limit)
+    clock = Clock(time_limit, start=started or 0.0)
     domain, problem = Path(domain).absolute(), Path(problem).absolute()
     if optimal:
         _check_optimal(planner, domain)
-    failure_of = _validator(domain, problem, validator, clock)
+    for path in (domain, problem):
+        if not path.is_file():
+            raise InputError(path, "no such file (expected a PDDL file)")
+    # The task is read for validation while the planner runs (a second core; FD
+    # reads it too): reading a 16000-action domain costs seconds of its own.
+    reading = _Background(lambda: _validator(domain, problem, validator, clock))
     engine = planner[len(UP_PREFIX):] if planner.startswith(UP_PREFIX) else None
     job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias, partition, depth,
-                  optimal, engine, plan_file, limit_shown=time_limit)
+                  optimal, engine, plan_file, limit_shown=time_limit, abort=reading.failed)
     label = "the planner" if engine is None and planner != "fd" else planner
-    with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
-        start = time.perf_counter()
-        found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
-        seconds = time.perf_counter() - start
-        with clock.phase("reading the planner's plan"):
-            steps = _read_planner_plan(found, planner)
+    try:
+        with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+            start = time.perf_counter()
+            found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
+            seconds = time.perf_counter() - start
+            with clock.phase("reading the planner's plan"):
+                steps = _read_planner_plan(found, planner)
+    except (CpmpError, _Aborted):
+        reading.raise_failure(clock)  # bad PDDL is a better diagnosis than what the planner made of it
+        raise
+    failure_of = reading.result(clock, "reading the PDDL for validation")
     failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")

@@ -442,20 +442,21 @@ def big_task(tmp_path: Path, copies: int) -> tuple[Path, Path]:
 
 
 def test_reading_a_large_domain_stops_at_the_time_limit(tmp_path):
-    domain, problem = big_task(tmp_path, 150)  # ~4300 actions: cpmp's reader takes well over 0.05 s
+    domain, problem = big_task(tmp_path, 300)  # ~8700 actions: cpmp's reader takes seconds
+    instant = script(tmp_path, "instant.py", "import sys; open(sys.argv[1], 'w').write('(a)\\n')")
     start = time.monotonic()
-    with pytest.raises(LimitReachedError, match=r"reading the PDDL with cpmp's reader did not finish within 0\.05 s"):
-        run_plan(domain, problem, tmp_path, time_limit=0.05)
-    assert time.monotonic() - start < 2
+    with pytest.raises(LimitReachedError, match=r"reading the PDDL .*did not finish within 1\.5 s"):
+        run_plan(domain, problem, tmp_path, time_limit=1.5, planner="external", command=f"{instant} {{plan}}")
+    assert time.monotonic() - start < 3
 
 
 def test_unified_plannings_validator_stops_at_the_time_limit(tmp_path):
     domain, problem = big_task(tmp_path, 150)  # UP's reader takes minutes on it
     instant = script(tmp_path, "instant.py", "import sys; open(sys.argv[1], 'w').write('(a)\\n')")
     start = time.monotonic()
-    with pytest.raises(LimitReachedError, match=r"unified-planning's validator did not finish within 3 s \(--time-limit\)"):
-        run_plan(domain, problem, tmp_path, time_limit=3, validator="up", planner="external", command=f"{instant} {{plan}}")
-    assert time.monotonic() - start < 8
+    with pytest.raises(LimitReachedError, match=r"unified-planning's validator did not finish within 6 s \(--time-limit\)"):
+        run_plan(domain, problem, tmp_path, time_limit=6, validator="up", planner="external", command=f"{instant} {{plan}}")
+    assert time.monotonic() - start < 12
 
 
 # ----------------------------------------------------------- --optimal

@@ -548,3 +548,26 @@ def test_up_engine_past_the_time_limit_is_stopped(tmp_path):
     with pytest.raises(LimitReachedError, match=r"unified-planning engine 'tamer' did not finish within 0\.5 s"):
         run_plan(*task("corridor"), tmp_path, planner="up:tamer", time_limit=0.5)  # importing UP alone takes longer
     assert time.monotonic() - start < 5
+
+
+ADL_DOMAIN = """
+(define (domain lamp) (:requirements :strips :negative-preconditions :derived-predicates)
+  (:predicates (on) (broken) (lit))
+  (:derived (lit) (and (on) (not (broken))))
+  (:action switch :parameters () :precondition (not (on)) :effect (on))
+  (:action smash :parameters () :precondition (and) :effect (broken))
+  (:action repair :parameters () :precondition (broken) :effect (not (broken))))
+"""
+
+
+@pytest.mark.parametrize("validator", ["cpmp", "fd"])
+def test_validators_check_negative_preconditions_and_derived_goals(validator, tmp_path):
+    domain, problem = tmp_path / "domain.pddl", tmp_path / "problem.pddl"
+    domain.write_text(ADL_DOMAIN)
+    problem.write_text("(define (problem p) (:domain lamp) (:init (broken)) (:goal (lit)))")
+    check = plan_mod._validator(domain, problem, validator)
+    assert check(("switch", "repair")) is None
+    assert check(("repair", "switch")) is None
+    assert check(("switch",)).startswith("after all 1 steps the goal does not hold")  # lit is derived: on, broken
+    assert check(("switch", "repair", "switch")).startswith("step 3 (switch) is not applicable")  # (not (on))
+    assert check(("switch", "repair", "smash")).startswith("after all 3 steps the goal does not hold")

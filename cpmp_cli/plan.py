@@ -26,6 +26,7 @@ docs/planners.md describes them, the validators and the recipes.
 
 from __future__ import annotations
 
+import ctypes
 import functools
 import importlib.util
 import json
@@ -636,6 +637,9 @@ def run_fast_downward(job: PlanJob) -> Path:
         )
     if code in _FD_LIMITS:
         raise LimitReachedError(_fd_limit_message(job, code))
+    if code in (-signal.SIGXCPU, 256 - signal.SIGXCPU):  # a component killed by FD's own CPU limit, as the driver reports it
+        raise LimitReachedError(f"Fast Downward found no plan for {job.problem} within {job.limit_text}"
+                                f" (its CPU-time limit, {math.ceil(job.time_limit)} s, killed it with SIGXCPU)")
     if code == _FD_SEARCH_UNSUPPORTED:
         raise InputError("--optimal" if job.optimal else "--fd-alias", _fd_unsupported_message(alias, job, finished))
     if code not in _FD_PLAN_FOUND:
@@ -809,6 +813,10 @@ PLANNERS: dict[str, Runner] = {
 # --------------------------------------------------------------------------- the stage
 
 
+class _Cancelled(BaseException):
+    """Raised inside the reader thread by :meth:`_Background.cancel`."""
+
+
 class _Background:
     """``work()`` in a daemon thread (reading the task while the planner runs); its result or error."""
 
@@ -816,11 +824,25 @@ class _Background:
         self._done = threading.Event()
         self._value: object = None
         self._error: BaseException | None = None
-        threading.Thread(target=self._run, args=(work,), daemon=True, name="cpmp-plan-reader").start()
+        self._thread = threading.Thread(target=self._run, args=(work,), daemon=True, name="cpmp-plan-reader")
+        self._thread.start()
+
+    def cancel(self) -> None:
+        """Stop the work if it still runs (the stage failed meanwhile): an exception raised in its thread.
+
+        Without this, a reader half-way through a 16000-action domain kept the
+        CPU busy after the stage had given up, and delayed the CLI's exit by seconds.
+        """
+        if self._done.is_set() or self._thread.ident is None:
+            return
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(self._thread.ident), ctypes.py_object(_Cancelled))
+        self._done.wait(1.0)
 
     def _run(self, work: Callable[[], object]) -> None:
         try:
             self._value = work()
+        except _Cancelled:
+            pass  # nobody waits for it; its traceback would keep the half-read task alive
         except BaseException as exc:  # noqa: BLE001 - handed to the main thread
             self._error = exc
         finally:
@@ -885,16 +907,19 @@ def run_plan(
                   optimal, engine, plan_file, limit_shown=time_limit, abort=reading.failed)
     label = "the planner" if engine is None and planner != "fd" else planner
     try:
-        with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
-            start = time.perf_counter()
-            found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
-            seconds = time.perf_counter() - start
-            with clock.phase("reading the planner's plan"):
-                steps = _read_planner_plan(found, planner)
-    except (CpmpError, _Aborted):
-        reading.raise_failure(clock)  # bad PDDL is a better diagnosis than what the planner made of it
-        raise
-    failure_of = reading.result(clock, "reading the PDDL for validation")
+        try:
+            with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+                start = time.perf_counter()
+                found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
+                seconds = time.perf_counter() - start
+                with clock.phase("reading the planner's plan"):
+                    steps = _read_planner_plan(found, planner)
+        except (CpmpError, _Aborted):
+            reading.raise_failure(clock)  # bad PDDL is a better diagnosis than what the planner made of it
+            raise
+        failure_of = reading.result(clock, "reading the PDDL for validation")
+    finally:
+        reading.cancel()  # a no-op once it has finished
     failure = failure_of(steps)
     if failure is not None:
         raise ToolFailedError(f"planner {planner!r} returned a plan that does not solve {problem}: {failure}")

@@ -905,7 +905,8 @@ def run_plan(
     engine = planner[len(UP_PREFIX):] if planner.startswith(UP_PREFIX) else None
     job = PlanJob(domain, problem, Path(), time_limit, command, fd_alias, partition, depth,
                   optimal, engine, plan_file, limit_shown=time_limit, abort=reading.failed)
-    label = "the planner" if engine is None and planner != "fd" else planner
+    label = {"fd": "Fast Downward", "factored": "the factored planner", "external": "the external planner"}.get(
+        planner, f"unified-planning engine {engine!r}")
     try:
         try:
             with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:

@@ -21,6 +21,8 @@ class ExitCode(IntEnum):
     TOOL_FAILED = 7  # an external planner crashed or returned an invalid plan
     INCOMPLETE = 8  # explore --strict: the completeness audit has findings (artifacts written)
     INTERNAL_ERROR = 70  # a bug in cpmp: rerun with --debug for the traceback
+    INTERRUPTED = 130  # stopped by SIGINT (Ctrl-C): 128 + the signal's number, as shells report it
+    TERMINATED = 143  # stopped by SIGTERM (kill PID, a time-out in the caller's script)
 
 
 class CpmpError(Exception):
@@ -71,3 +73,14 @@ class IncompleteExplorationError(CpmpError):
     """``explore --strict``: the graph may miss actions (the audit's findings); the artifacts are written."""
 
     exit_code = ExitCode.INCOMPLETE
+
+
+class StoppedBySignal(CpmpError):
+    """The user (or a script) stopped the stage with SIGINT or SIGTERM; its children were stopped too."""
+
+    def __init__(self, signum: int, what: str):
+        import signal
+
+        name = signal.Signals(signum).name
+        self.exit_code = ExitCode.TERMINATED if signum == signal.SIGTERM else ExitCode.INTERRUPTED
+        super().__init__(f"interrupted by {name}: {what}")

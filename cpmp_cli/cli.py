@@ -7,19 +7,22 @@ exceptions to exit codes (``errors.ExitCode``). Nothing below it exits.
 from __future__ import annotations
 
 import functools
+import math
+import signal
 import traceback
 from pathlib import Path
 from typing import Callable, Optional
 
 import typer
 
-from cpmp_cli.errors import CpmpError, ExitCode, UnsolvableError
+from cpmp_cli.errors import CpmpError, ExitCode, StageInterrupted, TimeLimitReached, UnsolvableError
 
 EXIT_CODES_HELP = (
     "Exit codes: 0 ok; 2 bad command line; 3 input error (a file is malformed, "
-    "inconsistent or names something unknown); 4 unsolvable (proven); 5 no plan "
+    "inconsistent or names something unknown, or an output folder cannot be written); "
+    "4 unsolvable (proven); 5 no plan "
     "within the limits; 6 replay failed; 7 an external planner failed or gave an "
-    "invalid plan; 70 internal error (rerun with --debug)."
+    "invalid plan; 70 internal error (rerun with --debug); 130 interrupted (SIGINT or SIGTERM)."
 )
 
 app = typer.Typer(
@@ -47,13 +50,38 @@ def _say(text: str) -> None:
     typer.echo(text, err=True)
 
 
+def _interrupted_line(stage: str, interruption: KeyboardInterrupt) -> str:
+    """One line for Ctrl-C or SIGTERM: which signal, and whether the stage's files were written before it."""
+    from cpmp_cli.artifacts import COMMITTED
+
+    name = interruption.signal_name if isinstance(interruption, StageInterrupted) else "SIGINT"
+    done = [f"{s.stage}'s files in {s.folder}" for s in COMMITTED]
+    after = f"after writing {', '.join(done)}" if done else "nothing written (the previous files are intact)"
+    return f"cpmp {stage}: interrupted by {name}; {after}"
+
+
 def _stage(command: Callable) -> Callable:
-    """Run a stage command, turning cpmp's exceptions into one line and an exit code."""
+    """Run a stage command, turning cpmp's exceptions into one line and an exit code.
+
+    Ctrl-C and SIGTERM (``main`` makes it raise like Ctrl-C) end the stage
+    with one line and exit 130; a ``--time-limit`` running out with one line
+    and exit 5. Either way no file of the stage is half-written: the stage's
+    children die with it and its outputs are committed as one set or not at
+    all (``artifacts.OutputSet``).
+    """
 
     @functools.wraps(command)
     def guarded(*args, **kwargs):
         try:
             return command(*args, **kwargs)
+        except KeyboardInterrupt as interruption:
+            if _state["debug"]:
+                traceback.print_exc()
+            _say(_interrupted_line(command.__name__, interruption))
+            raise typer.Exit(int(ExitCode.INTERRUPTED)) from None
+        except TimeLimitReached as limit:
+            _say(f"cpmp {command.__name__}: error: {limit}; nothing written")
+            raise typer.Exit(int(limit.exit_code)) from None
         except CpmpError as error:
             if _state["debug"]:
                 traceback.print_exc()
@@ -98,7 +126,7 @@ def explore(
     given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,
              "space": space, "resolution": resolution, "workers": workers}
     settings = ExploreSettings(seed=seed, progress=True, **{k: v for k, v in given.items() if v is not None})
-    result = run_explore(scene, out, settings)
+    result = run_explore(scene, _writable(out), settings)
     report = result.report
     _say(
         f"explore: {report['states']} states, {report['edges']} edges "
@@ -119,7 +147,7 @@ def extract(
     """Algorithm 3: regions and the actions between them (KB_M) from the explored graph."""
     from cpmp_cli.extract import run_extract
 
-    record = run_extract(tree, out or tree.parent)
+    record = run_extract(tree, _writable(out or tree.parent))
     _say(
         f"extract: {len(record['regions'])} regions, {len(record['actions'])} actions "
         f"from {record['label_changing_edges']} label-changing edges"
@@ -138,15 +166,20 @@ def merge(
     naive: bool = typer.Option(
         False, "--naive", help="The naive hierarchical encoding: KB_O alone, every object assumed reachable (no KB_M motions)."
     ),
+    time_limit: Optional[float] = typer.Option(
+        None, help="Wall-clock limit in seconds (default: none); when it runs out: exit 5, nothing written."
+    ),
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.merge import run_merge
     from cpmp_cli.pddl import FLAVOURS
+    from cpmp_cli.processes import time_limit as limited
 
     if flavour not in FLAVOURS:
         raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
-    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour, naive=naive)
+    with limited(_time_limit(time_limit)):
+        result = run_merge(kb_m, kb, tasks_path, task, _writable(out or kb_m.parent), flavour=flavour, naive=naive)
     _say(result.summary())
     for rule, reason in result.dropped:
         _say(f"merge: dropped rule {rule}: {reason}")
@@ -168,7 +201,10 @@ def partition(
 
     if heuristic not in HEURISTICS:
         raise typer.BadParameter(f"unknown heuristic {heuristic!r}; choose one of {list(HEURISTICS)}", param_hint="--heuristic")
-    result = run_partition(domain, out or domain.parent, heuristic, places)
+    from cpmp_cli.artifacts import check_member
+
+    check_member(domain)  # merge's domain.pddl, not one left from another merge
+    result = run_partition(domain, _writable(out or domain.parent), heuristic, places)
     _say(result.summary())
     if result.png_skipped:
         _say(f"partition: no picture ({result.png_skipped}); partition.dot is written")
@@ -209,9 +245,13 @@ def plan(
     problem = problem or domain.with_name("problem.pddl")
     if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
         partition_file = domain.with_name("partition.json")
+    from cpmp_cli.artifacts import check_member
+
+    for pddl_file in (domain, problem):
+        check_member(pddl_file)  # the domain and problem one merge wrote together
     try:
         result = run_plan(
-            domain, problem, out or domain.parent, planner=planner, command=command,
+            domain, problem, _writable(out or domain.parent), planner=planner, command=command,
             time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
         )
     except UnsolvableError:
@@ -232,15 +272,20 @@ def decode(
     kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json (default: beside merge.json)."),
     tree: Optional[Path] = typer.Option(None, "--tree", help="tree.npz (default: beside kb_m.json)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for path.json and replay.json (default: the plan's)."),
+    time_limit: Optional[float] = typer.Option(
+        None, help="Wall-clock limit in seconds (default: none); when it runs out: exit 5, nothing written."
+    ),
 ) -> None:
     """Turn the plan into a joint-space path on the graph, smooth and time it, and replay it in MuJoCo."""
     from cpmp_cli.decode import DecodeInputs, run_decode
+    from cpmp_cli.processes import time_limit as limited
 
     merge_json = merge_json or plan_file.with_name("merge.json")
     kb_m = kb_m or merge_json.with_name("kb_m.json")
     tree = tree or kb_m.with_name("tree.npz")
     inputs = DecodeInputs(plan=plan_file, merge=merge_json, kb_m=kb_m, tree=tree, scene=scene)
-    result = run_decode(inputs, out or plan_file.parent)
+    with limited(_time_limit(time_limit)):
+        result = run_decode(inputs, _writable(out or plan_file.parent))
     replay, before, after = result.replay, result.smoothing["before"], result.smoothing["after"]
     _say(
         f"decode: {replay['steps']} steps, {replay['states_checked']} states replayed, "
@@ -296,7 +341,7 @@ def render(
     backend = gl.choose_backend()  # before anything imports MuJoCo
     from cpmp_cli.render import RenderSettings, run_render
 
-    result = run_render(path_file, scene, out or path_file.parent, RenderSettings(**settings_args))
+    result = run_render(path_file, scene, _writable(out or path_file.parent), RenderSettings(**settings_args))
     cam = result.camera
     _say(
         f"render: {result.frames} frames ({result.frames / fps:.1f} s at {fps:g} fps, "
@@ -331,6 +376,7 @@ def picture(
             tree=artifact, scene=scene, kb_m=kb_m or (beside if beside.is_file() else None), path=path_file, plane=plane,
         )
         target = out or artifact.with_name(pictures.EXPLORATION_FILE)
+        _writable(target.parent)
         panels = pictures.exploration_picture(inputs, target)
         _say(f"picture: {len(panels)} mode panel(s) of the exploration" + (" with the path" if path_file else "") + f" in {target}")
         return
@@ -339,6 +385,7 @@ def picture(
     if artifact.suffix != ".json":
         raise typer.BadParameter(f"{artifact}: expected tree.npz or partition.json", param_hint="ARTIFACT")
     target = out or artifact.with_name(pictures.DECOMPOSITION_FILE)
+    _writable(target.parent)
     how = pictures.partition_picture(artifact, target, drawer)
     _say(f"picture: the decomposition drawn with {how} in {target}")
 
@@ -360,6 +407,29 @@ def show(
         typer.echo(plain_text(report), nl=False)
 
 
+def _on_sigterm(signum, frame) -> None:
+    raise StageInterrupted("SIGTERM")
+
+
+def _time_limit(value: Optional[float], name: str = "--time-limit") -> Optional[float]:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise typer.BadParameter(f"expected a positive number of seconds, got {value}", param_hint=name)
+    return value
+
+
+def _writable(folder: Path) -> Path:
+    """The output folder, refused before any work when it cannot be written (exit 3)."""
+    from cpmp_cli.artifacts import check_output_folder
+
+    check_output_folder(folder)
+    return folder
+
+
 def main() -> None:
-    """Entry point of the ``cpmp`` console script."""
+    """Entry point of the ``cpmp`` console script.
+
+    SIGTERM (``kill``, a supervisor, ``timeout``) ends a stage the way Ctrl-C
+    does: one line, exit 130, children ended, nothing half-written.
+    """
+    signal.signal(signal.SIGTERM, _on_sigterm)
     app()

@@ -489,9 +489,10 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     path = add_trajectory(path, spec, tj.scene_limits(spec, sim.lower, sim.upper))
     files = {"plan.txt": inputs.plan, "merge.json": inputs.merge, "kb_m.json": inputs.kb_m, "tree.npz": inputs.tree}
     files = {**files, **spec.input_files}
-    artifacts.write_json(out_dir / "path.json", {**artifacts.artifact_header("path", files), **path})
-    result = replay(path, Simulator(spec), kb, task)
-    artifacts.write_json(out_dir / "replay.json", {**artifacts.artifact_header("replay", files), **result})
+    with artifacts.OutputSet(out_dir, "decode"):  # path.json and its replay together or not at all
+        artifacts.write_json(out_dir / "path.json", {**artifacts.artifact_header("path", files), **path})
+        result = replay(path, Simulator(spec), kb, task)
+        artifacts.write_json(out_dir / "replay.json", {**artifacts.artifact_header("replay", files), **result})
     if not result["ok"]:
         raise ReplayFailedError(_failure_line(result, out_dir / "replay.json"))
     return DecodeResult(result, path["smoothing"])

@@ -19,6 +19,7 @@ class ExitCode(IntEnum):
     NO_PLAN_WITHIN_LIMITS = 5  # a time, state or depth limit stopped the search
     REPLAY_FAILED = 6  # the decoded path collides or misses the plan's events
     TOOL_FAILED = 7  # an external planner crashed or returned an invalid plan
+    INTERRUPTED = 130  # stopped by SIGINT (Ctrl-C) or SIGTERM: 128 + SIGINT, as shells report Ctrl-C
     INTERNAL_ERROR = 70  # a bug in cpmp: rerun with --debug for the traceback
 
 
@@ -40,6 +41,13 @@ class InputError(CpmpError):
         self.where = str(where)
         self.detail = message
         super().__init__(f"{where}: {message}")
+
+
+class OutputError(InputError):
+    """An output folder or file cannot be written: read-only, full, no permission, or not a folder.
+
+    An input error (exit 3) like a bad file: the user's setup, not a bug in cpmp.
+    """
 
 
 class UnsolvableError(CpmpError):
@@ -64,3 +72,21 @@ class ToolFailedError(CpmpError):
     """An external tool (planner) crashed, or returned a plan that does not validate."""
 
     exit_code = ExitCode.TOOL_FAILED
+
+
+class StageInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a stage (exit 130); a ``KeyboardInterrupt`` so no ``except Exception`` swallows it."""
+
+    def __init__(self, signal_name: str, detail: str = ""):
+        self.signal_name = signal_name
+        super().__init__(f"interrupted by {signal_name}" + (f" ({detail})" if detail else ""))
+
+
+class TimeLimitReached(BaseException):
+    """A stage's ``--time-limit`` ran out (exit 5, like LimitReachedError).
+
+    Raised from a SIGALRM handler anywhere in the stage's code, so it is not an
+    ``Exception``: no ``except Exception`` on the way may swallow it.
+    """
+
+    exit_code = ExitCode.NO_PLAN_WITHIN_LIMITS

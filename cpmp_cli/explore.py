@@ -113,16 +113,19 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     """Explore a scene and write ``tree.npz`` and ``explore.json`` into ``out_dir``.
 
     The explorer's process writes the artifacts itself and hands back only the
-    report: a million-state graph is never copied between processes.
+    report: a million-state graph is never copied between processes. It only
+    stages them; this process, the one the user started, commits them as one
+    set (``artifacts.OutputSet``), so a killed stage writes nothing.
     """
     settings.check()
     # The scene is read in the explorer's process only: this one stays small (no MuJoCo) while it waits.
-    report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
-                                            str(scene_path), settings, str(out_dir))
+    with artifacts.OutputSet(out_dir, "explore") as outputs:
+        report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
+                                                str(scene_path), settings, outputs)
     return ExploreResult(Path(out_dir) / "tree.npz", Path(out_dir) / "explore.json", report)
 
 
-def _explore_and_write(scene_yaml: str, settings: ExploreSettings, out_dir: str) -> dict:
+def _explore_and_write(scene_yaml: str, settings: ExploreSettings, outputs: artifacts.OutputSet) -> dict:
     """The explorer's own process: grow the graph of every mode, write the artifacts, return the report."""
     from cpmp_cli.scene import load_scene
 
@@ -147,9 +150,10 @@ def _explore_and_write(scene_yaml: str, settings: ExploreSettings, out_dir: str)
         state_names=tuple(o.state_names for o in spec.articulated),
     )
     inputs = spec.input_files
-    write_tree(Path(out_dir) / "tree.npz", tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
-    report = _report(spec, settings, tree, grown, time.perf_counter() - started)
-    artifacts.write_json(Path(out_dir) / "explore.json", {**artifacts.artifact_header("explore", inputs), **report})
+    with outputs.staging():  # staged only: the stage's own process commits them
+        write_tree(outputs.folder / "tree.npz", tree, artifacts.artifact_header("tree", inputs), _settings_record(settings))
+        report = _report(spec, settings, tree, grown, time.perf_counter() - started)
+        artifacts.write_json(outputs.folder / "explore.json", {**artifacts.artifact_header("explore", inputs), **report})
     return report
 
 

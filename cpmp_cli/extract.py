@@ -216,8 +216,9 @@ def run_extract(tree_path: Path, out_dir: Path) -> dict:
     record = kb_m_record(tree, extraction)
     record["label_changing_edges"] = int(np.sum(tree.keys[tree.edges[:, 0]] != tree.keys[tree.edges[:, 1]]))
     out_dir = Path(out_dir)
-    artifacts.write_json(out_dir / "kb_m.json", {**artifacts.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
-    artifacts.write_text_atomic(out_dir / "kb_m.pddl", _commented_domain(record))
+    with artifacts.OutputSet(out_dir, "extract"):  # both files or neither
+        artifacts.write_json(out_dir / "kb_m.json", {**artifacts.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
+        artifacts.write_text_atomic(out_dir / "kb_m.pddl", _commented_domain(record))
     return record
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from cpmp_cli import formula as fm
-from cpmp_cli.artifacts import artifact_header, read_json, write_json, write_text_atomic
+from cpmp_cli.artifacts import OutputSet, artifact_header, read_json, write_json, write_text_atomic
 from cpmp_cli.errors import InputError
 from cpmp_cli.formula import Formula
 from cpmp_cli.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
@@ -571,9 +571,10 @@ def run_merge(
     }
     out_dir = Path(out_dir)
     paths = out_dir / "domain.pddl", out_dir / "problem.pddl", out_dir / "merge.json"
-    write_text_atomic(paths[0], domain)
-    write_text_atomic(paths[1], problem)
-    write_json(paths[2], record)
+    with OutputSet(out_dir, "merge"):  # the three files together or not at all
+        write_text_atomic(paths[0], domain)
+        write_text_atomic(paths[1], problem)
+        write_json(paths[2], record)
     counts = record["counts"]
     return MergeResult(
         *paths,

@@ -35,7 +35,9 @@ import networkx as nx
 from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic, min_fill_in_heuristic
 
 from cpmp_cli import formula as fm
-from cpmp_cli.artifacts import artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic
+from cpmp_cli.artifacts import (
+    OutputSet, artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic,
+)
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl import StripsAction, StripsTask
 
@@ -580,10 +582,11 @@ def run_partition(
     record = partition_record(partition, inputs)
     dot_text = partition_dot(partition)
     out_dir = Path(out_dir)
-    write_json(out_dir / PARTITION_FILE, record)
-    write_text_atomic(out_dir / DOT_FILE, dot_text)
+    with OutputSet(out_dir, "partition"):  # one set: an old partition.png goes when no new one is drawn
+        write_json(out_dir / PARTITION_FILE, record)
+        write_text_atomic(out_dir / DOT_FILE, dot_text)
+        skipped = _render_png(dot_text, out_dir / PNG_FILE) if picture else "not asked for"
     paths = [out_dir / PARTITION_FILE, out_dir / DOT_FILE]
-    skipped = _render_png(dot_text, out_dir / PNG_FILE) if picture else "not asked for"
     if not skipped:
         paths.append(out_dir / PNG_FILE)
     log.info("partition: width %d, %d nodes", partition.width, len(partition.nodes))

@@ -21,13 +21,19 @@ exit-code mapping sees one kind of error wherever the work ran.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
-import queue
+import os
+import signal
 import threading
 import traceback
+from contextlib import contextmanager
+from multiprocessing.connection import wait as wait_for
 from pathlib import Path
 
-from cpmp_cli.errors import CpmpError, InputError
+from cpmp_cli.errors import CpmpError, InputError, StageInterrupted, TimeLimitReached
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def _outcome(function, args) -> tuple:
@@ -49,7 +55,64 @@ def _unwrap(message: tuple, what: str, origin: Path):
     raise CpmpError(f"{what} failed: {kind}: {text}\n{trace_or_where}")
 
 
-def _child_main(function, args, sender) -> None:
+# ------------------------------------------------------------------ lifetimes
+
+def _die_with_parent(parent_pid: int) -> None:
+    """A spawned child's first act: never outlive the process that started it, never see Ctrl-C.
+
+    Linux's parent-death signal kills this process (SIGKILL: nothing runs, so
+    nothing is written) as soon as its parent exits, however the parent died
+    (SIGKILL by pid, ``subprocess.run(timeout=...)``, a crash); a child of
+    ours that starts its own children sets it there too, so a whole tree goes.
+    If the parent died before the signal was set, ``getppid`` tells: the child
+    was adopted by another process. Ctrl-C reaches the whole terminal process
+    group: the children ignore it and the process the user started, which
+    gets it too, ends them (no traceback of theirs, no half-done file). The
+    parent started us with SIGINT blocked (``_spawning``) so that no Ctrl-C
+    during our start-up raised here; it is ignored before it is unblocked.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the parent's kill on its way out must do
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)  # the parent is gone already: do nothing on its behalf
+
+
+@contextmanager
+def _spawning():
+    """SIGINT and SIGTERM held back while a child starts: the child inherits the mask, so a
+    signal during its start-up waits until it has set up (``_die_with_parent``); here it is
+    delivered as soon as the child is started, and the child is ended like any other time."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+def _end(process) -> None:
+    """Kill a child at once and reap it (SIGKILL: it holds nothing that needs an orderly end)."""
+    if process.is_alive():
+        process.kill()
+    process.join()
+
+
+def _died_message(what: str, exitcode: int | None) -> CpmpError:
+    """A child found dead: killed by SIGINT or SIGTERM is an interruption (exit 130), else a failure."""
+    if exitcode is not None and exitcode < 0 and -exitcode in (signal.SIGINT, signal.SIGTERM):
+        return StageInterrupted(signal.Signals(-exitcode).name, f"{what} was stopped")
+    return CpmpError(f"{what} process died (exit code {exitcode}); rerun with --debug")
+
+
+def _child_main(parent_pid: int, function, args, sender) -> None:
+    _die_with_parent(parent_pid)
     try:
         sender.send(_outcome(function, args))
     finally:
@@ -60,34 +123,88 @@ def run_in_fresh_process(what: str, origin: Path, function, *args):
     """``function(*args)`` in a freshly spawned process (it may start its own workers); its result.
 
     ``what`` names the work in error messages ("the explorer"); ``origin`` is
-    the file an ``InputError`` raised there is about.
+    the file an ``InputError`` raised there is about. The child dies with
+    this process (``_die_with_parent``), and if this one stops waiting for
+    any reason (Ctrl-C, SIGTERM, a time limit) it kills the child first.
     """
     context = multiprocessing.get_context("spawn")
     receiver, sender = context.Pipe(duplex=False)
     # Not a daemon: a daemonic process may not start the workers of a TaskPool.
-    child = context.Process(target=_child_main, args=(function, args, sender))
-    child.start()
-    sender.close()
+    child = context.Process(target=_child_main, args=(os.getpid(), function, args, sender))
     try:
-        message = receiver.recv()
-    except EOFError:
-        child.join()
-        raise CpmpError(f"{what} process died (exit code {child.exitcode}); rerun with --debug") from None
+        with _spawning():
+            child.start()
+        sender.close()
+        try:
+            message = receiver.recv()
+        except EOFError:
+            child.join()
+            raise _died_message(what, child.exitcode) from None
     finally:
         receiver.close()
-    child.join()
+        if child.pid is not None:
+            _end(child)
     return _unwrap(message, what, origin)
+
+
+# ------------------------------------------------------------------ time limits
+
+_limit = {"armed": False, "what": ""}
+
+
+def _on_alarm(signum, frame) -> None:
+    if _limit["armed"]:
+        _limit["armed"] = False
+        raise TimeLimitReached(_limit["what"])
+
+
+@contextmanager
+def time_limit(seconds: float | None):
+    """A wall-clock limit on the work inside: TimeLimitReached (exit 5) is raised when it runs out.
+
+    SIGALRM interrupts the work wherever it is (a child it waits for is killed
+    on the way out, ``run_in_fresh_process``); committing the outputs disarms
+    it (``artifacts.OutputSet.commit``), so a stage is never stopped halfway
+    through writing them. ``None``: no limit. Main thread only.
+    """
+    if seconds is None:
+        yield
+        return
+    previous = signal.signal(signal.SIGALRM, _on_alarm)
+    _limit.update(armed=True, what=f"the --time-limit of {seconds:g} s ran out")
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        disarm_time_limit()
+        signal.signal(signal.SIGALRM, previous)
+
+
+def disarm_time_limit() -> None:
+    """The work is done in time: no SIGALRM raises any more (a pending one is ignored)."""
+    _limit["armed"] = False
+    if threading.current_thread() is threading.main_thread():
+        signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 # ------------------------------------------------------------------ the pool
 
-def _worker_main(initializer, initargs, index: int, tasks, results) -> None:
-    """A spawned worker: build its context once, say it is ready, then run tasks until terminated."""
+def _worker_main(parent_pid: int, initializer, initargs, index: int, connection) -> None:
+    """A spawned worker: build its context once, say it is ready, then run tasks until the pipe closes.
+
+    Tasks and results travel over one pipe per worker, not ``multiprocessing``
+    queues: a queue's semaphores are registered with the resource tracker,
+    which prints "leaked semaphore objects" whenever a worker is killed.
+    """
+    _die_with_parent(parent_pid)
     context = initializer(*initargs)
-    results.put((index, None, None))  # ready: only now is it handed tasks (start-up takes a second or two)
+    connection.send((None, None))  # ready: only now is it handed tasks (start-up takes a second or two)
     while True:
-        task_id, function, args = tasks.get()
-        results.put((index, task_id, _outcome(function, (context, *args))))
+        try:
+            task_id, function, args = connection.recv()
+        except EOFError:  # the pool closed
+            return
+        connection.send((task_id, _outcome(function, (context, *args))))
 
 
 class TaskPool:
@@ -101,7 +218,8 @@ class TaskPool:
     keep both cores busy. ``initializer(*initargs)`` builds each spawned
     worker's context once (a scene and its simulator). Use as a context
     manager: leaving it stops the workers; tasks nobody asked for
-    (speculative ones) are dropped.
+    (speculative ones) are dropped. The workers die with the process that
+    made the pool (``_die_with_parent``).
     """
 
     def __init__(self, workers: int, initializer, initargs: tuple, inline_context, what: str, origin: Path):
@@ -112,21 +230,22 @@ class TaskPool:
         self._running: set[int] = set()  # task ids a spawned worker is running
         self._done: dict[int, tuple] = {}
         self._next_id = 0
-        self._processes, self._inboxes, self._idle = [], [], []
+        self._processes, self._connections, self._idle = [], [], []
         self._starting: set[int] = set()  # spawned workers still importing: tasks wait or run here meanwhile
         self._lock = threading.Condition()
         self._failure: CpmpError | None = None
         self._closing = False
         if workers > 1:
             context = multiprocessing.get_context("spawn")
-            self._results = context.Queue()
             for index in range(workers - 1):
-                inbox = context.Queue()
+                mine, theirs = context.Pipe(duplex=True)
                 process = context.Process(target=_worker_main, daemon=True,
-                                          args=(initializer, initargs, index, inbox, self._results))
-                process.start()
+                                          args=(os.getpid(), initializer, initargs, index, theirs))
+                with _spawning():
+                    process.start()
+                theirs.close()
                 self._processes.append(process)
-                self._inboxes.append(inbox)
+                self._connections.append(mine)
                 self._starting.add(index)
             self._dispatcher = threading.Thread(target=self._dispatch, daemon=True)
             self._dispatcher.start()
@@ -171,45 +290,59 @@ class TaskPool:
         return _unwrap(message, self.what, self.origin)
 
     def _hand_out(self) -> None:
-        """Give waiting tasks to idle workers (the lock held)."""
+        """Give waiting tasks to idle workers (the lock held; an idle worker is waiting on its pipe)."""
         while self._idle and self._waiting:
             task_id = next(iter(self._waiting))
             function, args = self._waiting.pop(task_id)
             index = self._idle.pop(0)
             self._running.add(task_id)
-            self._inboxes[index].put((task_id, function, args))
+            try:
+                self._connections[index].send((task_id, function, args))
+            except OSError:  # the worker died: the dispatcher reports it; the task waits here meanwhile
+                self._running.discard(task_id)
+                self._waiting[task_id] = (function, args)
+                return
 
     def _dispatch(self) -> None:
         """The thread that takes the workers' messages: results, "ready", and notices that one died."""
+        by_connection = {c: i for i, c in enumerate(self._connections)}
+        by_sentinel = {p.sentinel: p for p in self._processes}
         while not self._closing:
-            try:
-                index, task_id, message = self._results.get(timeout=0.5)
-            except queue.Empty:
-                dead = [p.exitcode for p in self._processes if not p.is_alive()]
-                if dead and not self._closing:
-                    with self._lock:
-                        self._failure = CpmpError(f"a worker of {self.what} died (exit code {dead[0]}); rerun with --debug")
-                        self._lock.notify_all()
-                    return
-                continue
-            except (EOFError, OSError):
+            ready = wait_for([*by_connection, *by_sentinel], timeout=0.5)
+            for item in ready:
+                if item in by_connection:
+                    try:
+                        task_id, message = item.recv()
+                    except (EOFError, OSError):  # its process is dead: its sentinel says so
+                        del by_connection[item]
+                        continue
+                    self._took(by_connection[item], task_id, message)
+            dead = [process for sentinel, process in by_sentinel.items() if sentinel in ready]
+            if dead and not self._closing:
+                dead[0].join()
+                with self._lock:
+                    self._failure = CpmpError(
+                        f"a worker of {self.what} died (exit code {dead[0].exitcode}); rerun with --debug")
+                    self._lock.notify_all()
                 return
-            with self._lock:
-                if task_id is None:  # a worker finished starting
-                    self._starting.discard(index)
-                else:
-                    self._running.discard(task_id)
-                    self._done[task_id] = message
-                self._idle.append(index)
-                self._hand_out()
-                self._lock.notify_all()
+
+    def _took(self, index: int, task_id, message) -> None:
+        with self._lock:
+            if task_id is None:  # a worker finished starting
+                self._starting.discard(index)
+            else:
+                self._running.discard(task_id)
+                self._done[task_id] = message
+            self._idle.append(index)
+            self._hand_out()
+            self._lock.notify_all()
 
     def close(self) -> None:
         self._closing = True
-        for process in self._processes:
-            process.terminate()
-        for process in self._processes:
-            process.join()
         if self._processes:
-            self._dispatcher.join()
-        self._processes = []
+            self._dispatcher.join()  # it looks at the flag twice a second
+        for process in self._processes:
+            _end(process)
+        for connection in self._connections:
+            connection.close()
+        self._processes, self._connections = [], []

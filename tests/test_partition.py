@@ -174,7 +174,8 @@ def test_without_graphviz_the_dot_file_is_still_written(tmp_path, monkeypatch):
     monkeypatch.setattr(part.shutil, "which", lambda name: None)
     result = part.run_partition(CORRIDOR / "domain.pddl", tmp_path)
     assert result.png_skipped == "graphviz's dot is not installed"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["partition.dot", "partition.json"]
+    # (the set's bookkeeping, .cpmp.lock and .partition.set.json, aside)
+    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == ["partition.dot", "partition.json"]
 
 
 def test_same_domain_gives_byte_identical_artifacts_whatever_the_hash_seed(tmp_path):

@@ -34,13 +34,16 @@ def test_sigkill_during_explore_leaves_the_previous_artifacts(phone_run, tmp_pat
         assert data == before[name] or child.returncode == 0, name
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
     if child.returncode != 0:
-        # a kill mid-write may leave a temporary file, never a partial artifact
-        assert all(name.endswith(".tmp") for name in leftovers)
+        # a kill mid-write may leave a temporary file, never a partial artifact (the lock and the
+        # set's manifest are the stage's bookkeeping: see tests/test_lifetimes.py)
+        assert all(name.endswith(".tmp") or name in (".cpmp.lock", ".explore.set.json") for name in leftovers)
 
 
 def test_the_next_write_removes_leftover_temporary_files(tmp_path):
     target = tmp_path / "kb_m.json"
-    (tmp_path / ".kb_m.json.abc123.tmp").write_bytes(b"half")
+    dead = subprocess.Popen(["true"])
+    dead.wait()  # its pid names a writer that is gone
+    (tmp_path / f".kb_m.json.{dead.pid}.abc123.tmp").write_bytes(b"half")
     write_bytes_atomic(target, b"{}\n")
     assert target.read_bytes() == b"{}\n"
     assert [p.name for p in tmp_path.iterdir()] == ["kb_m.json"]

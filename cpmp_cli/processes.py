@@ -17,6 +17,12 @@ A task raising an exception is reported as ``("error", kind, detail, trace)``
 (for an ``InputError``: the file it names instead of the trace) and raised
 again in the caller as a ``CpmpError`` or that same ``InputError``, so the
 exit-code mapping sees one kind of error wherever the work ran.
+
+Every child dies with the process that started it and ignores Ctrl-C, which
+that process handles for it (``_die_with_parent``): nothing outlives a stage
+killed by its pid, nothing prints a traceback of its own on Ctrl-C. The stage's
+wall-clock limit (``time_limit``) is here too, since it must end a child as well.
+See docs/processes.md.
 """
 
 from __future__ import annotations

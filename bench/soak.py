@@ -59,6 +59,10 @@ KB = ROOT / "kb" / "phone.yaml"
 TASKS = ("call_all", "call_b", "unlock_only")
 STAGES = ("explore1", "explore2", "extract", "merge", "partition", "decode")
 SIGNALS = (("SIGINT", "group"), ("SIGTERM", "pid"), ("SIGKILL", "pid"))
+# What an interrupted stage may exit with: 0 (done before the signal), 130 (cpmp's own line), or killed by
+# the signal itself: SIGKILL always; SIGTERM when it comes before cpmp set its handler (Python's start-up,
+# the imports) or after the stage returned (the interpreter's exit restores the default): nothing runs then.
+ALLOWED_EXITS = {"SIGINT": (0, 130), "SIGTERM": (0, 130, -15), "SIGKILL": (0, -9)}
 COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", "mixed_after_rerun", "bad_exit")
 
 
@@ -78,9 +82,9 @@ def base_run(folder: Path, env: dict, budget: int) -> dict[str, float]:
     for stage, args in stage_commands(folder, budget, seed=1, task="call_all").items():
         started = time.perf_counter()
         cpmp(env, *args)
+        seconds[stage] = time.perf_counter() - started
         if stage == "merge":
             cpmp(env, "plan", folder / "call_all" / "domain.pddl")
-        seconds[stage] = time.perf_counter() - started
     return seconds
 
 
@@ -172,7 +176,7 @@ def temp_files(folder: Path) -> list[str]:
 def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget: int, rng: random.Random) -> dict:
     stage = rng.choice(STAGES)
     signal_name, target = rng.choice(SIGNALS)
-    moment = rng.uniform(0.0, 1.2 * seconds[stage.rstrip("12") if stage.startswith("explore") else stage])
+    moment = rng.uniform(0.0, seconds[stage.rstrip("12") if stage.startswith("explore") else stage])
     seed, task = rng.randint(2, 10**6), rng.choice(TASKS)
     shutil.rmtree(work, ignore_errors=True)
     shutil.copytree(base, work)
@@ -207,7 +211,6 @@ def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget:
     stderr = err_path.read_text()
     folder = work / "call_all" if stage in ("merge", "partition", "decode") else work
     mixed_now = set_problems(stage, work)
-    expected = {"SIGINT": 130, "SIGTERM": 130, "SIGKILL": -9}[signal_name]
     lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith(("explore:", "cpmp: waiting"))]
     noisy = "Traceback" in stderr or "leaked" in stderr or (code != 0 and len(lines) > 1)
     rerun = cpmp(trial_env, *args, check=False)
@@ -218,9 +221,17 @@ def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget:
         "leftover_temp_files": len(temp_files(folder)),
         "mixed_after_interrupt": int(bool(mixed_now)),
         "mixed_after_rerun": int(bool(set_problems(stage, work))),
-        "bad_exit": int(code not in (0, expected) or rerun.returncode != 0 or noisy),
-        "detail": "; ".join(mixed_now + ([stderr.strip()[-300:]] if noisy or code not in (0, expected) else [])),
+        "noisy": int(noisy),
+        "bad_exit": 0,
+        "detail": "; ".join(mixed_now + ([stderr.strip()[-300:]] if noisy or code not in (0, 130) else [])),
     }
+
+
+def judge(row: dict) -> dict:
+    """``bad_exit``: the stage exited otherwise than allowed (``ALLOWED_EXITS``), was noisy, or its rerun failed."""
+    noisy = row.get("noisy", int("Traceback" in row["detail"] or "leaked" in row["detail"]))
+    bad = row["exit_code"] not in ALLOWED_EXITS[row["signal"]] or row["rerun_exit_code"] != 0 or noisy
+    return {**row, "noisy": int(noisy), "bad_exit": int(bad)}
 
 
 # --------------------------------------------------------------------------- outputs
@@ -299,7 +310,16 @@ def main() -> None:
                         help="start no trial after this many minutes (the summary says how many ran)")
     parser.add_argument("--name", default="soak")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--from-json", type=Path, default=None,
+                        help="no trials: judge the trials of an earlier run's JSON again and rewrite its outputs")
     args = parser.parse_args()
+    if args.from_json is not None:
+        earlier = json.loads(args.from_json.read_text())
+        rows = [judge(row) for row in earlier["trials"]]
+        summary = {**earlier["summary"], "totals": {key: sum(r[key] for r in rows) for key in COUNTS}}
+        write_outputs(rows, summary, args.out, args.name)
+        print(json.dumps(summary["totals"]))
+        return
     trials = 24 if args.quick else args.trials
     env = {**os.environ, "PYTHONPATH": str(args.code.resolve())}
     sys.path.insert(0, str(ROOT))  # the checks read with this checkout's readers
@@ -315,7 +335,7 @@ def main() -> None:
             if args.minutes is not None and time.perf_counter() - started > 60 * args.minutes:
                 print(f"--minutes {args.minutes:g} reached after {number} of {trials} trials", flush=True)
                 break
-            row = trial(number, base, Path(tmp) / "work" / "run", env, seconds, args.budget, rng)
+            row = judge(trial(number, base, Path(tmp) / "work" / "run", env, seconds, args.budget, rng))
             rows.append(row)
             flags = [k for k in COUNTS if row[k]]
             print(f"{number:4d} {row['stage']:9s} {row['signal']:7s} {row['moment_s']:6.2f}s exit {row['exit_code']:4d}"

@@ -436,3 +436,23 @@ def test_a_write_removes_only_temporary_files_whose_writer_is_dead(tmp_path):
     artifacts.write_bytes_atomic(target, b"{}\n")
     assert target.read_bytes() == b"{}\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["kb_m.json", live.name, young.name])
+
+
+def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, monkeypatch):
+    """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
+    from cpmp_cli import processes
+
+    real_apply = artifacts._apply
+
+    def slow_apply(folder, manifest):  # a slow disk: the renames outlast the limit
+        time.sleep(0.5)
+        real_apply(folder, manifest)
+
+    monkeypatch.setattr(artifacts, "_apply", slow_apply)
+    with processes.time_limit(0.2):
+        with artifacts.OutputSet(tmp_path, "extract"):
+            artifacts.write_text_atomic(tmp_path / "kb_m.json", "{}\n")
+            artifacts.write_text_atomic(tmp_path / "kb_m.pddl", "; kb_m\n")
+        time.sleep(0.5)  # a pending alarm would be raised here
+    assert (tmp_path / "kb_m.json").read_text() == "{}\n" and (tmp_path / "kb_m.pddl").read_text() == "; kb_m\n"
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

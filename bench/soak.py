@@ -61,8 +61,9 @@ STAGES = ("explore1", "explore2", "extract", "merge", "partition", "decode")
 SIGNALS = (("SIGINT", "group"), ("SIGTERM", "pid"), ("SIGKILL", "pid"))
 # What an interrupted stage may exit with: 0 (done before the signal), 130 (cpmp's own line), or killed by
 # the signal itself: SIGKILL always; SIGTERM when it comes before cpmp set its handler (Python's start-up,
-# the imports) or after the stage returned (the interpreter's exit restores the default): nothing runs then.
-ALLOWED_EXITS = {"SIGINT": (0, 130), "SIGTERM": (0, 130, -15), "SIGKILL": (0, -9)}
+# the imports) or, like SIGINT, after the stage returned (the interpreter's exit restores the default
+# handlers): nothing of the stage runs then. A SIGINT during the imports is Python's own traceback: noisy.
+ALLOWED_EXITS = {"SIGINT": (0, 130, -2), "SIGTERM": (0, 130, -15), "SIGKILL": (0, -9)}
 COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", "mixed_after_rerun", "bad_exit")
 
 

@@ -9,7 +9,9 @@ from __future__ import annotations
 import functools
 import math
 import signal
+import threading
 import traceback
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Optional
 
@@ -73,7 +75,8 @@ def _stage(command: Callable) -> Callable:
     @functools.wraps(command)
     def guarded(*args, **kwargs):
         try:
-            return command(*args, **kwargs)
+            with _signals_end_the_stage():
+                return command(*args, **kwargs)
         except KeyboardInterrupt as interruption:
             if _state["debug"]:
                 traceback.print_exc()
@@ -411,6 +414,27 @@ def _on_sigterm(signum, frame) -> None:
     raise StageInterrupted("SIGTERM")
 
 
+@contextmanager
+def _signals_end_the_stage():
+    """While a stage runs, SIGINT and SIGTERM raise (``_stage`` makes them one line, exit 130).
+
+    Outside it (parsing the command line, the interpreter's exit) the console
+    script leaves both at the system's default, which ends the process at once
+    and silently: there is nothing of a stage to stop or report yet, or any more.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous[0])
+        signal.signal(signal.SIGTERM, previous[1])
+
+
 def _time_limit(value: Optional[float], name: str = "--time-limit") -> Optional[float]:
     if value is not None and not (math.isfinite(value) and value > 0):
         raise typer.BadParameter(f"expected a positive number of seconds, got {value}", param_hint=name)
@@ -429,7 +453,10 @@ def main() -> None:
     """Entry point of the ``cpmp`` console script.
 
     SIGTERM (``kill``, a supervisor, ``timeout``) ends a stage the way Ctrl-C
-    does: one line, exit 130, children ended, nothing half-written.
+    does: one line, exit 130, children ended, nothing half-written
+    (``_signals_end_the_stage``); before and after the stage both have their
+    default effect (no Python traceback for a Ctrl-C while parsing options).
     """
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     app()

@@ -110,7 +110,7 @@ def _end(process) -> None:
     process.join()
 
 
-def _died_message(what: str, exitcode: int | None) -> CpmpError:
+def _died_message(what: str, exitcode: int | None) -> BaseException:
     """A child found dead: killed by SIGINT or SIGTERM is an interruption (exit 130), else a failure."""
     if exitcode is not None and exitcode < 0 and -exitcode in (signal.SIGINT, signal.SIGTERM):
         return StageInterrupted(signal.Signals(-exitcode).name, f"{what} was stopped")

@@ -214,7 +214,10 @@ def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget:
     mixed_now = set_problems(stage, work)
     lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith(("explore:", "cpmp: waiting"))]
     noisy = "Traceback" in stderr or "leaked" in stderr or (code != 0 and len(lines) > 1)
+    rerun_started = time.perf_counter()
     rerun = cpmp(trial_env, *args, check=False)
+    if rerun.returncode == 0:  # the moments of later trials follow the machine's load, not the start's
+        seconds["explore" if stage.startswith("explore") else stage] = time.perf_counter() - rerun_started
     return {
         "trial": number, "stage": stage, "signal": signal_name, "to": target, "moment_s": round(moment, 3),
         "exit_code": code, "rerun_exit_code": rerun.returncode,

@@ -45,6 +45,13 @@ class InputError(CpmpError):
         super().__init__(f"{where}: {message}")
 
 
+class OutputError(InputError):
+    """An output folder or file cannot be written: read-only, full, no permission, or not a folder.
+
+    An input error (exit 3) like a bad file: the user's setup, not a bug in cpmp.
+    """
+
+
 class UnsolvableError(CpmpError):
     """The planner proved that no plan reaches the goal."""
 
@@ -75,12 +82,19 @@ class IncompleteExplorationError(CpmpError):
     exit_code = ExitCode.INCOMPLETE
 
 
-class StoppedBySignal(CpmpError):
-    """The user (or a script) stopped the stage with SIGINT or SIGTERM; its children were stopped too."""
+class StageInterrupted(KeyboardInterrupt):
+    """SIGINT (exit 130) or SIGTERM (exit 143) stopped a stage; a ``KeyboardInterrupt`` so no ``except Exception`` swallows it."""
 
-    def __init__(self, signum: int, what: str):
-        import signal
+    def __init__(self, signal_name: str, detail: str = ""):
+        self.signal_name = signal_name
+        super().__init__(f"interrupted by {signal_name}" + (f" ({detail})" if detail else ""))
 
-        name = signal.Signals(signum).name
-        self.exit_code = ExitCode.TERMINATED if signum == signal.SIGTERM else ExitCode.INTERRUPTED
-        super().__init__(f"interrupted by {name}: {what}")
+
+class TimeLimitReached(BaseException):
+    """A stage's ``--time-limit`` ran out (exit 5, like LimitReachedError).
+
+    Raised from a SIGALRM handler anywhere in the stage's code, so it is not an
+    ``Exception``: no ``except Exception`` on the way may swallow it.
+    """
+
+    exit_code = ExitCode.NO_PLAN_WITHIN_LIMITS

@@ -441,35 +441,6 @@ def plan_failure(task, steps: tuple[str, ...]) -> str | None:
     return up_run.plan_failure(task, tuple(steps))
 
 
-# --------------------------------------------------------------------------- interruption
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGTERM, raised like SIGINT's KeyboardInterrupt so that every ``finally`` stops the planner."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-@contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block SIGTERM interrupts like Ctrl-C does (a second one is ignored while cleaning up)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum, frame):
-        signal.signal(signum, signal.SIG_IGN)
-        raise Interrupted(signum)
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 # --------------------------------------------------------------------------- subprocesses
 
 LEASH = Path(__file__).with_name("leash.py")

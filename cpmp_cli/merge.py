@@ -16,7 +16,7 @@ import difflib
 import hashlib
 import itertools
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -409,9 +409,13 @@ class Compiled:
 
 
 def compile_merge(
-    kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips"
+    kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips", naive: bool = False
 ) -> Compiled:
-    """Γ(KB_M, KB_O) for one task, without writing anything."""
+    """Γ(KB_M, KB_O) for one task, without writing anything.
+
+    ``naive`` only names the domain ``<name>-naive``, so that its files are
+    never taken for the real domain's (``kb_m`` is then naive_kb_m's).
+    """
     if flavour not in FLAVOURS:
         raise InputError("--flavour", f"unknown flavour {flavour!r}; expected one of {', '.join(FLAVOURS)}")
     adl = flavour == "adl"
@@ -422,6 +426,12 @@ def compile_merge(
     kept = tuple(r for r in kb.rules if not reasons[r.name])
     names = _Names()
     grounds = [g for m in kb_m.moves for g in _move_actions(m, kept, ctx, names)]
+    # An action that changes nothing is never needed by a plan (the naive encoding's idle
+    # pushes are such); ``:effect (and)`` also crashes LPG and is dropped by UP's writer.
+    grounds = [g for g in grounds if g.eff]
+    used_derived = _derived_in_preconditions(kb, grounds) if adl else set()
+    if adl:  # a derived goal nothing else reads is inlined: FD's optimal searches allow no axioms
+        task = replace(task, goal=_expand_except(kb, task.goal, used_derived))
     goal_terms = _goal_terms(task, ctx, tasks_where)
     if len(goal_terms) > 1:
         grounds += _goal_actions(goal_terms, names)
@@ -429,14 +439,33 @@ def compile_merge(
     else:
         goal = goal_terms[0]
     grounds.sort(key=lambda g: g.name)
-    strips, complements = _encode(kb_m, kb, task, grounds, goal, adl, len(goal_terms) > 1)
+    derived = tuple((n, body) for n, body in kb.derived if n in used_derived)
+    strips, complements = _encode(kb_m, kb, task, grounds, goal, adl, len(goal_terms) > 1, derived, naive)
     reports = tuple(_report(r, reasons[r.name], grounds) for r in kb.rules)
     return Compiled(strips, tuple(grounds), reports, complements)
 
 
+def _derived_in_preconditions(kb: KnowledgeBase, grounds: Iterable[Ground]) -> set[str]:
+    """Derived propositions some action reads, with those their definitions read (ADL keeps them)."""
+    definitions = dict(kb.derived)
+    used = {p for g in grounds for p, _ in g.pre if p in definitions}
+    for name, body in reversed(kb.derived):  # definitions mention only earlier names
+        if name in used:
+            used |= fm.props(body) & definitions.keys()
+    return used
+
+
+def _expand_except(kb: KnowledgeBase, f: Formula, keep: set[str]) -> Formula:
+    """``f`` with every derived proposition not in ``keep`` replaced by its definition."""
+    for name, definition in reversed(kb.derived):
+        if name not in keep and name in fm.props(f):
+            f = fm.replace(f, {name: definition})
+    return f
+
+
 def _encode(
     kb_m: KbM, kb: KnowledgeBase, task: Task, grounds: list[Ground], goal: dict[str, bool],
-    adl: bool, goal_action: bool,
+    adl: bool, goal_action: bool, derived: tuple[tuple[str, Formula], ...], naive: bool,
 ) -> tuple[StripsTask, tuple[tuple[str, str], ...]]:
     complemented = set() if adl else set(_negated(grounds, goal))
     complements = tuple(sorted((complement(p), p) for p in complemented))
@@ -448,14 +477,14 @@ def _encode(
     init = {at(kb_m.home_region), *true_at_start} | {c for c, p in complements if p not in true_at_start}
     goal_pos, goal_neg = _condition(goal.items(), adl)
     strips = StripsTask(
-        name=_pddl_name(f"cpmp-{kb.name}"),
+        name=_pddl_name(f"cpmp-{kb.name}" + ("-naive" if naive else "")),
         problem=_pddl_name(f"{kb.name}-{task.name}"),
         propositions=tuple(sorted(atoms)),
         actions=tuple(_strips_action(g, complemented, adl) for g in grounds),
         init=tuple(sorted(init)),
         goal=goal_pos,
         goal_neg=goal_neg,
-        derived=kb.derived if adl else (),
+        derived=derived,
     )
     return strips, complements
 
@@ -556,7 +585,7 @@ def run_merge(
         kb_m = naive_kb_m(kb_m)
     kb = load_kb(Path(kb_path))
     chosen = select_task(load_tasks(Path(tasks_path), kb), task, str(tasks_path))
-    compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour)
+    compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour, naive)
     inputs = {"kb_m.json": Path(kb_m_path), "kb": Path(kb_path), "tasks": Path(tasks_path)}
     record = _record(compiled, kb_m, kb, chosen, flavour, inputs)
     record["encoding"] = "naive" if naive else "cpmp"

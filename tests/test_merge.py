@@ -394,20 +394,67 @@ def _fast_downward(out: Path) -> list[str] | None:
             if line.startswith("(")]
 
 
-def test_adl_flavour_keeps_derived_predicates_and_negative_preconditions(tmp_path, bathroom):
+def _fd_search(out: Path, search: str) -> list[str]:
+    """Fast Downward's plan with an explicit search (e.g. ``astar(lmcut())``, which allows no axioms)."""
+    from importlib.resources import files
+
+    driver = files("up_fast_downward") / "downward" / "fast-downward.py"
+    proc = subprocess.run(
+        [sys.executable, str(driver), "--plan-file", str(out / "plan.sas"),
+         str(out / "domain.pddl"), str(out / "problem.pddl"), "--search", search],
+        capture_output=True, text=True, timeout=120, cwd=out,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return [line.strip().strip("()").strip() for line in (out / "plan.sas").read_text().splitlines()
+            if line.startswith("(")]
+
+
+def test_adl_flavour_inlines_a_derived_goal_nothing_else_reads(tmp_path, bathroom):
     kb, tasks, kb_m = bathroom
     _, out, record = merge(tmp_path, kb_m, "beans", kb=kb, tasks=tasks, flavour="adl")
     domain = (out / "domain.pddl").read_text()
-    assert "(:derived (beans_cared) (and (light_on) (shower_on)))" in domain
-    assert ":negative-preconditions" in domain and ":derived-predicates" in domain
+    assert "beans_cared" not in domain and ":derived" not in domain
+    assert "(:requirements :strips :negative-preconditions)" in domain
     assert "not_" not in domain and record["complements"] == {}
-    assert "(:goal (and (beans_cared)))" in (out / "problem.pddl").read_text()
+    assert "(:goal (and (light_on) (shower_on)))" in (out / "problem.pddl").read_text()
     compiled = compile_merge(load_kb_m(kb_m), load_kb(kb), load_tasks(tasks, load_kb(kb))["beans"], str(tasks), "adl")
+    plan = _fd_search(out, "astar(lmcut())")  # an optimal configuration: no axioms allowed
+    assert simulate(compiled.strips, plan).ok
+    replay(kb, tasks, "beans", kb_m, record, plan)
+
+
+def test_adl_flavour_keeps_the_derived_predicates_a_rule_reads(tmp_path, bathroom):
+    kb, tasks, kb_m = bathroom
+    kb.write_text(SHOWER.replace(
+        "  - {name: light_switch",
+        "  - {name: sing, on: touching(light_button), pre: beans_cared, eff: sung}\n  - {name: light_switch",
+    ).replace("  light_on: the light is on\n", "  light_on: the light is on\n  sung: the robot sang\n"))
+    tasks.write_text(SHOWER_TASKS + "wet:\n  init: []\n  goal: beans_cared and sung\n")
+    _, out, record = merge(tmp_path, kb_m, "wet", kb=kb, tasks=tasks, flavour="adl")
+    domain = (out / "domain.pddl").read_text()
+    assert "(:derived (beans_cared) (and (light_on) (shower_on)))" in domain
+    assert "(:requirements :strips :negative-preconditions :derived-predicates)" in domain
+    assert "(:goal (and (beans_cared) (sung)))" in (out / "problem.pddl").read_text()
     plan = _fast_downward(out)
     if plan is None:
         pytest.skip("up-fast-downward is not installed")
-    assert simulate(compiled.strips, plan).ok
-    replay(kb, tasks, "beans", kb_m, record, plan)
+    replay(kb, tasks, "wet", kb_m, record, plan)
+
+
+def test_adl_without_negation_or_derived_is_plain_strips(tmp_path, phone_kb_m):
+    """call_b with only positive rule preconditions left: no requirement beyond :strips."""
+    kb = tmp_path / "pos.yaml"
+    kb.write_text(
+        "name: pos\npropositions:\n  pressed: a was pressed\n"
+        "rules:\n  - {name: press, on: touching(a), pre: true, eff: pressed}\n"
+        "axioms:\n  derived:\n    done: pressed\n"
+    )
+    tasks = tmp_path / "pos.tasks.yaml"
+    tasks.write_text("go:\n  init: []\n  goal: done\n")
+    _, out, _ = merge(tmp_path, phone_kb_m, "go", kb=kb, tasks=tasks, flavour="adl")
+    domain = (out / "domain.pddl").read_text()
+    assert "(:requirements :strips)" in domain and "done" not in domain
+    assert pyperplan_plan(out) is not None  # pyperplan reads only :strips
 
 
 def test_pddl_simulate_agrees_with_pyperplan(tmp_path, phone_kb_m):

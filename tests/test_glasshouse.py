@@ -135,17 +135,19 @@ def test_the_naive_hierarchical_plan_has_no_downward_refinement(glasshouse, tmp_
     assert not (tmp_path / "replay.json").exists()
 
 
-def test_the_adl_flavour_keeps_derived_predicates_and_fast_downward_solves_it(glasshouse, tmp_path):
+def test_the_adl_flavour_inlines_the_derived_goal_and_fast_downward_solves_it(glasshouse, tmp_path):
     from cpmp_cli.plan import _validator
 
     run_cpmp("merge", glasshouse / "kb_m.json", "--kb", KB, "--task", "water_and_light", "--out", tmp_path,
              "--flavour", "adl")
     domain = (tmp_path / "domain.pddl").read_text()
-    assert "(:derived (beans_cared)" in domain and ":negative-preconditions" in domain
+    # beans_cared is only the goal: inlined, so only negative preconditions are left
+    assert "(:requirements :strips :negative-preconditions)" in domain and "beans_cared" not in domain
+    assert "(:goal (and (light_on) (shower_on)))" in (tmp_path / "problem.pddl").read_text()
     run_cpmp("plan", tmp_path / "domain.pddl")
     plan = read_plan(tmp_path / "plan.txt")
     failure_of = _validator(tmp_path / "domain.pddl", tmp_path / "problem.pddl")
     assert failure_of(plan) is None
-    assert "goal does not hold" in failure_of(plan[:-1])  # the validator really checks
+    assert failure_of(plan[:-1]) is not None  # the validator really checks
     run_cpmp("decode", tmp_path / "plan.txt", "--scene", SCENE, "--kb-m", glasshouse / "kb_m.json")
     assert _json(tmp_path / "replay.json")["ok"] is True

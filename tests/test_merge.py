@@ -22,6 +22,7 @@ from cpmp_cli import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.kb import load_kb, load_tasks
 from cpmp_cli.merge import compile_merge, load_kb_m, run_merge
+from cpmp_cli.naive import naive_kb_m
 from cpmp_cli.pddl import at_region, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -427,12 +428,14 @@ def test_adl_flavour_keeps_the_derived_predicates_a_rule_reads(tmp_path, bathroo
     kb, tasks, kb_m = bathroom
     kb.write_text(SHOWER.replace(
         "  - {name: light_switch",
-        "  - {name: sing, on: touching(light_button), pre: beans_cared, eff: sung}\n  - {name: light_switch",
-    ).replace("  light_on: the light is on\n", "  light_on: the light is on\n  sung: the robot sang\n"))
+        "  - {name: sing, on: touching(light_button), pre: ready, eff: sung}\n  - {name: light_switch",
+    ).replace("  light_on: the light is on\n", "  light_on: the light is on\n  sung: the robot sang\n")
+     + "    ready: beans_cared\n")  # read by a rule, and reads beans_cared: both are kept
     tasks.write_text(SHOWER_TASKS + "wet:\n  init: []\n  goal: beans_cared and sung\n")
     _, out, record = merge(tmp_path, kb_m, "wet", kb=kb, tasks=tasks, flavour="adl")
     domain = (out / "domain.pddl").read_text()
     assert "(:derived (beans_cared) (and (light_on) (shower_on)))" in domain
+    assert "(:derived (ready) (and (beans_cared)))" in domain
     assert "(:requirements :strips :negative-preconditions :derived-predicates)" in domain
     assert "(:goal (and (beans_cared) (sung)))" in (out / "problem.pddl").read_text()
     plan = _fast_downward(out)
@@ -496,3 +499,19 @@ def test_unknown_task_and_flavour(tmp_path, phone_kb_m):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_d", tmp_path / "out")
     with pytest.raises(InputError, match="unknown flavour 'pddl3'"):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_b", tmp_path / "out", "pddl3")
+
+
+def test_naive_encoding_has_no_no_op_actions_and_its_own_domain_name(tmp_path, phone_kb_m):
+    out = tmp_path / "naive"
+    run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_all", out, naive=True)
+    domain, problem = (out / "domain.pddl").read_text(), (out / "problem.pddl").read_text()
+    assert "(define (domain cpmp-phone-naive)" in domain and "(:domain cpmp-phone-naive)" in problem
+    assert ":effect (and)" not in domain  # LPG crashes on it, UP's writer drops it
+    record = json.loads((out / "merge.json").read_text())
+    assert record["encoding"] == "naive" and all(not n.endswith("__idle") for n in record["actions"])
+    plan = pyperplan_plan(out)
+    compiled = compile_merge(
+        naive_kb_m(load_kb_m(phone_kb_m)),
+        load_kb(PHONE), load_tasks(PHONE_TASKS, load_kb(PHONE))["call_all"], str(PHONE_TASKS), naive=True,
+    )
+    assert plan is not None and simulate(compiled.strips, plan).ok

@@ -63,7 +63,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, UnsolvableError
-from cpmp_cli.pddl import StripsAction, StripsTask
+from cpmp_cli.pddl import StripsAction, StripsTask, relaxed_reachability
 
 DEFAULT_DEPTH = 8
 # Beyond these a node is too wide to search: the outcome is "no plan within the limits" (exit 5).
@@ -93,35 +93,6 @@ class Analysis:
                     index[p].append(gi)
             object.__setattr__(self, "_groups_of", {p: tuple(v) for p, v in index.items()})
         return self.__dict__["_groups_of"]
-
-
-def relaxed_reachable(task: StripsTask) -> tuple[set[str], set[str]]:
-    """Atoms and actions reachable when delete effects are ignored (negative preconditions too)."""
-    reached = set(task.init)
-    fired: set[str] = set()
-    waiting: dict[str, list[StripsAction]] = defaultdict(list)
-    missing: dict[str, int] = {}
-    queue: deque[StripsAction] = deque()
-    for a in task.actions:
-        need = set(a.pre) - reached
-        missing[a.name] = len(need)
-        for p in need:
-            waiting[p].append(a)
-        if not need:
-            queue.append(a)
-    while queue:
-        a = queue.popleft()
-        if a.name in fired:
-            continue
-        fired.add(a.name)
-        for p in a.add:
-            if p not in reached:
-                reached.add(p)
-                for b in waiting.pop(p, ()):
-                    missing[b.name] -= 1
-                    if missing[b.name] == 0:
-                        queue.append(b)
-    return reached, fired
 
 
 def _at_most_one(group: frozenset[str], adders: Iterable[StripsAction], init: set[str]) -> bool:
@@ -174,7 +145,7 @@ def _candidate_groups(task: StripsTask) -> list[frozenset[str]]:
 
 
 def analyse(task: StripsTask) -> Analysis:
-    reached, fired = relaxed_reachable(task)
+    reached, fired = relaxed_reachability(task)
     actions = [a for a in task.actions if a.name in fired]
     deleted = {p for a in actions for p in a.delete}
     init = set(task.init)

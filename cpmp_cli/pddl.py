@@ -2,13 +2,20 @@
 
 The default flavour is plain STRIPS (0-ary predicates, positive preconditions,
 add and delete effects), which every planner reads. The ADL flavour adds
-negative preconditions and ``:derived`` predicates; Fast Downward reads it,
-pyperplan and unified-planning's PDDLReader do not.
+negative preconditions and ``:derived`` predicates, and declares only the
+requirements the task uses: a task with negative preconditions alone says
+``:strips :negative-preconditions`` (which unified-planning, tarski and Fast
+Downward read), and ``:derived-predicates`` appears only with a ``:derived``.
+
+Reachability (:func:`relaxed_reachability`, :func:`reachable_states`) lives
+here too: ``merge --prune``, the factored planner and ``plan``'s "why not"
+all ask which atoms and actions a task can ever reach.
 """
 
 from __future__ import annotations
 
 import re
+from collections import defaultdict, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
@@ -276,3 +283,105 @@ def simulate(task: StripsTask, action_names: Iterable[str]) -> Simulation:
         states.append(state)
     reached = not _unmet(_closure(task, state), task.goal, task.goal_neg)
     return Simulation(tuple(states), None, "", reached)
+
+
+# --------------------------------------------------------------------------- reachability
+
+
+def _derived_relaxed(task: StripsTask, reached: set[str]) -> set[str]:
+    """Derived predicates that may hold once ``reached`` may: negated literals count as satisfiable."""
+    holds: set[str] = set()
+    for name, body in task.derived:  # bodies mention only earlier derived names
+        terms = fm.to_dnf(body)
+        if any(all(p in reached or p in holds for p, v in t.items() if v) for t in terms):
+            holds.add(name)
+    return holds
+
+
+def relaxed_reachability(task: StripsTask) -> tuple[set[str], set[str]]:
+    """(atoms, action names) reachable when delete effects and negative conditions are ignored.
+
+    The atoms include the derived predicates that may hold.
+
+    Sound for "never": an atom outside the first set is false in every
+    reachable state and an action outside the second never applies. The
+    fixpoint counts, per action, the preconditions still missing (linear in
+    the task's size). Derived predicates are recomputed as atoms appear.
+    """
+    reached = set(task.init)
+    fired: set[str] = set()
+    waiting: dict[str, list[StripsAction]] = defaultdict(list)
+    missing: dict[str, int] = {}
+    queue: deque[StripsAction] = deque()
+    derived = set(task.derived_names)
+    for a in task.actions:
+        need = set(a.pre) - reached
+        missing[a.name] = len(need)
+        for p in need:
+            waiting[p].append(a)
+        if not need:
+            queue.append(a)
+
+    def reach(p: str) -> None:
+        reached.add(p)
+        for b in waiting.pop(p, ()):
+            missing[b.name] -= 1
+            if missing[b.name] == 0:
+                queue.append(b)
+
+    for p in _derived_relaxed(task, reached):
+        reach(p)
+    while queue:
+        while queue:
+            a = queue.popleft()
+            if a.name in fired:
+                continue
+            fired.add(a.name)
+            for p in a.add:
+                if p not in reached:
+                    reach(p)
+        if derived:
+            for p in _derived_relaxed(task, reached) - reached:
+                reach(p)
+    return reached, fired
+
+
+def reachable_atoms(task: StripsTask) -> set[str]:
+    """Atoms some action sequence can make true when no action deletes anything."""
+    return relaxed_reachability(task)[0]
+
+
+def reachable_states(task: StripsTask, limit: int) -> tuple[int, set[str]] | None:
+    """Exact reachability by breadth-first search: (states, names of actions applicable in one).
+
+    None when more than ``limit`` states are reachable (then only the relaxed
+    analysis is affordable). Applicability is :func:`simulate`'s: negative
+    preconditions and derived predicates are evaluated in each state. States
+    are bit sets over the propositions, so a state costs one pass over the
+    actions.
+    """
+    bit = {p: 1 << i for i, p in enumerate(task.propositions)}
+    mask = lambda atoms: sum(bit.get(p, 0) for p in atoms)  # noqa: E731
+    derived = set(task.derived_names)
+    acts = [(a.name, mask(a.pre), mask(a.pre_neg), mask(a.add), mask(a.delete), a) for a in task.actions]
+    start = mask(task.init)
+    seen = {start}
+    queue = deque([start])
+    used: set[str] = set()
+    while queue:
+        state = queue.popleft()
+        values = _closure(task, frozenset(p for p, b in bit.items() if state & b)) if derived else None
+        for name, pre, neg, add, dele, a in acts:
+            if values is not None and (set(a.pre + a.pre_neg) & derived):
+                if _unmet(values, a.pre, a.pre_neg):
+                    continue
+            elif state & pre != pre or state & neg:
+                continue
+            used.add(name)
+            nxt = (state & ~dele) | add
+            if nxt not in seen:
+                if len(seen) >= limit:
+                    return None
+                seen.add(nxt)
+                queue.append(nxt)
+    return len(seen), used

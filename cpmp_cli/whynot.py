@@ -20,23 +20,8 @@ from pathlib import Path
 
 from cpmp_cli.artifacts import sha256_file
 from cpmp_cli.errors import CpmpError
-from cpmp_cli.pddl import StripsTask
+from cpmp_cli.pddl import reachable_atoms as relaxed_reachable  # the one fixpoint, in the pddl layer
 from cpmp_cli.pddl_read import read_task
-
-
-def relaxed_reachable(task: StripsTask) -> set[str]:
-    """Atoms some action sequence can make true when no action deletes anything."""
-    reached = set(task.init)
-    pending = list(task.actions)
-    changed = True
-    while changed:
-        changed = False
-        for action in list(pending):
-            if set(action.pre) <= reached:
-                reached |= set(action.add)
-                pending.remove(action)
-                changed = True
-    return reached
 
 
 def _beside(domain: Path, name: str) -> Path | None:

@@ -138,6 +138,9 @@ def merge(
     naive: bool = typer.Option(
         False, "--naive", help="The naive hierarchical encoding: KB_O alone, every object assumed reachable (no KB_M motions)."
     ),
+    prune: bool = typer.Option(
+        False, "--prune", help="Drop actions no reachable state can use (exact search when small, else delete relaxation)."
+    ),
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.merge import run_merge
@@ -146,7 +149,7 @@ def merge(
     if flavour not in FLAVOURS:
         raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
-    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour, naive=naive)
+    result = run_merge(kb_m, kb, tasks_path, task, out or kb_m.parent, flavour=flavour, naive=naive, prune=prune)
     _say(result.summary())
     for rule, reason in result.dropped:
         _say(f"merge: dropped rule {rule}: {reason}")

@@ -25,7 +25,10 @@ from cpmp_cli.artifacts import artifact_header, read_json, write_json, write_tex
 from cpmp_cli.errors import InputError
 from cpmp_cli.formula import Formula
 from cpmp_cli.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
-from cpmp_cli.pddl import FLAVOURS, PDDL_NAME_RE, StripsAction, StripsTask, at_region, domain_text, problem_text
+from cpmp_cli.pddl import (
+    FLAVOURS, PDDL_NAME_RE, StripsAction, StripsTask, at_region, domain_text, problem_text, reachable_states,
+    relaxed_reachability,
+)
 
 # 2^12 subsets per move is still instant; beyond that the KB is probably wrong.
 MAX_TRIGGERED_RULES = 12
@@ -399,6 +402,15 @@ def _pddl_name(text: str) -> str:
 
 
 @dataclass(frozen=True)
+class Pruning:
+    """What ``--prune`` removed: actions no reachable state can use, and how that was decided."""
+
+    method: str  # "exact" (every reachable state enumerated) or "relaxed" (delete relaxation)
+    states: int | None  # reachable states, when enumerated
+    actions: tuple[str, ...]  # the pruned actions, sorted
+
+
+@dataclass(frozen=True)
 class Compiled:
     """The merged task and where each of its actions came from."""
 
@@ -406,15 +418,36 @@ class Compiled:
     actions: tuple[Ground, ...]  # sorted by name
     rules: tuple[RuleReport, ...]  # in KB order
     complements: tuple[tuple[str, str], ...]  # (not_p, p)
+    pruning: Pruning | None = None
+
+
+# Exact pruning enumerates reachable states while states x actions stays below this
+# (a few seconds in Python); beyond it the delete relaxation decides.
+EXACT_PRUNE_WORK = 20_000_000
+
+
+def never_used_actions(task: StripsTask) -> Pruning:
+    """Actions applicable in no reachable state: exactly when the states can be enumerated, else
+    those the delete relaxation never reaches (a subset: sound, not complete)."""
+    limit = max(1, EXACT_PRUNE_WORK // max(1, len(task.actions)))
+    exact = reachable_states(task, limit)
+    if exact is not None:
+        states, used = exact
+        return Pruning("exact", states, tuple(sorted(a.name for a in task.actions if a.name not in used)))
+    _, fired = relaxed_reachability(task)
+    return Pruning("relaxed", None, tuple(sorted(a.name for a in task.actions if a.name not in fired)))
 
 
 def compile_merge(
-    kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips", naive: bool = False
+    kb_m: KbM, kb: KnowledgeBase, task: Task, tasks_where: str, flavour: str = "strips", naive: bool = False,
+    prune: bool = False,
 ) -> Compiled:
     """Γ(KB_M, KB_O) for one task, without writing anything.
 
     ``naive`` only names the domain ``<name>-naive``, so that its files are
     never taken for the real domain's (``kb_m`` is then naive_kb_m's).
+    ``prune`` drops the actions no reachable state can use (:func:`never_used_actions`)
+    and encodes the task again without them (complements only they needed go too).
     """
     if flavour not in FLAVOURS:
         raise InputError("--flavour", f"unknown flavour {flavour!r}; expected one of {', '.join(FLAVOURS)}")
@@ -441,8 +474,14 @@ def compile_merge(
     grounds.sort(key=lambda g: g.name)
     derived = tuple((n, body) for n, body in kb.derived if n in used_derived)
     strips, complements = _encode(kb_m, kb, task, grounds, goal, adl, len(goal_terms) > 1, derived, naive)
+    pruning = None
+    if prune:
+        pruning = never_used_actions(strips)
+        dead = set(pruning.actions)
+        grounds = [g for g in grounds if g.name not in dead]
+        strips, complements = _encode(kb_m, kb, task, grounds, goal, adl, len(goal_terms) > 1, derived, naive)
     reports = tuple(_report(r, reasons[r.name], grounds) for r in kb.rules)
-    return Compiled(strips, tuple(grounds), reports, complements)
+    return Compiled(strips, tuple(grounds), reports, complements, pruning)
 
 
 def _derived_in_preconditions(kb: KnowledgeBase, grounds: Iterable[Ground]) -> set[str]:
@@ -535,10 +574,15 @@ class MergeResult:
     rules_kept: int
     rules_dropped: int
     dropped: tuple[tuple[str, str], ...]  # (rule, reason)
+    pruning: Pruning | None = None
 
     def summary(self) -> str:
+        pruned = ""
+        if self.pruning is not None:
+            how = f"exact, {self.pruning.states} reachable states" if self.pruning.states is not None else "relaxed"
+            pruned = f" ({len(self.pruning.actions)} pruned: {how})"
         return (
-            f"merge: {self.actions} actions, {self.propositions} propositions, "
+            f"merge: {self.actions} actions{pruned}, {self.propositions} propositions, "
             f"{self.rules_kept} rules kept, {self.rules_dropped} dropped"
         )
 
@@ -571,7 +615,7 @@ def _record(
 
 def run_merge(
     kb_m_path: Path, kb_path: Path, tasks_path: Path, task: str, out_dir: Path, flavour: str = "strips",
-    naive: bool = False,
+    naive: bool = False, prune: bool = False,
 ) -> MergeResult:
     """Merge kb_m.json with a KB_O file for one task; write domain, problem and merge.json.
 
@@ -585,9 +629,13 @@ def run_merge(
         kb_m = naive_kb_m(kb_m)
     kb = load_kb(Path(kb_path))
     chosen = select_task(load_tasks(Path(tasks_path), kb), task, str(tasks_path))
-    compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour, naive)
+    compiled = compile_merge(kb_m, kb, chosen, str(tasks_path), flavour, naive, prune)
     inputs = {"kb_m.json": Path(kb_m_path), "kb": Path(kb_path), "tasks": Path(tasks_path)}
     record = _record(compiled, kb_m, kb, chosen, flavour, inputs)
+    if compiled.pruning is not None:  # only with --prune: merge.json stays as it was otherwise
+        p = compiled.pruning
+        record["pruned"] = {"method": p.method, "reachable_states": p.states, "actions": list(p.actions)}
+        record["counts"]["pruned_actions"] = len(p.actions)
     record["encoding"] = "naive" if naive else "cpmp"
     if naive:
         record["naive_moves"] = target_events(kb_m)
@@ -611,4 +659,5 @@ def run_merge(
         rules_kept=counts["rules_kept"],
         rules_dropped=counts["rules_dropped"],
         dropped=tuple((r.name, r.reason) for r in compiled.rules if r.status == "dropped"),
+        pruning=compiled.pruning,
     )

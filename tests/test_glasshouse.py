@@ -151,3 +151,21 @@ def test_the_adl_flavour_inlines_the_derived_goal_and_fast_downward_solves_it(gl
     assert failure_of(plan[:-1]) is not None  # the validator really checks
     run_cpmp("decode", tmp_path / "plan.txt", "--scene", SCENE, "--kb-m", glasshouse / "kb_m.json")
     assert _json(tmp_path / "replay.json")["ok"] is True
+
+
+def test_pruning_the_glasshouse_keeps_every_plan(glasshouse, tmp_path):
+    """--prune drops the actions no reachable state can use (the exact search: a few hundred
+    states); the optimal plan on the pruned files is as long as on the full ones and replays."""
+    done = run_cpmp("merge", glasshouse / "kb_m.json", "--kb", KB, "--task", "water_and_light", "--out", tmp_path,
+                    "--prune")
+    record = _json(tmp_path / "merge.json")
+    full = _json(glasshouse / "water_and_light" / "merge.json")
+    assert record["pruned"]["method"] == "exact" and record["counts"]["pruned_actions"] > 0
+    assert record["counts"]["actions"] + record["counts"]["pruned_actions"] == full["counts"]["actions"]
+    assert set(record["pruned"]["actions"]) <= set(full["actions"]) and "pruned" in done.stderr
+    full_dir = glasshouse / "water_and_light"
+    run_cpmp("plan", full_dir / "domain.pddl", "--out", tmp_path / "full", "--fd-alias", "seq-opt-lmcut")
+    run_cpmp("plan", tmp_path / "domain.pddl", "--fd-alias", "seq-opt-lmcut")
+    assert len(read_plan(tmp_path / "plan.txt")) == len(read_plan(tmp_path / "full" / "plan.txt"))  # both optimal
+    run_cpmp("decode", tmp_path / "plan.txt", "--scene", SCENE, "--kb-m", glasshouse / "kb_m.json")
+    assert _json(tmp_path / "replay.json")["ok"] is True

@@ -515,3 +515,91 @@ def test_naive_encoding_has_no_no_op_actions_and_its_own_domain_name(tmp_path, p
         load_kb(PHONE), load_tasks(PHONE_TASKS, load_kb(PHONE))["call_all"], str(PHONE_TASKS), naive=True,
     )
     assert plan is not None and simulate(compiled.strips, plan).ok
+
+
+# --------------------------------------------------------------------------- --prune
+
+EXCLUSIVE = """\
+name: exclusive
+propositions: {p: set by a unless q, q: set by b unless p, r: needs p and q, s: never set}
+rules:
+  - {name: make_p, on: touching(a), pre: not q, eff: p}
+  - {name: make_q, on: touching(b), pre: not p, eff: q}
+  - {name: make_r, on: touching(c), pre: p and q, eff: r}
+  - {name: make_r_too, on: touching(d), pre: s, eff: r}
+"""
+
+
+def _applicable_somewhere(task) -> set[str]:
+    """Independent of cpmp_cli.pddl's search: breadth-first over plans, each applied by simulate."""
+    plans, seen, used = [[]], {frozenset(task.init)}, set()
+    while plans:
+        plan = plans.pop(0)
+        for a in task.actions:
+            run = simulate(task, plan + [a.name])
+            if run.failed_step is None:
+                used.add(a.name)
+                if run.states[-1] not in seen:
+                    seen.add(run.states[-1])
+                    plans.append(plan + [a.name])
+    return used
+
+
+@pytest.fixture
+def exclusive(tmp_path):
+    kb = tmp_path / "exclusive.yaml"
+    kb.write_text(EXCLUSIVE)
+    tasks = tmp_path / "exclusive.tasks.yaml"
+    tasks.write_text("both:\n  init: []\n  goal: p\n")
+    return kb, tasks, write_kb_m(tmp_path / "kb_m.json", ("a", "b", "c", "d"), scene="exclusive")
+
+
+def _compiled(kb, tasks, kb_m, prune, flavour="strips"):
+    loaded = load_kb(kb)
+    return compile_merge(load_kb_m(kb_m), loaded, load_tasks(tasks, loaded)["both"], str(tasks), flavour, prune=prune)
+
+
+@pytest.mark.parametrize("flavour", ["strips", "adl"])  # adl: negative preconditions stay negative
+def test_prune_drops_exactly_the_actions_no_reachable_state_uses(tmp_path, exclusive, flavour):
+    kb, tasks, kb_m = exclusive
+    full = _compiled(kb, tasks, kb_m, prune=False, flavour=flavour).strips
+    used = _applicable_somewhere(full)
+    result = run_merge(kb_m, kb, tasks, "both", tmp_path / "pruned", flavour, prune=True)
+    record = json.loads((tmp_path / "pruned" / "merge.json").read_text())
+    assert record["pruned"]["method"] == "exact"
+    assert set(record["pruned"]["actions"]) == {a.name for a in full.actions} - used
+    assert {"go_free_to_touch_c__make_r", "go_free_to_touch_d__make_r_too"} <= set(record["pruned"]["actions"])
+    assert record["counts"]["pruned_actions"] == len(record["pruned"]["actions"]) == len(result.pruning.actions)
+    assert result.actions == len(full.actions) - len(record["pruned"]["actions"])
+    assert not set(record["pruned"]["actions"]) & set(record["actions"])
+    pruned = _compiled(kb, tasks, kb_m, prune=True, flavour=flavour).strips
+    assert _applicable_somewhere(pruned) == used  # the same behaviour, fewer actions
+    run_merge(kb_m, kb, tasks, "both", tmp_path / "full", flavour)
+    assert _fast_downward(tmp_path / "pruned") == _fast_downward(tmp_path / "full") == ["go_free_to_touch_a__make_p"]
+
+
+def test_prune_falls_back_to_the_delete_relaxation_on_large_tasks(tmp_path, exclusive, monkeypatch):
+    import cpmp_cli.merge as merge_module
+
+    kb, tasks, kb_m = exclusive
+    monkeypatch.setattr(merge_module, "EXACT_PRUNE_WORK", 1)
+    compiled = _compiled(kb, tasks, kb_m, prune=True)
+    # p and q are never true together, but each can be: only s's rule is provably dead
+    assert compiled.pruning.method == "relaxed" and compiled.pruning.states is None
+    assert compiled.pruning.actions == ("go_free_to_touch_d__make_r_too",)
+
+
+def test_without_prune_merge_json_has_no_pruning_record(tmp_path, exclusive):
+    kb, tasks, kb_m = exclusive
+    run_merge(kb_m, kb, tasks, "both", tmp_path / "out")
+    record = json.loads((tmp_path / "out" / "merge.json").read_text())
+    assert "pruned" not in record and "pruned_actions" not in record["counts"]
+    assert "go_free_to_touch_c__make_r" in record["actions"]
+
+
+def test_prune_on_the_command_line_says_what_it_did(tmp_path, exclusive):
+    from conftest import run_cpmp
+
+    kb, tasks, kb_m = exclusive
+    done = run_cpmp("merge", kb_m, "--kb", kb, "--tasks", tasks, "--task", "both", "--out", tmp_path / "o", "--prune")
+    assert "(2 pruned: exact, " in done.stderr

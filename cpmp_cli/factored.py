@@ -53,6 +53,7 @@ them), so that no search ranges over the product of many children.
 from __future__ import annotations
 
 import argparse
+import bisect
 import heapq
 import sys
 import time
@@ -84,6 +85,17 @@ class Analysis:
     groups: tuple[tuple[frozenset[str], bool], ...]  # (members, exactly_one); at most one holds in any case
 
     @property
+    def group_rank(self) -> list[int]:
+        """Per group, the rank of its sorted members: a stable order to enumerate groups in."""
+        if "_group_rank" not in self.__dict__:
+            ranked = sorted(range(len(self.groups)), key=lambda gi: sorted(self.groups[gi][0]))
+            rank = [0] * len(self.groups)
+            for r, gi in enumerate(ranked):
+                rank[gi] = r
+            object.__setattr__(self, "_group_rank", rank)
+        return self.__dict__["_group_rank"]
+
+    @property
     def groups_of(self) -> dict[str, tuple[int, ...]]:
         """Proposition -> indices of the groups it belongs to."""
         if "_groups_of" not in self.__dict__:
@@ -107,9 +119,9 @@ def _at_most_one(group: frozenset[str], adders: Iterable[StripsAction], init: se
         if len(added) > 1:
             return False
         (g,) = added
-        others = group - {g}
         known = group.intersection(a.pre)
-        if others <= set(a.delete) | set(a.pre_neg):
+        ruled_out = set(a.delete) | set(a.pre_neg)  # (counted, not built: groups can be large)
+        if len(group.intersection(ruled_out)) - (g in ruled_out) == len(group) - 1:  # every other member
             continue
         if known == {g}:  # g already true, so no other member is
             continue
@@ -190,8 +202,9 @@ class TreeNode:
 
 def _tree_from_partition(partition, task: StripsTask, analysis: Analysis) -> TreeNode:
     by_id = {}
+    named = {a.name: a for a in task.actions}
     for node in partition.nodes:
-        actions = [task.action(a) for a in node.actions if a in analysis.reachable_actions]
+        actions = [named[a] for a in node.actions if a in analysis.reachable_actions]
         by_id[node.id] = TreeNode(node.id, set(node.propositions) - set(task.derived_names), actions)
     for parent, child in partition.edges:
         by_id[child].parent = by_id[parent]
@@ -230,15 +243,51 @@ def reshape(root: TreeNode, analysis: Analysis) -> TreeNode:
 
 def _binarize(node: TreeNode, base: str, serial: int) -> None:
     """Chain helper nodes ``<base>+1``, ``<base>+2``... so that ``node`` keeps two children."""
-    if len(node.children) <= 2:
-        return
-    kids = sorted(node.children, key=lambda c: (-len(c.separator()), c.id))
-    keep, rest = kids[0], kids[1:]
-    helper = TreeNode(f"{base}+{serial}", set().union(*(c.separator() for c in rest)), [], rest, node)
-    for child in rest:
-        child.parent = helper
-    node.children = [keep, helper]
-    _binarize(helper, base, serial + 1)
+    while len(node.children) > 2:
+        kids = sorted(node.children, key=lambda c: (-len(c.separator()), c.id))
+        keep, rest = kids[0], kids[1:]
+        helper = TreeNode(f"{base}+{serial}", set().union(*(c.separator() for c in rest)), [], rest, node)
+        for child in rest:
+            child.parent = helper
+        node.children = [keep, helper]
+        node, serial = helper, serial + 1
+
+
+class SubtreeIndex:
+    """Which propositions a node's subtree holds, without a set per node (a chain's would be quadratic).
+
+    In a tree decomposition the nodes holding a proposition p are connected, so
+    the subtree of ``node`` holds p exactly when ``node`` holds it or the
+    topmost holder of p lies inside the subtree: an interval of a pre-order
+    numbering. Per group, the numbers of its members' topmost holders are kept
+    sorted, so "the subtree holds every member" is two bisections.
+    """
+
+    def __init__(self, root: TreeNode, post_order: list[TreeNode], analysis: Analysis):
+        self.first: dict[str, int] = {}
+        self.last: dict[str, int] = {}
+        top: dict[str, int] = {}
+        stack, number = [root], 0
+        while stack:  # pre-order: a node before its subtree, so the first holder met is the topmost
+            node = stack.pop()
+            self.first[node.id] = number
+            for p in node.atoms:
+                top.setdefault(p, number)
+            number += 1
+            stack.extend(reversed(node.children))
+        size: dict[str, int] = {}
+        for node in post_order:
+            size[node.id] = 1 + sum(size[c.id] for c in node.children)
+            self.last[node.id] = self.first[node.id] + size[node.id] - 1
+        self.top = top
+        self.groups = [(members, sorted(top.get(p, -1) for p in members)) for members, _ in analysis.groups]
+
+    def holds_group(self, node: TreeNode, gi: int) -> bool:
+        members, tops = self.groups[gi]
+        lo, hi = self.first[node.id], self.last[node.id]
+        inside = bisect.bisect_right(tops, hi) - bisect.bisect_left(tops, lo)
+        outside_but_here = sum(1 for p in node.atoms if p in members and not lo <= self.top.get(p, -1) <= hi)
+        return inside + outside_but_here == len(members)
 
 
 # --------------------------------------------------------------------------- messages
@@ -306,7 +355,7 @@ class NodeSolver:
 
     def __init__(
         self, node: TreeNode, kids: list["NodeSolver"], analysis: Analysis, goal: tuple[set[str], set[str]],
-        depth: int, below: set[str], init: set[str],
+        depth: int, covered: "SubtreeIndex", init: set[str],
     ):
         self.node = node
         sep = sorted(node.separator())
@@ -317,21 +366,23 @@ class NodeSolver:
         self.pmask = ((1 << len(self.atoms)) - 1) & ~self.smask
         self.depth = depth
         bit = lambda names: sum(1 << self.index[p] for p in names if p in self.index)  # noqa: E731
+        # over the bag, not over the task's goal or initial state (which grow with the task)
+        among = lambda names: sum(1 << self.index[p] for p in private if p in names)  # noqa: E731
         self.acts = [(bit(a.pre), bit(a.pre_neg), bit(a.add), bit(a.delete)) for a in node.actions]
         self.kids = [_Child(k, self.index) for k in kids]
         gpos, gneg = goal
-        self.goal_pos = bit(p for p in gpos if p in private)
-        self.goal_neg = bit(p for p in gneg if p in private)
-        self._environment(analysis, sep, private, below)
-        self.init_private = bit(init) & self.pmask
+        self.goal_pos = among(gpos)
+        self.goal_neg = among(gneg)
+        self._environment(analysis, sep, private, covered)
+        self.init_private = among(init)
         self.message: Message | None = None
 
     # ----------------------------------------------------------------- what the parent may set
 
-    def _environment(self, analysis: Analysis, sep: list[str], private: list[str], below: set[str]) -> None:
+    def _environment(self, analysis: Analysis, sep: list[str], private: list[str], covered: "SubtreeIndex") -> None:
         """Candidate S-values, and the groups that restrict them.
 
-        ``below`` is every proposition of the subtree. A group with a true
+        ``covered`` says which propositions the subtree holds. A group with a true
         member hidden in the subtree (in this node's private part or, as a
         message's ``occupied`` says, in a child's) has no true member in S; an
         "exactly one" group that lies wholly in the subtree and has no hidden
@@ -348,12 +399,14 @@ class NodeSolver:
                 self.own_groups.append((gi, pbits))
             if any(p in members for p in free):
                 sbits = sum(1 << self.index[p] for p in sep if p in members)
-                self.groups.append((gi, sbits, exact and members <= below))
+                self.groups.append((gi, sbits, exact and covered.holds_group(self.node, gi)))
         # Enumerate group by group (a group of k members has k + 1 values, not 2^k).
         choices, used = [], set()
-        for members, _ in sorted(
-            (analysis.groups[gi] for gi, _, _ in self.groups), key=lambda g: (-len(g[0] & set(free)), sorted(g[0]))
+        for gi in sorted(
+            (gi for gi, _, _ in self.groups),
+            key=lambda gi: (-len(analysis.groups[gi][0].intersection(free)), analysis.group_rank[gi]),
         ):
+            members = analysis.groups[gi][0]
             part = [p for p in free if p in members and p not in used]
             if len(part) > 1:
                 used.update(part)
@@ -651,8 +704,8 @@ class NodeSolver:
                     heapq.heappush(heap, (nd, t))
         raise AssertionError(f"node {self.node.id}: a class step has no concrete segment")
 
-    def expand(self, steps: list[tuple[int, int, int]]) -> list[list[str]]:
-        """Concrete actions for each class step (s, s', class') the parent took, in order."""
+    def segments_for(self, steps: list[tuple[int, int, int]]) -> list[list[Label]]:
+        """The local edges realising each class step (s, s', class') the parent took, in order."""
         x = self.x0
         segments: list[list[Label]] = []
         for s, s2, q2 in steps:
@@ -662,17 +715,21 @@ class NodeSolver:
             )
             segments.append(labels)
             x = self.x_of_node[end]
-        return self._concretise(segments)
+        return segments
 
-    def _concretise(self, segments: list[list[Label]]) -> list[list[str]]:
-        """Replace child steps by their expansion, keeping every segment's order."""
+    def child_steps(self, segments: list[list[Label]]) -> list[list[tuple[int, int, int]]]:
+        """Per child, the class steps these segments take in it, in order."""
         per_child: list[list[tuple[int, int, int]]] = [[] for _ in self.kids]
         for labels in segments:
             for label in labels:
                 if label[0] == "c":
                     _, j, _, s, s2, q2 = label
                     per_child[j].append((s, s2, q2))
-        expanded = [iter(kid.solver.expand(steps)) if steps else iter(()) for kid, steps in zip(self.kids, per_child)]
+        return per_child
+
+    def assemble(self, segments: list[list[Label]], kid_outputs: list[list[list[str]]]) -> list[list[str]]:
+        """Concrete actions per segment: child steps replaced by the children's segments, in order."""
+        expanded = [iter(out) for out in kid_outputs]
         out = []
         for labels in segments:
             actions: list[str] = []
@@ -724,8 +781,30 @@ class RootSolver(NodeSolver):
 
     def _plan_to(self, start: int, goal: int) -> list[str]:
         labels, _ = self._path(start, lambda n: n == goal)
-        (actions,) = self._concretise([labels])
+        (actions,) = expand_down(self, [labels])
         return actions
+
+
+def expand_down(top: NodeSolver, segments: list[list[Label]]) -> list[list[str]]:
+    """Concrete actions of ``top``'s segments, expanding every abstract step down the tree.
+
+    Two passes without recursion (a chain's tree is as deep as the chain): top
+    down, each node finds the local paths of the class steps its parent took and
+    hands its children theirs; bottom up, each node splices its children's
+    concrete segments into its own.
+    """
+    visited: list[tuple[NodeSolver, list[list[Label]]]] = []
+    stack = [(top, segments)]
+    while stack:
+        solver, segs = stack.pop()
+        visited.append((solver, segs))
+        for kid, steps in zip(solver.kids, solver.child_steps(segs)):
+            stack.append((kid.solver, kid.solver.segments_for(steps) if steps else []))
+    outputs: dict[int, list[list[str]]] = {}
+    for solver, segs in reversed(visited):  # every node after all of its descendants
+        kid_outputs = [outputs.pop(id(kid.solver)) for kid in solver.kids]
+        outputs[id(solver)] = solver.assemble(segs, kid_outputs)
+    return outputs[id(top)]
 
 
 # --------------------------------------------------------------------------- the planner
@@ -770,12 +849,11 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
     init = set(task.init)
     solvers: dict[str, NodeSolver] = {}
     order = _post_order(root)
-    below: dict[str, set[str]] = {}
+    covered = SubtreeIndex(root, order, analysis)
     for node in order:
-        below[node.id] = set(node.atoms).union(*(below[c.id] for c in node.children))
         kids = [solvers[c.id] for c in node.children]
         cls = RootSolver if node is root else NodeSolver
-        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, below[node.id], init)
+        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, covered, init)
         if node is not root:
             solver.build()
         solvers[node.id] = solver

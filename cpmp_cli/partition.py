@@ -22,6 +22,7 @@ strings depends on Python's hash seed, but for integers does not.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import logging
 import shutil
@@ -32,7 +33,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 import networkx as nx
-from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic, min_fill_in_heuristic
+from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic
 
 from cpmp_cli import formula as fm
 from cpmp_cli.artifacts import artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic
@@ -142,6 +143,65 @@ def _min_fill_among(graph: dict[int, set[int]], candidates: list[int]) -> int:
             if fill == 0:
                 break
     return best
+
+
+class MinFill:
+    """networkx's ``min_fill_in_heuristic``, choice for choice, without its full scan per step.
+
+    networkx sorts every remaining node by degree and returns the first of least
+    fill-in, that is the least (fill-in, degree, node) (nodes are integers
+    inserted in order, so its stable sort breaks ties by number); it returns
+    None once the remaining graph is a clique. That sort makes a whole
+    decomposition quadratic (minutes for 14 000 propositions). Here the keys
+    sit in a heap; eliminating v changes the fill-in only of its neighbours and
+    their neighbours, whose keys are recomputed on the next call. Call it as
+    ``elimination_tree`` does: on the graph it mutates, once per elimination.
+    """
+
+    def __init__(self) -> None:
+        self.heap: list[tuple[int, int, int]] = []
+        self.key: dict[int, tuple[int, int]] = {}
+        self.last: tuple[int, frozenset[int], int] | None = None  # (node, its neighbours, their degree sum)
+        self.degree_sum = 0
+
+    @staticmethod
+    def _fill(graph: dict[int, set[int]], v: int) -> int:
+        nbrs = graph[v]
+        return sum(len(nbrs - graph[u]) - 1 for u in nbrs)  # twice the fill-in, as networkx counts
+
+    def _push(self, graph: dict[int, set[int]], v: int) -> None:
+        key = (self._fill(graph, v), len(graph[v]))
+        if self.key.get(v) != key:
+            self.key[v] = key
+            heapq.heappush(self.heap, (*key, v))
+
+    def _update(self, graph: dict[int, set[int]]) -> None:
+        if self.last is None:
+            for v in graph:
+                self._push(graph, v)
+            self.degree_sum = sum(len(n) for n in graph.values())
+            return
+        v, nbrs, before = self.last
+        self.key.pop(v, None)
+        after = sum(len(graph[a]) for a in nbrs)
+        self.degree_sum += after - before - len(nbrs)
+        touched = set(nbrs).union(*(graph[a] for a in nbrs))
+        for u in touched:
+            self._push(graph, u)
+
+    def __call__(self, graph: dict[int, set[int]]) -> int | None:
+        self._update(graph)
+        n = len(graph)
+        if n == 0 or self.degree_sum == n * (n - 1):  # empty, or a clique: networkx stops
+            self.last = None
+            return None
+        while True:
+            fill, degree, v = self.heap[0]
+            if self.key.get(v) == (fill, degree):
+                break
+            heapq.heappop(self.heap)
+        self.last = (v, frozenset(graph[v]), sum(len(graph[a]) for a in graph[v]))
+        return v
 
 
 def _geometry_heuristic(graph0: dict[int, set[int]], place: list[str | None], within: str) -> Heuristic:
@@ -330,7 +390,7 @@ def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Place
         pick = _networkx_min_degree()
         label = heuristic
     else:
-        pick = min_fill_in_heuristic
+        pick = MinFill()
         label = heuristic
     bags_i, tree_i = _contract(*elimination_tree(len(names), edges, pick)) if names else ([frozenset()], [])
     bags = [tuple(sorted(names[v] for v in bag)) for bag in bags_i]

@@ -20,6 +20,7 @@ milliseconds and is what the factored planner and ``partition`` use.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Union
@@ -31,6 +32,9 @@ from cpmp_cli.pddl import StripsAction, StripsTask
 _REQUIREMENTS = frozenset(
     {":strips", ":negative-preconditions", ":derived-predicates", ":disjunctive-preconditions"}
 )
+
+
+_TOKEN = re.compile(r"[()]|[^\s()]+")
 
 
 @dataclass(frozen=True)
@@ -69,8 +73,7 @@ class _File:
         stack: list[tuple[list[_Expr], int]] = []
         top: list[_Expr] = []
         for number, raw in enumerate(text.lower().splitlines(), start=1):
-            line = raw.split(";", 1)[0].replace("(", " ( ").replace(")", " ) ")
-            for token in line.split():
+            for token in _TOKEN.findall(raw.split(";", 1)[0]):
                 if token == "(":
                     stack.append(([], number))
                 elif token == ")":

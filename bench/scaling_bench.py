@@ -25,7 +25,7 @@ time limit on a family is not run on that family's larger N (status
 ``skipped``). Timings are wall clock, including each process's start-up; nothing
 here asserts on time.
 
-    .venv/bin/python bench/scaling_bench.py                        # N = 2 ... 128, 3 repeats, 100 s limit
+    .venv/bin/python bench/scaling_bench.py                        # N = 2 ... 1024, 3 repeats, 100 s limit
     .venv/bin/python bench/scaling_bench.py --sizes 2 4 8 --repeats 1 --families rooms-chain
 
 Writes into --out (default bench/results/): scaling.csv, scaling.json, scaling.png, scaling.md.
@@ -40,6 +40,7 @@ import json
 import os
 import platform
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -69,7 +70,7 @@ FAMILIES = {  # name -> (generator family, task)
     "rooms-chain-trapped": ("rooms-chain", "trapped"),
 }
 PLANNERS = ("factored", "fd", "fd-noinv", "pyperplan")
-DEFAULT_SIZES = (2, 4, 8, 16, 32, 64, 128)
+DEFAULT_SIZES = (2, 4, 8, 16, 32, 64, 128, 256, 512, 1024)
 
 
 def say(text: str) -> None:
@@ -119,18 +120,28 @@ def _fd_phases(stdout: str) -> dict:
     return phases
 
 
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of every reaped child so far: a run's is the difference.
+
+    Wall time is what a user waits; on a shared machine it also counts other
+    processes' load, so the CPU time is reported beside it.
+    """
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def run_once(planner: str, domain: Path, problem: Path, task, time_limit: float) -> dict:
     """One run in a fresh folder: status, wall seconds, plan length (and FD's phases)."""
     with tempfile.TemporaryDirectory(prefix=f"cpmp-scaling-{planner}-") as tmp:
         work = Path(tmp)
         argv, plan = _argv(planner, domain, problem, work, time_limit)
-        started = time.perf_counter()
+        started, cpu_before = time.perf_counter(), _children_cpu()
         try:
             finished = _run_limited(argv, work, time_limit, planner)
         except LimitReachedError:
             return {"status": "timeout", "seconds": time.perf_counter() - started}
         seconds = time.perf_counter() - started
-        record: dict = {"seconds": seconds, "exit_code": finished.returncode}
+        record: dict = {"seconds": seconds, "cpu_seconds": _children_cpu() - cpu_before, "exit_code": finished.returncode}
         if planner.startswith("fd"):
             record.update(_fd_phases(finished.stdout))
         unsolvable = (planner.startswith("fd") and finished.returncode in (10, 11)) or (
@@ -183,6 +194,8 @@ def measure(family: str, sizes: list[int], planners: list[str], repeats: int, ti
             row = {**base, "planner": planner, "status": status, "runs": runs}
             if done:
                 row.update(seconds=statistics.median(done), seconds_min=min(done), seconds_max=max(done))
+                row["cpu_seconds"] = statistics.median(
+                    r["cpu_seconds"] for r in runs if r["status"] in ("solved", "unsolvable"))
             lengths = [r["plan_length"] for r in runs if "plan_length" in r]
             if lengths:
                 row["plan_length"] = lengths[0]
@@ -200,7 +213,8 @@ def measure(family: str, sizes: list[int], planners: list[str], repeats: int, ti
 
 
 CSV_FIELDS = ["family", "n", "width", "propositions", "actions", "planner", "status", "wall_seconds_median",
-              "wall_seconds_min", "wall_seconds_max", "runs", "plan_length", "fd_translate_seconds", "fd_search_seconds"]
+              "wall_seconds_min", "wall_seconds_max", "cpu_seconds_median", "runs", "plan_length",
+              "fd_translate_seconds", "fd_search_seconds"]
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
@@ -211,7 +225,8 @@ def write_csv(rows: list[dict], path: Path) -> None:
             fmt = lambda key: f"{r[key]:.3f}" if key in r else ""  # noqa: E731
             writer.writerow([
                 r["family"], r["n"], r["width"], r["propositions"], r["actions"], r["planner"], r["status"],
-                fmt("seconds"), fmt("seconds_min"), fmt("seconds_max"), len(r["runs"]), r.get("plan_length", ""),
+                fmt("seconds"), fmt("seconds_min"), fmt("seconds_max"), fmt("cpu_seconds"), len(r["runs"]),
+                r.get("plan_length", ""),
                 fmt("translate_seconds"), fmt("search_seconds"),
             ])
 
@@ -239,17 +254,25 @@ def _cell(row: dict | None, time_limit: float) -> str:
 def markdown(rows: list[dict], planners: list[str], repeats: int, time_limit: float) -> str:
     lines = [
         f"Wall seconds, median of {repeats} runs (plan length); time limit {time_limit:g} s per run; "
-        "'not run': the planner reached the limit at a smaller N of that family.",
+        "'not run': the planner reached the limit at a smaller N of that family. "
+        "'factored CPU': its CPU seconds (user + system), and per 1000 actions (flat when growth is linear).",
         "",
     ]
     for family in dict.fromkeys(r["family"] for r in rows):
-        lines += [f"**{family}**", "", "| N | width | actions | " + " | ".join(planners) + " |",
-                  "|---|---|---|" + "---|" * len(planners)]
+        cpu = "factored" in planners
+        lines += [f"**{family}**", "", "| N | width | actions | " + " | ".join(planners)
+                  + (" | factored CPU | CPU / 1000 actions" if cpu else "") + " |",
+                  "|---|---|---|" + "---|" * (len(planners) + 2 * cpu)]
         for n in sorted({r["n"] for r in rows if r["family"] == family}):
             cells = {r["planner"]: r for r in rows if r["family"] == family and r["n"] == n}
             first = next(iter(cells.values()))
+            extra = ""
+            if cpu:
+                seconds = cells.get("factored", {}).get("cpu_seconds")
+                extra = (f" | {seconds:.2f} | {1000 * seconds / first['actions']:.2f}" if seconds is not None
+                         else " | | ")
             lines.append(f"| {n} | {first['width']} | {first['actions']} | "
-                         + " | ".join(_cell(cells.get(p), time_limit) for p in planners) + " |")
+                         + " | ".join(_cell(cells.get(p), time_limit) for p in planners) + extra + " |")
         lines.append("")
     return "\n".join(lines)
 

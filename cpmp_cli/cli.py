@@ -165,13 +165,16 @@ def partition(
         None, "--places",
         help="Geometry-guided: kb_m.json or a cpmp.places file; eliminates region by region (Fig. 2's rooms).",
     ),
+    problem: Optional[Path] = typer.Option(
+        None, "--problem", help="For STRIPS PDDL beyond cpmp's own (types, parameters): the problem to ground it with."
+    ),
 ) -> None:
     """PartitionKBtoTree: tree-decompose the domain's interaction graph; assign each action to a node."""
     from cpmp_cli.partition import HEURISTICS, run_partition
 
     if heuristic not in HEURISTICS:
         raise typer.BadParameter(f"unknown heuristic {heuristic!r}; choose one of {list(HEURISTICS)}", param_hint="--heuristic")
-    result = run_partition(domain, out or domain.parent, heuristic, places)
+    result = run_partition(domain, out or domain.parent, heuristic, places, problem=problem)
     _say(result.summary())
     if result.png_skipped:
         _say(f"partition: no picture ({result.png_skipped}); partition.dot is written")

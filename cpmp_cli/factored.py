@@ -156,7 +156,8 @@ def _candidate_groups(task: StripsTask) -> list[frozenset[str]]:
     return candidates
 
 
-def analyse(task: StripsTask) -> Analysis:
+def analyse(task: StripsTask, candidates: Iterable[Iterable[str]] = ()) -> Analysis:
+    """``candidates``: more "at most one" groups to try (a grounder's mutex groups); each is verified."""
     reached, fired = relaxed_reachability(task)
     actions = [a for a in task.actions if a.name in fired]
     deleted = {p for a in actions for p in a.delete}
@@ -173,7 +174,8 @@ def analyse(task: StripsTask) -> Analysis:
         return list({a.name: a for p in sorted(group) for a in index[p]}.values())
 
     groups = []
-    for group in _candidate_groups(task):
+    tried = list(dict.fromkeys(_candidate_groups(task) + [frozenset(g) for g in candidates]))
+    for group in tried:
         live = frozenset(group & reached)
         if len(live) > 1 and _at_most_one(live, touching(adders, live), init):
             groups.append((live, _at_least_one(live, touching(deleters, live), init)))
@@ -823,8 +825,12 @@ def _goal_atoms(task: StripsTask) -> tuple[set[str], set[str]]:
     return set(task.goal), set(task.goal_neg)
 
 
-def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> FactoredPlan:
+def factored_plan(
+    task: StripsTask, partition, depth: int = DEFAULT_DEPTH, groups: Iterable[Iterable[str]] = ()
+) -> FactoredPlan:
     """Algorithm 4 on ``partition`` (a cpmp_cli.partition.Partition of ``task``).
+
+    ``groups``: candidate mutex groups from a grounder (pddl_read.Grounded.groups).
 
     Returns a plan that has been simulated on ``task``; raises UnsolvableError
     (proven) or LimitReachedError (no plan within ``depth``).
@@ -836,7 +842,7 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
     if depth < 1:
         raise InputError("--depth", f"expected a positive number of segments, got {depth}")
     started = time.perf_counter()
-    analysis = analyse(task)
+    analysis = analyse(task, groups)
     goal_pos, goal_neg = _goal_atoms(task)
     reached = set(task.propositions) - analysis.never_true
     if not goal_pos <= reached or goal_neg & analysis.always_true:
@@ -912,7 +918,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     outcome; the exit code is cpmp's (0, 3, 4, 5).
     """
     from cpmp_cli.partition import build_partition, load_partition
-    from cpmp_cli.pddl_read import read_task
+    from cpmp_cli.pddl_read import read_any_task
     from cpmp_cli.plan import format_plan
 
     parser = argparse.ArgumentParser(prog="python -m cpmp_cli.factored")
@@ -926,12 +932,13 @@ def main(argv: Iterable[str] | None = None) -> int:
     args = parser.parse_args(list(argv) if argv is not None else None)
     started = time.perf_counter()
     try:
-        task = read_task(args.domain, args.problem)
+        grounded = read_any_task(args.domain, args.problem)  # any STRIPS PDDL: FD's grounder beyond cpmp's
+        task = grounded.task
         if args.partition is not None:
             partition = load_partition(args.partition, task, args.domain)
         else:
             partition = build_partition(task, args.heuristic)
-        result = factored_plan(task, partition, args.depth)
+        result = factored_plan(task, partition, args.depth, grounded.groups)
     except CpmpError as error:
         kind = {3: "input", 4: "unsolvable", 5: "depth"}.get(int(error.exit_code), "error")
         record = {"status": kind, "message": str(error)}
@@ -942,9 +949,10 @@ def main(argv: Iterable[str] | None = None) -> int:
         return int(error.exit_code)
     from cpmp_cli.artifacts import write_text_atomic
 
-    write_text_atomic(args.plan, format_plan(result.steps))
+    write_text_atomic(args.plan, format_plan(tuple(grounded.plan_step(s) for s in result.steps)))
     _write_status(args.status, {
         "status": "solved",
+        "grounder": grounded.grounder,
         "steps": len(result.steps),
         "width": result.width,
         "depth": result.depth,

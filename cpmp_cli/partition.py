@@ -624,17 +624,35 @@ def _render_png(dot_text: str, target: Path) -> str:
     return ""
 
 
-def run_partition(
-    domain: Path, out_dir: Path, heuristic: str = "min-fill", places_path: Path | None = None, picture: bool = True
-) -> PartitionResult:
-    """Read ``domain``, decompose it, write partition.json, partition.dot (and partition.png)."""
-    from cpmp_cli.pddl_read import read_domain
+def _task_to_partition(domain: Path, problem: Path | None) -> StripsTask:
+    """cpmp's own domain alone; any other STRIPS domain grounded with ``problem`` (FD's translator)."""
+    from cpmp_cli.pddl_read import read_any_task, read_domain
 
-    task = read_domain(Path(domain))
+    if problem is not None:
+        return read_any_task(domain, problem).task
+    try:
+        return read_domain(domain)
+    except InputError as own:
+        from cpmp_cli.pddl_read import beyond_cpmp
+
+        if beyond_cpmp(own):
+            raise InputError(own.where, f"{own.detail}; to ground PDDL beyond cpmp's dialect give --problem") from None
+        raise
+
+
+def run_partition(
+    domain: Path, out_dir: Path, heuristic: str = "min-fill", places_path: Path | None = None, picture: bool = True,
+    problem: Path | None = None,
+) -> PartitionResult:
+    """Read ``domain`` (with ``problem`` for non-cpmp PDDL), decompose it, write partition.json,
+    partition.dot (and partition.png)."""
+    task = _task_to_partition(Path(domain), Path(problem) if problem is not None else None)
     places = load_places(Path(places_path)) if places_path is not None else None
     partition = build_partition(task, heuristic, places)
     check_partition(partition, task, "partition built")  # a bug here would be ours
     inputs = {"domain.pddl": Path(domain)}
+    if problem is not None:
+        inputs["problem.pddl"] = Path(problem)
     if places_path is not None:
         inputs["places"] = Path(places_path)
     record = partition_record(partition, inputs)

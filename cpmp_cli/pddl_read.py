@@ -318,3 +318,154 @@ def _task(
         )
     except ValueError as exc:
         raise InputError(str(where), str(exc)) from None
+
+
+# --------------------------------------------------------------------------- any STRIPS PDDL, grounded
+
+# cpmp's own reader says these when a file uses more PDDL than cpmp writes (types,
+# parameters, n-ary predicates...): the file is then grounded by Fast Downward's translator.
+_BEYOND_CPMP = (
+    "not supported", "has parameters", "at most one untyped parameter", "variable ?", "unknown section",
+    "takes", "unknown constant", "typed",
+)
+# Invariant synthesis (the candidate mutex groups) may take long on big lifted tasks: bounded.
+INVARIANT_SECONDS = 10
+
+
+@dataclass(frozen=True)
+class Grounded:
+    """A task as the factored planner and ``partition`` use it, however it was read.
+
+    ``plan_names`` maps each action's name to the step a plan file must show
+    (``move a b``); it is None for cpmp's own files, where they are the same.
+    ``groups`` are candidate "at most one" groups found by the grounder
+    (the planner verifies them before use).
+    """
+
+    task: StripsTask
+    plan_names: dict[str, str] | None = None
+    groups: tuple[tuple[str, ...], ...] = ()
+    grounder: str = "cpmp"  # "cpmp" (cpmp's dialect, read as is) or "fast-downward"
+
+    def plan_step(self, name: str) -> str:
+        return self.plan_names[name] if self.plan_names is not None else name
+
+
+def read_any_task(domain: Path, problem: Path) -> Grounded:
+    """cpmp's own files as they are; any other STRIPS PDDL grounded by Fast Downward's translator.
+
+    A file cpmp's reader rejects for a reason other than a PDDL feature it
+    does not read (a syntax error, an undeclared predicate) keeps that error:
+    it names the line. Otherwise Fast Downward's verdict is the one reported.
+    """
+    try:
+        return Grounded(read_task(domain, problem))
+    except InputError as own:
+        if not beyond_cpmp(own):
+            raise
+    return ground_with_fast_downward(Path(domain), Path(problem))
+
+
+def beyond_cpmp(error: InputError) -> bool:
+    """Whether cpmp's reader refused a file for using PDDL it does not read (not for being broken)."""
+    return any(words in error.detail for words in _BEYOND_CPMP)
+
+
+def _fd_translator():
+    """Fast Downward's translator modules (the ``fast-downward.translate`` package, up-fast-downward's)."""
+    try:
+        from fast_downward.translate import fact_groups, instantiate, normalize, options, pddl, pddl_parser
+    except ImportError as exc:  # pragma: no cover - it is a dependency
+        raise InputError("fast-downward.translate", f"not installed ({exc}); it grounds non-cpmp PDDL") from None
+    return fact_groups, instantiate, normalize, options, pddl, pddl_parser
+
+
+def ground_with_fast_downward(domain: Path, problem: Path) -> Grounded:
+    """Parse, normalise and ground with FD's translator (relaxed-reachable actions only), as a StripsTask."""
+    import contextlib
+    import io
+
+    fact_groups, instantiate, normalize, options, fdpddl, pddl_parser = _fd_translator()
+    where = f"{domain} + {problem}"
+    for path in (domain, problem):
+        if not path.is_file():
+            raise InputError(path, "no such file (expected a PDDL file)")
+    options.set_options([str(domain), str(problem), "--invariant-generation-max-time", str(INVARIANT_SECONDS)])
+    chatter = io.StringIO()  # the translator reports its phases on stdout
+    try:
+        with contextlib.redirect_stdout(chatter):
+            fd_task = pddl_parser.open(str(domain), str(problem))
+            normalize.normalize(fd_task)
+            _, atoms, actions, goal, axioms, params = instantiate.explore(fd_task)
+            groups = fact_groups.compute_groups(fd_task, atoms, params, set())[1] if actions else []
+    except (pddl_parser.ParseError, SystemExit, AssertionError, KeyError, ValueError, TypeError, AttributeError) as exc:
+        text = str(exc).replace("\n", " ").strip() or type(exc).__name__
+        raise InputError(where, f"Fast Downward's translator cannot read it: {text[:300]}") from None
+    if axioms:
+        raise InputError(where, "derived predicates (axioms) are not supported here; expected STRIPS")
+    return _as_strips(fd_task, fdpddl, atoms, actions, goal, groups, where)
+
+
+def _pddl_name(text: str) -> str:
+    name = re.sub(r"[^a-z0-9_-]+", "_", text.lower()).strip("_-")
+    return name if re.match(r"[a-z]", name) else f"x-{name}"
+
+
+class _Namer:
+    """Unique cpmp names for grounded atoms and actions (``on_a_b``; ``_2``... on a clash)."""
+
+    def __init__(self) -> None:
+        self.used: set[str] = set()
+
+    def take(self, text: str) -> str:
+        base = _pddl_name(text)
+        name, k = base, 1
+        while name in self.used:
+            k += 1
+            name = f"{base}_{k}"
+        self.used.add(name)
+        return name
+
+
+def _as_strips(fd_task, fdpddl, atoms, actions, goal, groups, where: str) -> Grounded:
+    def text(atom) -> str:
+        return " ".join((atom.predicate, *atom.args))
+
+    namer = _Namer()
+    atom_name = {a: namer.take(text(a)) for a in sorted(atoms, key=text)}
+    plan_names: dict[str, str] = {}
+    converted = []
+    for action in sorted(actions, key=lambda a: (a.name, str(a.precondition))):
+        converted.append(_fd_action(action, atom_name, namer, plan_names, where))
+    if goal is None:  # a static goal fact is false: FD's instantiate_goal says so
+        goal_pos, goal_neg = ["unreachable-goal"], []
+        atom_name[None] = "unreachable-goal"
+    else:
+        goal_pos = [atom_name[g] for g in goal if not g.negated and g in atom_name]
+        goal_neg = [atom_name[g.negate()] for g in goal if g.negated and g.negate() in atom_name]
+    init = [atom_name[a] for a in fd_task.init if isinstance(a, fdpddl.Atom) and a in atom_name]
+    candidate = tuple(
+        tuple(sorted(atom_name[a] for a in group if a in atom_name)) for group in groups if len(group) > 1
+    )
+    try:
+        task = StripsTask(
+            name=_pddl_name(fd_task.domain_name), problem=_pddl_name(fd_task.problem_name),
+            propositions=_sorted_unique(list(atom_name.values())), actions=tuple(sorted(converted, key=lambda a: a.name)),
+            init=_sorted_unique(init), goal=_sorted_unique(goal_pos), goal_neg=_sorted_unique(goal_neg),
+        )
+    except ValueError as exc:
+        raise InputError(where, str(exc)) from None
+    return Grounded(task, plan_names, tuple(sorted(set(g for g in candidate if len(g) > 1))), "fast-downward")
+
+
+def _fd_action(action, atom_name: dict, namer: _Namer, plan_names: dict[str, str], where: str) -> StripsAction:
+    step = action.name.strip("()").strip()
+    if any(cond for cond, _ in action.add_effects + action.del_effects):
+        raise InputError(where, f"action ({step}) has conditional effects; expected STRIPS")
+    name = namer.take(step)
+    plan_names[name] = step
+    pre = [atom_name[p] for p in action.precondition if not p.negated and p in atom_name]
+    pre_neg = [atom_name[p.negate()] for p in action.precondition if p.negated and p.negate() in atom_name]
+    add = [atom_name[a] for _, a in action.add_effects]
+    delete = [atom_name[a] for _, a in action.del_effects if atom_name[a] not in add]  # add wins, as in PDDL
+    return StripsAction(name, _sorted_unique(pre), _sorted_unique(add), _sorted_unique(delete), _sorted_unique(pre_neg))

@@ -359,3 +359,91 @@ def test_the_glasshouse_plans_factored_and_replays(glasshouse, tmp_path):
     run_cpmp("plan", task / "domain.pddl", "--planner", "factored")
     run_cpmp("decode", task / "plan.txt", "--scene", ROOT / "scenes" / "glasshouse", "--kb-m", glasshouse / "kb_m.json")
     assert json.loads((task / "replay.json").read_text())["ok"] is True
+
+
+def test_a_tree_deeper_than_the_recursion_limit_still_plans(domains, tmp_path):
+    """The decomposition of a chain is a path: the traversal must not recurse once per node.
+
+    rooms-chain 128's tree is ~300 nodes deep from its centre; the planner runs
+    here with Python's stack limited to 150 frames (it used to need one per node).
+    """
+    paths = domains.write_instance(domains.generate("rooms-chain", 128), tmp_path)
+    code = (
+        "import sys; sys.setrecursionlimit(150); from cpmp_cli.factored import main; "
+        f"sys.exit(main([{str(paths[0])!r}, {str(paths[1])!r}, '--plan', {str(tmp_path / 'plan.txt')!r}]))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr[-2000:]
+    task = read_task(paths[0], paths[1])
+    assert simulate(task, read_plan(tmp_path / "plan.txt")).ok
+
+
+# --------------------------------------------------------------------------- STRIPS PDDL beyond cpmp's dialect
+
+LIFTED = FIXTURES / "lifted" / "typed-gripper"
+
+
+def test_typed_pddl_is_grounded_by_fast_downward_and_its_factored_plan_validates():
+    """Types, parameters, constants, equality, a negative precondition: grounded by FD's translator,
+    decomposed and planned as cpmp's own files are; unified-planning's validator checks the plan."""
+    from cpmp_cli.pddl_read import read_any_task
+
+    domain, problem = LIFTED / "domain.pddl", LIFTED / "problem.pddl"
+    grounded = read_any_task(domain, problem)
+    assert grounded.grounder == "fast-downward"
+    assert grounded.plan_step("pick_ball1_rooma_left") == "pick ball1 rooma left"
+    assert not any(a.name.startswith("move_rooma_rooma") for a in grounded.task.actions)  # (= ?from ?to)
+    result = fp.factored_plan(grounded.task, build_partition(grounded.task), groups=grounded.groups)
+    steps = tuple(grounded.plan_step(s) for s in result.steps)
+    assert plan_failure(load_task(domain, problem), steps) is None
+    assert plan_failure(load_task(domain, problem), steps[:-1]) is not None
+
+
+def test_plan_factored_on_typed_pddl_writes_the_steps_in_the_files_own_names(tmp_path):
+    for name in ("domain.pddl", "problem.pddl"):
+        shutil.copy(LIFTED / name, tmp_path / name)
+    run_cpmp("partition", tmp_path / "domain.pddl", "--problem", tmp_path / "problem.pddl")
+    record = json.loads((tmp_path / "partition.json").read_text())
+    assert set(record["inputs"]) == {"domain.pddl", "problem.pddl"}
+    run_cpmp("plan", tmp_path / "domain.pddl", "--planner", "factored")  # uses partition.json beside it
+    steps = read_plan(tmp_path / "plan.txt")
+    assert steps and all(s.split()[0] in ("move", "pick", "drop") for s in steps)
+
+
+def _broken_copy(tmp_path: Path, old: str, new: str) -> Path:
+    text = (LIFTED / "domain.pddl").read_text()
+    assert old in text
+    (tmp_path / "domain.pddl").write_text(text.replace(old, new))
+    shutil.copy(LIFTED / "problem.pddl", tmp_path / "problem.pddl")
+    return tmp_path / "domain.pddl"
+
+
+@pytest.mark.parametrize("old,new,words", [
+    ("(and (carry ?b ?g) (not", "(and (when (free left) (carry ?b ?g)) (not", "conditional effects"),
+    ("(:types room ball gripper)", "(:types room ball gripper", "line 3: unbalanced '('"),  # cpmp's reader says where
+    ("(and (at-robby ?from) (not", "(and (at-robot ?from) (not", "translator cannot read it"),  # undeclared
+])
+def test_typed_pddl_the_factored_planner_cannot_take_is_one_clear_line(tmp_path, old, new, words):
+    domain = _broken_copy(tmp_path, old, new)
+    done = subprocess.run(
+        [sys.executable, "-m", "cpmp_cli.factored", str(domain), str(tmp_path / "problem.pddl"),
+         "--plan", str(tmp_path / "plan.txt"), "--status", str(tmp_path / "status.json")],
+        capture_output=True, text=True, cwd=ROOT,
+    )
+    assert done.returncode == 3, done.stderr
+    assert done.stderr.count("\n") == 1 and words in done.stderr and str(domain) in done.stderr
+    assert json.loads((tmp_path / "status.json").read_text())["status"] == "input"
+    assert not (tmp_path / "plan.txt").exists()
+
+
+def test_plan_factored_refuses_conditional_effects_in_one_line(tmp_path):
+    domain = _broken_copy(tmp_path, "(and (carry ?b ?g) (not", "(and (when (free left) (carry ?b ?g)) (not")
+    done = run_cpmp("plan", domain, "--planner", "factored", "--out", tmp_path / "out", check=False)
+    lines = [line for line in done.stderr.splitlines() if line.startswith("cpmp plan: error:")]
+    assert done.returncode == 3 and len(lines) == 1 and "conditional effects" in lines[0]
+    assert "Traceback" not in done.stderr and not (tmp_path / "out").exists()
+
+
+def test_partition_of_typed_pddl_without_its_problem_says_to_give_one(tmp_path):
+    done = run_cpmp("partition", LIFTED / "domain.pddl", "--out", tmp_path / "out", check=False)
+    assert done.returncode == 3 and "give --problem" in done.stderr and "Traceback" not in done.stderr

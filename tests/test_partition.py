@@ -285,3 +285,15 @@ def test_the_domain_reader_round_trips_what_the_writer_writes(domains, tmp_path)
     (tmp_path / "d.pddl").write_text(domain_text(task))
     (tmp_path / "p.pddl").write_text(problem_text(task))
     assert read_task(tmp_path / "d.pddl", tmp_path / "p.pddl") == task
+
+
+@given(st.integers(0, 40), st.floats(0.0, 0.5), st.randoms(use_true_random=False))
+@settings(max_examples=150, deadline=None)
+def test_min_fill_chooses_exactly_as_networkx_does(n, density, rng):
+    """partition.MinFill is networkx's min_fill_in_heuristic made incremental: same order, same tree."""
+    from networkx.algorithms.approximation.treewidth import min_fill_in_heuristic
+
+    from cpmp_cli.partition import MinFill, elimination_tree
+
+    edges = [(u, v) for u in range(n) for v in range(u + 1, n) if rng.random() < density]
+    assert elimination_tree(n, edges, MinFill()) == elimination_tree(n, edges, min_fill_in_heuristic)

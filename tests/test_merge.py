@@ -603,3 +603,22 @@ def test_prune_on_the_command_line_says_what_it_did(tmp_path, exclusive):
     kb, tasks, kb_m = exclusive
     done = run_cpmp("merge", kb_m, "--kb", kb, "--tasks", tasks, "--task", "both", "--out", tmp_path / "o", "--prune")
     assert "(2 pruned: exact, " in done.stderr
+
+
+def test_adl_files_with_negative_preconditions_alone_read_in_unified_planning_and_tarski(tmp_path, phone_kb_m):
+    """The issue's complaint: every derived predicate was declared, so UP, tarski and others refused the files."""
+    from tarski.io import PDDLReader as TarskiReader
+    from unified_planning.io import PDDLReader
+
+    from cpmp_cli.plan import load_task, plan_failure
+
+    _, out, _ = merge(tmp_path, phone_kb_m, "call_all_derived", flavour="adl")
+    domain, problem = out / "domain.pddl", out / "problem.pddl"
+    assert "(:requirements :strips :negative-preconditions)" in domain.read_text()
+    parsed = PDDLReader().parse_problem(str(domain), str(problem))
+    assert "NEGATIVE_CONDITIONS" in parsed.kind.features
+    reader = TarskiReader(raise_on_error=True)
+    reader.parse_domain(str(domain))
+    reader.parse_instance(str(problem))
+    plan = _fd_search(out, "astar(lmcut())")
+    assert plan_failure(load_task(domain, problem), tuple(plan)) is None

@@ -28,7 +28,8 @@ here asserts on time.
     .venv/bin/python bench/scaling_bench.py                        # N = 2 ... 1024, 3 repeats, 100 s limit
     .venv/bin/python bench/scaling_bench.py --sizes 2 4 8 --repeats 1 --families rooms-chain
 
-Writes into --out (default bench/results/): scaling.csv, scaling.json, scaling.png, scaling.md.
+Writes into --out (default bench/results/): scaling.csv, scaling.json, scaling.png, scaling.md
+(``--name`` changes the stem, e.g. for a factored-only sweep beside the full one).
 The generated domains stay in --domains (default build/scaling/<family>-<N>/) for anyone to rerun.
 """
 
@@ -319,13 +320,14 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=100.0)
     parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
     parser.add_argument("--domains", type=Path, default=ROOT / "build" / "scaling")
+    parser.add_argument("--name", default="scaling", help="stem of the result files (<name>.csv, ...)")
     args = parser.parse_args()
     started = time.time()
     rows = []
     for family in args.families:
         rows += measure(family, sorted(args.sizes), args.planners, args.repeats, args.time_limit, args.domains)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, args.out / "scaling.csv")
+    write_csv(rows, args.out / f"{args.name}.csv")
     record = {
         "settings": {"families": args.families, "sizes": sorted(args.sizes), "planners": args.planners,
                      "repeats": args.repeats, "time_limit": args.time_limit, "factored_depth": 8,
@@ -334,10 +336,10 @@ def main() -> None:
         "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
         "rows": rows,
     }
-    (args.out / "scaling.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    plot(rows, args.planners, args.time_limit, args.out / "scaling.png")
+    (args.out / f"{args.name}.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    plot(rows, args.planners, args.time_limit, args.out / f"{args.name}.png")
     table = markdown(rows, args.planners, args.repeats, args.time_limit)
-    (args.out / "scaling.md").write_text(table + "\n")
+    (args.out / f"{args.name}.md").write_text(table + "\n")
     print(table)
 
 

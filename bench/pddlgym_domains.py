@@ -90,7 +90,8 @@ def problems_of(package: Path, domain: str, count: int) -> list[Path]:
 
 def git_revision() -> str | None:
     try:
-        done = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT, timeout=10)
+        done = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True, cwd=ROOT,
+                              timeout=10)
         return done.stdout.strip() or None
     except OSError:
         return None

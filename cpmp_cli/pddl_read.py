@@ -402,7 +402,10 @@ def ground_with_fast_downward(domain: Path, problem: Path) -> Grounded:
         text = str(exc).replace("\n", " ").strip() or type(exc).__name__
         raise InputError(where, f"Fast Downward's translator cannot read it: {text[:300]}") from None
     if axioms:
-        raise InputError(where, "derived predicates (axioms) are not supported here; expected STRIPS")
+        raise InputError(
+            where, "needs axioms (derived predicates, or conditions Fast Downward compiles into axioms such as"
+            " negated quantifiers); the factored planner takes STRIPS"
+        )
     return _as_strips(fd_task, fdpddl, atoms, actions, goal, groups, where)
 
 

@@ -221,6 +221,9 @@ def merge(
     time_limit: Optional[float] = typer.Option(
         None, help="Wall-clock limit in seconds (default: none); when it runs out: exit 5, nothing written."
     ),
+    prune: bool = typer.Option(
+        False, "--prune", help="Drop actions no reachable state can use (exact search when small, else delete relaxation)."
+    ),
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.merge import run_merge
@@ -231,7 +234,7 @@ def merge(
         raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
     with limited(_time_limit(time_limit)):
-        result = run_merge(kb_m, kb, tasks_path, task, _writable(out or kb_m.parent), flavour=flavour, naive=naive)
+        result = run_merge(kb_m, kb, tasks_path, task, _writable(out or kb_m.parent), flavour=flavour, naive=naive, prune=prune)
     _say(result.summary())
     for rule, reason in result.dropped:
         _say(f"merge: dropped rule {rule}: {reason}")
@@ -247,6 +250,9 @@ def partition(
         None, "--places",
         help="Geometry-guided: kb_m.json or a cpmp.places file; eliminates region by region (Fig. 2's rooms).",
     ),
+    problem: Optional[Path] = typer.Option(
+        None, "--problem", help="For STRIPS PDDL beyond cpmp's own (types, parameters): the problem to ground it with."
+    ),
 ) -> None:
     """PartitionKBtoTree: tree-decompose the domain's interaction graph; assign each action to a node."""
     from cpmp_cli.partition import HEURISTICS, run_partition
@@ -256,7 +262,7 @@ def partition(
     from cpmp_cli.artifacts import check_member
 
     check_member(domain)  # merge's domain.pddl, not one left from another merge
-    result = run_partition(domain, _writable(out or domain.parent), heuristic, places)
+    result = run_partition(domain, _writable(out or domain.parent), heuristic, places, problem=problem)
     _say(result.summary())
     if result.png_skipped:
         _say(f"partition: no picture ({result.png_skipped}); partition.dot is written")

@@ -53,6 +53,7 @@ them), so that no search ranges over the product of many children.
 from __future__ import annotations
 
 import argparse
+import bisect
 import heapq
 import sys
 import time
@@ -63,7 +64,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, UnsolvableError
-from cpmp_cli.pddl import StripsAction, StripsTask
+from cpmp_cli.pddl import StripsAction, StripsTask, relaxed_reachability
 
 DEFAULT_DEPTH = 8
 # Beyond these a node is too wide to search: the outcome is "no plan within the limits" (exit 5).
@@ -84,6 +85,17 @@ class Analysis:
     groups: tuple[tuple[frozenset[str], bool], ...]  # (members, exactly_one); at most one holds in any case
 
     @property
+    def group_rank(self) -> list[int]:
+        """Per group, the rank of its sorted members: a stable order to enumerate groups in."""
+        if "_group_rank" not in self.__dict__:
+            ranked = sorted(range(len(self.groups)), key=lambda gi: sorted(self.groups[gi][0]))
+            rank = [0] * len(self.groups)
+            for r, gi in enumerate(ranked):
+                rank[gi] = r
+            object.__setattr__(self, "_group_rank", rank)
+        return self.__dict__["_group_rank"]
+
+    @property
     def groups_of(self) -> dict[str, tuple[int, ...]]:
         """Proposition -> indices of the groups it belongs to."""
         if "_groups_of" not in self.__dict__:
@@ -93,35 +105,6 @@ class Analysis:
                     index[p].append(gi)
             object.__setattr__(self, "_groups_of", {p: tuple(v) for p, v in index.items()})
         return self.__dict__["_groups_of"]
-
-
-def relaxed_reachable(task: StripsTask) -> tuple[set[str], set[str]]:
-    """Atoms and actions reachable when delete effects are ignored (negative preconditions too)."""
-    reached = set(task.init)
-    fired: set[str] = set()
-    waiting: dict[str, list[StripsAction]] = defaultdict(list)
-    missing: dict[str, int] = {}
-    queue: deque[StripsAction] = deque()
-    for a in task.actions:
-        need = set(a.pre) - reached
-        missing[a.name] = len(need)
-        for p in need:
-            waiting[p].append(a)
-        if not need:
-            queue.append(a)
-    while queue:
-        a = queue.popleft()
-        if a.name in fired:
-            continue
-        fired.add(a.name)
-        for p in a.add:
-            if p not in reached:
-                reached.add(p)
-                for b in waiting.pop(p, ()):
-                    missing[b.name] -= 1
-                    if missing[b.name] == 0:
-                        queue.append(b)
-    return reached, fired
 
 
 def _at_most_one(group: frozenset[str], adders: Iterable[StripsAction], init: set[str]) -> bool:
@@ -136,9 +119,9 @@ def _at_most_one(group: frozenset[str], adders: Iterable[StripsAction], init: se
         if len(added) > 1:
             return False
         (g,) = added
-        others = group - {g}
         known = group.intersection(a.pre)
-        if others <= set(a.delete) | set(a.pre_neg):
+        ruled_out = set(a.delete) | set(a.pre_neg)  # (counted, not built: groups can be large)
+        if len(group.intersection(ruled_out)) - (g in ruled_out) == len(group) - 1:  # every other member
             continue
         if known == {g}:  # g already true, so no other member is
             continue
@@ -173,8 +156,9 @@ def _candidate_groups(task: StripsTask) -> list[frozenset[str]]:
     return candidates
 
 
-def analyse(task: StripsTask) -> Analysis:
-    reached, fired = relaxed_reachable(task)
+def analyse(task: StripsTask, candidates: Iterable[Iterable[str]] = ()) -> Analysis:
+    """``candidates``: more "at most one" groups to try (a grounder's mutex groups); each is verified."""
+    reached, fired = relaxed_reachability(task)
     actions = [a for a in task.actions if a.name in fired]
     deleted = {p for a in actions for p in a.delete}
     init = set(task.init)
@@ -190,7 +174,8 @@ def analyse(task: StripsTask) -> Analysis:
         return list({a.name: a for p in sorted(group) for a in index[p]}.values())
 
     groups = []
-    for group in _candidate_groups(task):
+    tried = list(dict.fromkeys(_candidate_groups(task) + [frozenset(g) for g in candidates]))
+    for group in tried:
         live = frozenset(group & reached)
         if len(live) > 1 and _at_most_one(live, touching(adders, live), init):
             groups.append((live, _at_least_one(live, touching(deleters, live), init)))
@@ -219,8 +204,9 @@ class TreeNode:
 
 def _tree_from_partition(partition, task: StripsTask, analysis: Analysis) -> TreeNode:
     by_id = {}
+    named = {a.name: a for a in task.actions}
     for node in partition.nodes:
-        actions = [task.action(a) for a in node.actions if a in analysis.reachable_actions]
+        actions = [named[a] for a in node.actions if a in analysis.reachable_actions]
         by_id[node.id] = TreeNode(node.id, set(node.propositions) - set(task.derived_names), actions)
     for parent, child in partition.edges:
         by_id[child].parent = by_id[parent]
@@ -259,15 +245,51 @@ def reshape(root: TreeNode, analysis: Analysis) -> TreeNode:
 
 def _binarize(node: TreeNode, base: str, serial: int) -> None:
     """Chain helper nodes ``<base>+1``, ``<base>+2``... so that ``node`` keeps two children."""
-    if len(node.children) <= 2:
-        return
-    kids = sorted(node.children, key=lambda c: (-len(c.separator()), c.id))
-    keep, rest = kids[0], kids[1:]
-    helper = TreeNode(f"{base}+{serial}", set().union(*(c.separator() for c in rest)), [], rest, node)
-    for child in rest:
-        child.parent = helper
-    node.children = [keep, helper]
-    _binarize(helper, base, serial + 1)
+    while len(node.children) > 2:
+        kids = sorted(node.children, key=lambda c: (-len(c.separator()), c.id))
+        keep, rest = kids[0], kids[1:]
+        helper = TreeNode(f"{base}+{serial}", set().union(*(c.separator() for c in rest)), [], rest, node)
+        for child in rest:
+            child.parent = helper
+        node.children = [keep, helper]
+        node, serial = helper, serial + 1
+
+
+class SubtreeIndex:
+    """Which propositions a node's subtree holds, without a set per node (a chain's would be quadratic).
+
+    In a tree decomposition the nodes holding a proposition p are connected, so
+    the subtree of ``node`` holds p exactly when ``node`` holds it or the
+    topmost holder of p lies inside the subtree: an interval of a pre-order
+    numbering. Per group, the numbers of its members' topmost holders are kept
+    sorted, so "the subtree holds every member" is two bisections.
+    """
+
+    def __init__(self, root: TreeNode, post_order: list[TreeNode], analysis: Analysis):
+        self.first: dict[str, int] = {}
+        self.last: dict[str, int] = {}
+        top: dict[str, int] = {}
+        stack, number = [root], 0
+        while stack:  # pre-order: a node before its subtree, so the first holder met is the topmost
+            node = stack.pop()
+            self.first[node.id] = number
+            for p in node.atoms:
+                top.setdefault(p, number)
+            number += 1
+            stack.extend(reversed(node.children))
+        size: dict[str, int] = {}
+        for node in post_order:
+            size[node.id] = 1 + sum(size[c.id] for c in node.children)
+            self.last[node.id] = self.first[node.id] + size[node.id] - 1
+        self.top = top
+        self.groups = [(members, sorted(top.get(p, -1) for p in members)) for members, _ in analysis.groups]
+
+    def holds_group(self, node: TreeNode, gi: int) -> bool:
+        members, tops = self.groups[gi]
+        lo, hi = self.first[node.id], self.last[node.id]
+        inside = bisect.bisect_right(tops, hi) - bisect.bisect_left(tops, lo)
+        outside_but_here = sum(1 for p in node.atoms if p in members and not lo <= self.top.get(p, -1) <= hi)
+        return inside + outside_but_here == len(members)
 
 
 # --------------------------------------------------------------------------- messages
@@ -335,7 +357,7 @@ class NodeSolver:
 
     def __init__(
         self, node: TreeNode, kids: list["NodeSolver"], analysis: Analysis, goal: tuple[set[str], set[str]],
-        depth: int, below: set[str], init: set[str],
+        depth: int, covered: "SubtreeIndex", init: set[str],
     ):
         self.node = node
         sep = sorted(node.separator())
@@ -346,21 +368,23 @@ class NodeSolver:
         self.pmask = ((1 << len(self.atoms)) - 1) & ~self.smask
         self.depth = depth
         bit = lambda names: sum(1 << self.index[p] for p in names if p in self.index)  # noqa: E731
+        # over the bag, not over the task's goal or initial state (which grow with the task)
+        among = lambda names: sum(1 << self.index[p] for p in private if p in names)  # noqa: E731
         self.acts = [(bit(a.pre), bit(a.pre_neg), bit(a.add), bit(a.delete)) for a in node.actions]
         self.kids = [_Child(k, self.index) for k in kids]
         gpos, gneg = goal
-        self.goal_pos = bit(p for p in gpos if p in private)
-        self.goal_neg = bit(p for p in gneg if p in private)
-        self._environment(analysis, sep, private, below)
-        self.init_private = bit(init) & self.pmask
+        self.goal_pos = among(gpos)
+        self.goal_neg = among(gneg)
+        self._environment(analysis, sep, private, covered)
+        self.init_private = among(init)
         self.message: Message | None = None
 
     # ----------------------------------------------------------------- what the parent may set
 
-    def _environment(self, analysis: Analysis, sep: list[str], private: list[str], below: set[str]) -> None:
+    def _environment(self, analysis: Analysis, sep: list[str], private: list[str], covered: "SubtreeIndex") -> None:
         """Candidate S-values, and the groups that restrict them.
 
-        ``below`` is every proposition of the subtree. A group with a true
+        ``covered`` says which propositions the subtree holds. A group with a true
         member hidden in the subtree (in this node's private part or, as a
         message's ``occupied`` says, in a child's) has no true member in S; an
         "exactly one" group that lies wholly in the subtree and has no hidden
@@ -377,12 +401,14 @@ class NodeSolver:
                 self.own_groups.append((gi, pbits))
             if any(p in members for p in free):
                 sbits = sum(1 << self.index[p] for p in sep if p in members)
-                self.groups.append((gi, sbits, exact and members <= below))
+                self.groups.append((gi, sbits, exact and covered.holds_group(self.node, gi)))
         # Enumerate group by group (a group of k members has k + 1 values, not 2^k).
         choices, used = [], set()
-        for members, _ in sorted(
-            (analysis.groups[gi] for gi, _, _ in self.groups), key=lambda g: (-len(g[0] & set(free)), sorted(g[0]))
+        for gi in sorted(
+            (gi for gi, _, _ in self.groups),
+            key=lambda gi: (-len(analysis.groups[gi][0].intersection(free)), analysis.group_rank[gi]),
         ):
+            members = analysis.groups[gi][0]
             part = [p for p in free if p in members and p not in used]
             if len(part) > 1:
                 used.update(part)
@@ -680,8 +706,8 @@ class NodeSolver:
                     heapq.heappush(heap, (nd, t))
         raise AssertionError(f"node {self.node.id}: a class step has no concrete segment")
 
-    def expand(self, steps: list[tuple[int, int, int]]) -> list[list[str]]:
-        """Concrete actions for each class step (s, s', class') the parent took, in order."""
+    def segments_for(self, steps: list[tuple[int, int, int]]) -> list[list[Label]]:
+        """The local edges realising each class step (s, s', class') the parent took, in order."""
         x = self.x0
         segments: list[list[Label]] = []
         for s, s2, q2 in steps:
@@ -691,17 +717,21 @@ class NodeSolver:
             )
             segments.append(labels)
             x = self.x_of_node[end]
-        return self._concretise(segments)
+        return segments
 
-    def _concretise(self, segments: list[list[Label]]) -> list[list[str]]:
-        """Replace child steps by their expansion, keeping every segment's order."""
+    def child_steps(self, segments: list[list[Label]]) -> list[list[tuple[int, int, int]]]:
+        """Per child, the class steps these segments take in it, in order."""
         per_child: list[list[tuple[int, int, int]]] = [[] for _ in self.kids]
         for labels in segments:
             for label in labels:
                 if label[0] == "c":
                     _, j, _, s, s2, q2 = label
                     per_child[j].append((s, s2, q2))
-        expanded = [iter(kid.solver.expand(steps)) if steps else iter(()) for kid, steps in zip(self.kids, per_child)]
+        return per_child
+
+    def assemble(self, segments: list[list[Label]], kid_outputs: list[list[list[str]]]) -> list[list[str]]:
+        """Concrete actions per segment: child steps replaced by the children's segments, in order."""
+        expanded = [iter(out) for out in kid_outputs]
         out = []
         for labels in segments:
             actions: list[str] = []
@@ -753,8 +783,30 @@ class RootSolver(NodeSolver):
 
     def _plan_to(self, start: int, goal: int) -> list[str]:
         labels, _ = self._path(start, lambda n: n == goal)
-        (actions,) = self._concretise([labels])
+        (actions,) = expand_down(self, [labels])
         return actions
+
+
+def expand_down(top: NodeSolver, segments: list[list[Label]]) -> list[list[str]]:
+    """Concrete actions of ``top``'s segments, expanding every abstract step down the tree.
+
+    Two passes without recursion (a chain's tree is as deep as the chain): top
+    down, each node finds the local paths of the class steps its parent took and
+    hands its children theirs; bottom up, each node splices its children's
+    concrete segments into its own.
+    """
+    visited: list[tuple[NodeSolver, list[list[Label]]]] = []
+    stack = [(top, segments)]
+    while stack:
+        solver, segs = stack.pop()
+        visited.append((solver, segs))
+        for kid, steps in zip(solver.kids, solver.child_steps(segs)):
+            stack.append((kid.solver, kid.solver.segments_for(steps) if steps else []))
+    outputs: dict[int, list[list[str]]] = {}
+    for solver, segs in reversed(visited):  # every node after all of its descendants
+        kid_outputs = [outputs.pop(id(kid.solver)) for kid in solver.kids]
+        outputs[id(solver)] = solver.assemble(segs, kid_outputs)
+    return outputs[id(top)]
 
 
 # --------------------------------------------------------------------------- the planner
@@ -773,8 +825,12 @@ def _goal_atoms(task: StripsTask) -> tuple[set[str], set[str]]:
     return set(task.goal), set(task.goal_neg)
 
 
-def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> FactoredPlan:
+def factored_plan(
+    task: StripsTask, partition, depth: int = DEFAULT_DEPTH, groups: Iterable[Iterable[str]] = ()
+) -> FactoredPlan:
     """Algorithm 4 on ``partition`` (a cpmp_cli.partition.Partition of ``task``).
+
+    ``groups``: candidate mutex groups from a grounder (pddl_read.Grounded.groups).
 
     Returns a plan that has been simulated on ``task``; raises UnsolvableError
     (proven) or LimitReachedError (no plan within ``depth``).
@@ -786,7 +842,7 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
     if depth < 1:
         raise InputError("--depth", f"expected a positive number of segments, got {depth}")
     started = time.perf_counter()
-    analysis = analyse(task)
+    analysis = analyse(task, groups)
     goal_pos, goal_neg = _goal_atoms(task)
     reached = set(task.propositions) - analysis.never_true
     if not goal_pos <= reached or goal_neg & analysis.always_true:
@@ -799,12 +855,11 @@ def factored_plan(task: StripsTask, partition, depth: int = DEFAULT_DEPTH) -> Fa
     init = set(task.init)
     solvers: dict[str, NodeSolver] = {}
     order = _post_order(root)
-    below: dict[str, set[str]] = {}
+    covered = SubtreeIndex(root, order, analysis)
     for node in order:
-        below[node.id] = set(node.atoms).union(*(below[c.id] for c in node.children))
         kids = [solvers[c.id] for c in node.children]
         cls = RootSolver if node is root else NodeSolver
-        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, below[node.id], init)
+        solver = cls(node, kids, analysis, (goal_pos, goal_neg), depth, covered, init)
         if node is not root:
             solver.build()
         solvers[node.id] = solver
@@ -863,7 +918,7 @@ def main(argv: Iterable[str] | None = None) -> int:
     outcome; the exit code is cpmp's (0, 3, 4, 5).
     """
     from cpmp_cli.partition import build_partition, load_partition
-    from cpmp_cli.pddl_read import read_task
+    from cpmp_cli.pddl_read import read_any_task
     from cpmp_cli.plan import format_plan
 
     parser = argparse.ArgumentParser(prog="python -m cpmp_cli.factored")
@@ -877,12 +932,13 @@ def main(argv: Iterable[str] | None = None) -> int:
     args = parser.parse_args(list(argv) if argv is not None else None)
     started = time.perf_counter()
     try:
-        task = read_task(args.domain, args.problem)
+        grounded = read_any_task(args.domain, args.problem)  # any STRIPS PDDL: FD's grounder beyond cpmp's
+        task = grounded.task
         if args.partition is not None:
             partition = load_partition(args.partition, task, args.domain)
         else:
             partition = build_partition(task, args.heuristic)
-        result = factored_plan(task, partition, args.depth)
+        result = factored_plan(task, partition, args.depth, grounded.groups)
     except CpmpError as error:
         kind = {3: "input", 4: "unsolvable", 5: "depth"}.get(int(error.exit_code), "error")
         record = {"status": kind, "message": str(error)}
@@ -893,9 +949,10 @@ def main(argv: Iterable[str] | None = None) -> int:
         return int(error.exit_code)
     from cpmp_cli.artifacts import write_text_atomic
 
-    write_text_atomic(args.plan, format_plan(result.steps))
+    write_text_atomic(args.plan, format_plan(tuple(grounded.plan_step(s) for s in result.steps)))
     _write_status(args.status, {
         "status": "solved",
+        "grounder": grounded.grounder,
         "steps": len(result.steps),
         "width": result.width,
         "depth": result.depth,

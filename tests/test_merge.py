@@ -22,6 +22,7 @@ from cpmp_cli import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.kb import load_kb, load_tasks
 from cpmp_cli.merge import compile_merge, load_kb_m, run_merge
+from cpmp_cli.naive import naive_kb_m
 from cpmp_cli.pddl import at_region, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -394,20 +395,69 @@ def _fast_downward(out: Path) -> list[str] | None:
             if line.startswith("(")]
 
 
-def test_adl_flavour_keeps_derived_predicates_and_negative_preconditions(tmp_path, bathroom):
+def _fd_search(out: Path, search: str) -> list[str]:
+    """Fast Downward's plan with an explicit search (e.g. ``astar(lmcut())``, which allows no axioms)."""
+    from importlib.resources import files
+
+    driver = files("up_fast_downward") / "downward" / "fast-downward.py"
+    proc = subprocess.run(
+        [sys.executable, str(driver), "--plan-file", str(out / "plan.sas"),
+         str(out / "domain.pddl"), str(out / "problem.pddl"), "--search", search],
+        capture_output=True, text=True, timeout=120, cwd=out,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return [line.strip().strip("()").strip() for line in (out / "plan.sas").read_text().splitlines()
+            if line.startswith("(")]
+
+
+def test_adl_flavour_inlines_a_derived_goal_nothing_else_reads(tmp_path, bathroom):
     kb, tasks, kb_m = bathroom
     _, out, record = merge(tmp_path, kb_m, "beans", kb=kb, tasks=tasks, flavour="adl")
     domain = (out / "domain.pddl").read_text()
-    assert "(:derived (beans_cared) (and (light_on) (shower_on)))" in domain
-    assert ":negative-preconditions" in domain and ":derived-predicates" in domain
+    assert "beans_cared" not in domain and ":derived" not in domain
+    assert "(:requirements :strips :negative-preconditions)" in domain
     assert "not_" not in domain and record["complements"] == {}
-    assert "(:goal (and (beans_cared)))" in (out / "problem.pddl").read_text()
+    assert "(:goal (and (light_on) (shower_on)))" in (out / "problem.pddl").read_text()
     compiled = compile_merge(load_kb_m(kb_m), load_kb(kb), load_tasks(tasks, load_kb(kb))["beans"], str(tasks), "adl")
+    plan = _fd_search(out, "astar(lmcut())")  # an optimal configuration: no axioms allowed
+    assert simulate(compiled.strips, plan).ok
+    replay(kb, tasks, "beans", kb_m, record, plan)
+
+
+def test_adl_flavour_keeps_the_derived_predicates_a_rule_reads(tmp_path, bathroom):
+    kb, tasks, kb_m = bathroom
+    kb.write_text(SHOWER.replace(
+        "  - {name: light_switch",
+        "  - {name: sing, on: touching(light_button), pre: ready, eff: sung}\n  - {name: light_switch",
+    ).replace("  light_on: the light is on\n", "  light_on: the light is on\n  sung: the robot sang\n")
+     + "    ready: beans_cared\n")  # read by a rule, and reads beans_cared: both are kept
+    tasks.write_text(SHOWER_TASKS + "wet:\n  init: []\n  goal: beans_cared and sung\n")
+    _, out, record = merge(tmp_path, kb_m, "wet", kb=kb, tasks=tasks, flavour="adl")
+    domain = (out / "domain.pddl").read_text()
+    assert "(:derived (beans_cared) (and (light_on) (shower_on)))" in domain
+    assert "(:derived (ready) (and (beans_cared)))" in domain
+    assert "(:requirements :strips :negative-preconditions :derived-predicates)" in domain
+    assert "(:goal (and (beans_cared) (sung)))" in (out / "problem.pddl").read_text()
     plan = _fast_downward(out)
     if plan is None:
         pytest.skip("up-fast-downward is not installed")
-    assert simulate(compiled.strips, plan).ok
-    replay(kb, tasks, "beans", kb_m, record, plan)
+    replay(kb, tasks, "wet", kb_m, record, plan)
+
+
+def test_adl_without_negation_or_derived_is_plain_strips(tmp_path, phone_kb_m):
+    """call_b with only positive rule preconditions left: no requirement beyond :strips."""
+    kb = tmp_path / "pos.yaml"
+    kb.write_text(
+        "name: pos\npropositions:\n  pressed: a was pressed\n"
+        "rules:\n  - {name: press, on: touching(a), pre: true, eff: pressed}\n"
+        "axioms:\n  derived:\n    done: pressed\n"
+    )
+    tasks = tmp_path / "pos.tasks.yaml"
+    tasks.write_text("go:\n  init: []\n  goal: done\n")
+    _, out, _ = merge(tmp_path, phone_kb_m, "go", kb=kb, tasks=tasks, flavour="adl")
+    domain = (out / "domain.pddl").read_text()
+    assert "(:requirements :strips)" in domain and "done" not in domain
+    assert pyperplan_plan(out) is not None  # pyperplan reads only :strips
 
 
 def test_pddl_simulate_agrees_with_pyperplan(tmp_path, phone_kb_m):
@@ -449,3 +499,126 @@ def test_unknown_task_and_flavour(tmp_path, phone_kb_m):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_d", tmp_path / "out")
     with pytest.raises(InputError, match="unknown flavour 'pddl3'"):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_b", tmp_path / "out", "pddl3")
+
+
+def test_naive_encoding_has_no_no_op_actions_and_its_own_domain_name(tmp_path, phone_kb_m):
+    out = tmp_path / "naive"
+    run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_all", out, naive=True)
+    domain, problem = (out / "domain.pddl").read_text(), (out / "problem.pddl").read_text()
+    assert "(define (domain cpmp-phone-naive)" in domain and "(:domain cpmp-phone-naive)" in problem
+    assert ":effect (and)" not in domain  # LPG crashes on it, UP's writer drops it
+    record = json.loads((out / "merge.json").read_text())
+    assert record["encoding"] == "naive" and all(not n.endswith("__idle") for n in record["actions"])
+    plan = pyperplan_plan(out)
+    compiled = compile_merge(
+        naive_kb_m(load_kb_m(phone_kb_m)),
+        load_kb(PHONE), load_tasks(PHONE_TASKS, load_kb(PHONE))["call_all"], str(PHONE_TASKS), naive=True,
+    )
+    assert plan is not None and simulate(compiled.strips, plan).ok
+
+
+# --------------------------------------------------------------------------- --prune
+
+EXCLUSIVE = """\
+name: exclusive
+propositions: {p: set by a unless q, q: set by b unless p, r: needs p and q, s: never set}
+rules:
+  - {name: make_p, on: touching(a), pre: not q, eff: p}
+  - {name: make_q, on: touching(b), pre: not p, eff: q}
+  - {name: make_r, on: touching(c), pre: p and q, eff: r}
+  - {name: make_r_too, on: touching(d), pre: s, eff: r}
+"""
+
+
+def _applicable_somewhere(task) -> set[str]:
+    """Independent of cpmp_cli.pddl's search: breadth-first over plans, each applied by simulate."""
+    plans, seen, used = [[]], {frozenset(task.init)}, set()
+    while plans:
+        plan = plans.pop(0)
+        for a in task.actions:
+            run = simulate(task, plan + [a.name])
+            if run.failed_step is None:
+                used.add(a.name)
+                if run.states[-1] not in seen:
+                    seen.add(run.states[-1])
+                    plans.append(plan + [a.name])
+    return used
+
+
+@pytest.fixture
+def exclusive(tmp_path):
+    kb = tmp_path / "exclusive.yaml"
+    kb.write_text(EXCLUSIVE)
+    tasks = tmp_path / "exclusive.tasks.yaml"
+    tasks.write_text("both:\n  init: []\n  goal: p\n")
+    return kb, tasks, write_kb_m(tmp_path / "kb_m.json", ("a", "b", "c", "d"), scene="exclusive")
+
+
+def _compiled(kb, tasks, kb_m, prune, flavour="strips"):
+    loaded = load_kb(kb)
+    return compile_merge(load_kb_m(kb_m), loaded, load_tasks(tasks, loaded)["both"], str(tasks), flavour, prune=prune)
+
+
+@pytest.mark.parametrize("flavour", ["strips", "adl"])  # adl: negative preconditions stay negative
+def test_prune_drops_exactly_the_actions_no_reachable_state_uses(tmp_path, exclusive, flavour):
+    kb, tasks, kb_m = exclusive
+    full = _compiled(kb, tasks, kb_m, prune=False, flavour=flavour).strips
+    used = _applicable_somewhere(full)
+    result = run_merge(kb_m, kb, tasks, "both", tmp_path / "pruned", flavour, prune=True)
+    record = json.loads((tmp_path / "pruned" / "merge.json").read_text())
+    assert record["pruned"]["method"] == "exact"
+    assert set(record["pruned"]["actions"]) == {a.name for a in full.actions} - used
+    assert {"go_free_to_touch_c__make_r", "go_free_to_touch_d__make_r_too"} <= set(record["pruned"]["actions"])
+    assert record["counts"]["pruned_actions"] == len(record["pruned"]["actions"]) == len(result.pruning.actions)
+    assert result.actions == len(full.actions) - len(record["pruned"]["actions"])
+    assert not set(record["pruned"]["actions"]) & set(record["actions"])
+    pruned = _compiled(kb, tasks, kb_m, prune=True, flavour=flavour).strips
+    assert _applicable_somewhere(pruned) == used  # the same behaviour, fewer actions
+    run_merge(kb_m, kb, tasks, "both", tmp_path / "full", flavour)
+    assert _fast_downward(tmp_path / "pruned") == _fast_downward(tmp_path / "full") == ["go_free_to_touch_a__make_p"]
+
+
+def test_prune_falls_back_to_the_delete_relaxation_on_large_tasks(tmp_path, exclusive, monkeypatch):
+    import cpmp_cli.merge as merge_module
+
+    kb, tasks, kb_m = exclusive
+    monkeypatch.setattr(merge_module, "EXACT_PRUNE_WORK", 1)
+    compiled = _compiled(kb, tasks, kb_m, prune=True)
+    # p and q are never true together, but each can be: only s's rule is provably dead
+    assert compiled.pruning.method == "relaxed" and compiled.pruning.states is None
+    assert compiled.pruning.actions == ("go_free_to_touch_d__make_r_too",)
+
+
+def test_without_prune_merge_json_has_no_pruning_record(tmp_path, exclusive):
+    kb, tasks, kb_m = exclusive
+    run_merge(kb_m, kb, tasks, "both", tmp_path / "out")
+    record = json.loads((tmp_path / "out" / "merge.json").read_text())
+    assert "pruned" not in record and "pruned_actions" not in record["counts"]
+    assert "go_free_to_touch_c__make_r" in record["actions"]
+
+
+def test_prune_on_the_command_line_says_what_it_did(tmp_path, exclusive):
+    from conftest import run_cpmp
+
+    kb, tasks, kb_m = exclusive
+    done = run_cpmp("merge", kb_m, "--kb", kb, "--tasks", tasks, "--task", "both", "--out", tmp_path / "o", "--prune")
+    assert "(2 pruned: exact, " in done.stderr
+
+
+def test_adl_files_with_negative_preconditions_alone_read_in_unified_planning_and_tarski(tmp_path, phone_kb_m):
+    """The issue's complaint: every derived predicate was declared, so UP, tarski and others refused the files."""
+    from tarski.io import PDDLReader as TarskiReader
+    from unified_planning.io import PDDLReader
+
+    from cpmp_cli.plan import load_task, plan_failure
+
+    _, out, _ = merge(tmp_path, phone_kb_m, "call_all_derived", flavour="adl")
+    domain, problem = out / "domain.pddl", out / "problem.pddl"
+    assert "(:requirements :strips :negative-preconditions)" in domain.read_text()
+    parsed = PDDLReader().parse_problem(str(domain), str(problem))
+    assert "NEGATIVE_CONDITIONS" in parsed.kind.features
+    reader = TarskiReader(raise_on_error=True)
+    reader.parse_domain(str(domain))
+    reader.parse_instance(str(problem))
+    plan = _fd_search(out, "astar(lmcut())")
+    assert plan_failure(load_task(domain, problem), tuple(plan)) is None

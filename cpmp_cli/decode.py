@@ -24,6 +24,7 @@ goal.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -472,7 +473,7 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     tree, meta = read_tree(inputs.tree)
     _check_merge_shape(merge, inputs.merge)
     _check_provenance(inputs, kb_m, merge)
-    _check_plan_provenance(inputs, merge)
+    unchecked = _check_plan_provenance(inputs, merge)
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
@@ -492,6 +493,8 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     artifacts.write_json(out_dir / "path.json", {**artifacts.artifact_header("path", files), **path})
     result = replay(path, Simulator(spec), kb, task)
     artifacts.write_json(out_dir / "replay.json", {**artifacts.artifact_header("replay", files), **result})
+    if unchecked:  # once the work is done, so that an error (always last) still ends stderr
+        print(f"cpmp decode: warning: {unchecked}", file=sys.stderr)
     if not result["ok"]:
         raise ReplayFailedError(_failure_line(result, out_dir / "replay.json"))
     return DecodeResult(result, path["smoothing"])
@@ -555,17 +558,24 @@ def _check_scene(spec, meta: dict, tree_path: Path) -> None:
             raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
 
 
-def _check_plan_provenance(inputs: DecodeInputs, merge: dict) -> None:
-    """A plan cpmp wrote names the PDDL files it solves; they must be the ones this merge.json made."""
+def _check_plan_provenance(inputs: DecodeInputs, merge: dict) -> str | None:
+    """A plan cpmp wrote names the PDDL files it solves; they must be the ones this merge.json made.
+
+    Returns a warning for a plan without that line (nothing to check), else None.
+    """
     from cpmp_cli.plan import read_provenance
 
     planned = read_provenance(inputs.plan)
     made = merge.get("outputs")
-    if planned is None or not isinstance(made, dict):
-        return  # another planner's plan, or an older merge.json: nothing to compare
+    if planned is None:  # another planner's plan, or a line deleted: decoded, but the user is told
+        return (f"{inputs.plan}: no '; cpmp: planned for ...' line, so nothing shows it was planned for the "
+                f"domain.pddl and problem.pddl that {inputs.merge} made; decoding it as it is")
+    if not isinstance(made, dict):
+        return None  # an older merge.json: nothing to compare
     for name in ("domain.pddl", "problem.pddl"):
         if planned[name] != made.get(name):
             raise InputError(inputs.plan, f"was planned for another {name} than the one {inputs.merge} made; plan again")
+    return None
 
 
 def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:

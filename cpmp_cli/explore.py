@@ -80,8 +80,15 @@ class ExploreSettings:
         return max(1, int(self.budget * fraction))
 
     def check(self) -> None:
+        """Refuse settings the explorer cannot use, naming the option (NaN fails every comparison)."""
+        import math
+
+        from cpmp_cli.cores import WORKERS_PER_CORE, max_workers, usable_cores
+
         if self.budget < 2:
             raise InputError("--budget", f"must be at least 2 states, got {self.budget}")
+        if not 0 < self.range < math.inf:  # first: --step is checked against it
+            raise InputError("--range", f"must be a positive finite angle in radians, got {self.range}")
         if not 0 < self.step <= self.range:
             raise InputError("--step", f"must be in (0, range={self.range}], got {self.step}")
         if self.seed < 0:
@@ -96,10 +103,13 @@ class ExploreSettings:
             raise InputError("--zone-bias", f"must be in (0, 1), got {self.zone_bias}")
         if self.space not in SPACES:
             raise InputError("--space", f"must be one of {', '.join(SPACES)}, got {self.space!r}")
-        if not self.resolution > 0:
-            raise InputError("--resolution", f"must be a positive length in metres, got {self.resolution}")
+        if not 0 < self.resolution < math.inf:
+            raise InputError("--resolution", f"must be a positive finite length in metres, got {self.resolution}")
         if self.workers < 1:
             raise InputError("--workers", f"must be at least 1, got {self.workers}")
+        if self.workers > max_workers():
+            raise InputError("--workers", f"must be at most {max_workers()} ({WORKERS_PER_CORE} per core of the "
+                             f"{usable_cores()} this process may use), got {self.workers}")
 
 
 @dataclass(frozen=True)

@@ -19,11 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-import yaml
-
 from cpmp_cli import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.formula import Formula
+from cpmp_cli.yaml_input import read_yaml
 
 EVENT_KINDS = ("touching", "released")
 _EVENT_RE = re.compile(r"(?P<kind>[a-z]+)\((?P<obj>[a-z][a-z0-9_-]*)\)\Z")
@@ -157,55 +156,8 @@ def broken_invariants(kb: KnowledgeBase, state: Mapping[str, bool]) -> list[int]
 # --------------------------------------------------------------------------- YAML
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML 1.2-style booleans (only true/false) and duplicate keys refused.
-
-    YAML 1.1 reads the key ``on`` as the boolean true, and silently keeps the
-    last of two equal keys; both would hide mistakes in a KB file.
-    """
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
-        self.flatten_mapping(node)
-        seen: set = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            if not isinstance(key, (str, int, float, bool)):
-                continue  # the base class reports unhashable keys itself
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-_Loader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
-)
-
-
 def _read_yaml(path: Path) -> Any:
-    if not path.is_file():
-        raise InputError(path, "no such file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    try:
-        return yaml.load(text, Loader=_Loader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        kind = "" if isinstance(exc, yaml.constructor.ConstructorError) else "YAML syntax error: "
-        raise InputError(path, " ".join(f"{line}{kind}{exc.problem or exc.context}".split())) from None
-    except yaml.YAMLError as exc:
-        raise InputError(path, " ".join(f"YAML syntax error: {exc}".split())) from None
-    except RecursionError:
-        raise InputError(path, "nested too deeply to be a knowledge base or tasks file") from None
+    return read_yaml(path, "a knowledge base or tasks file")
 
 
 def _check_keys(data: Any, where: str, allowed: Mapping[str, bool], what: str) -> dict:

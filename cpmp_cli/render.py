@@ -361,6 +361,37 @@ def auto_camera(sim: Simulator, reach: np.ndarray, aspect: float, plane: Plane) 
 # --------------------------------------------------------------------------- drawing frames
 
 
+def _blame_the_size(model: mujoco.MjModel, width: int, height: int, backend: str) -> None:
+    """Raise an InputError naming --width/--height when GL renders a small frame but not this one.
+
+    A framebuffer larger than the GL allows fails inside MuJoCo with "Offscreen framebuffer is not
+    complete", which reads like a broken GL; a 16 x 16 renderer tells the two cases apart.
+    """
+    visual = model.vis.global_
+    kept = visual.offwidth, visual.offheight
+    visual.offwidth, visual.offheight = 16, 16
+    try:
+        small = mujoco.Renderer(model, 16, 16)
+    except Exception:  # noqa: BLE001 - GL itself is missing or broken: the caller says so
+        return
+    finally:
+        visual.offwidth, visual.offheight = kept
+    try:
+        from OpenGL import GL
+
+        largest = int(GL.glGetIntegerv(GL.GL_MAX_RENDERBUFFER_SIZE))
+    except Exception:  # noqa: BLE001 - PyOpenGL cannot ask this context: say what is known
+        largest = 0
+    finally:
+        small.close()
+    option = "--width" if width >= height else "--height"
+    if largest and max(width, height) > largest:
+        raise InputError(option, f"a {width} x {height} frame is larger than OpenGL ({backend}) allows: "
+                         f"at most {largest} pixels a side")
+    raise InputError(option, f"OpenGL ({backend}) made no {width} x {height} framebuffer (a 16 x 16 one works); "
+                     "expected a smaller frame")
+
+
 class FrameRenderer:
     """MuJoCo's offscreen renderer at ``width`` x ``height``, shadows off, posing a Simulator's scene."""
 
@@ -372,6 +403,7 @@ class FrameRenderer:
             self.renderer = mujoco.Renderer(sim.model, height, width)
         except Exception as exc:  # noqa: BLE001 - MuJoCo and PyOpenGL raise many kinds for a missing GL
             backend = os.environ.get("MUJOCO_GL", "unset")
+            _blame_the_size(sim.model, width, height, backend)
             raise ToolFailedError(
                 f"MuJoCo's offscreen renderer did not start with MUJOCO_GL={backend}: {type(exc).__name__}: {exc}"
             ) from None

@@ -9,14 +9,15 @@ end-effector, and which labels hold (the paper's mapping function).
 from __future__ import annotations
 
 import difflib
+import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
-import yaml
-
 from cpmp_cli.errors import InputError
+from cpmp_cli.yaml_input import read_yaml
 
 SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
 ROBOT_KEYS = {"joints", "end_effector", "home"}
@@ -119,17 +120,7 @@ def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, 
 
 
 def _read_yaml(path: Path) -> dict:
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError as exc:
-        raise InputError(path, f"not UTF-8 text (byte {exc.start}); expected a YAML scene file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f" at line {mark.line + 1}" if mark else ""
-        raise InputError(path, " ".join(f"not valid YAML{line}: {getattr(exc, 'problem', exc)}".split())) from None
-    except RecursionError:
-        raise InputError(path, "nested too deeply to be a scene file") from None
-    return _require_mapping(data, path, "the document")
+    return _require_mapping(read_yaml(path, "a YAML scene file"), path, "the document")
 
 
 def resolve_scene_path(path: Path) -> Path:
@@ -143,11 +134,55 @@ def resolve_scene_path(path: Path) -> Path:
 
 
 def load_model(mjcf_path: Path) -> mujoco.MjModel:
+    """The compiled MJCF; a model with a non-finite number is refused, naming the element."""
+    warnings: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    # MuJoCo prints its warnings (e.g. "XML contains a 'NaN'") on stderr and into MUJOCO_LOG.TXT in
+    # the working folder; caught here, a NaN becomes one line naming the element instead.
+    mujoco.set_mju_user_warning(warnings.append)
     try:
-        return mujoco.MjModel.from_xml_path(str(mjcf_path))
+        model = mujoco.MjModel.from_xml_path(str(mjcf_path))
     except ValueError as exc:  # MuJoCo's own message names the element and line
         message = " ".join(str(exc).split())
         raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    _check_finite(model, mjcf_path)
+    for text in warnings:
+        if "nan" in text.lower():
+            raise InputError(mjcf_path, f"MuJoCo warns: {' '.join(text.split())}; expected finite numbers")
+        sys.stderr.write(f"WARNING: {text}\n")
+    return model
+
+
+# Numbers of the compiled model that must be finite: (array, kind of element, what the array is).
+_FINITE_ARRAYS = (
+    ("body_pos", mujoco.mjtObj.mjOBJ_BODY, "pos"), ("body_quat", mujoco.mjtObj.mjOBJ_BODY, "orientation"),
+    ("jnt_pos", mujoco.mjtObj.mjOBJ_JOINT, "pos"), ("jnt_axis", mujoco.mjtObj.mjOBJ_JOINT, "axis"),
+    ("geom_pos", mujoco.mjtObj.mjOBJ_GEOM, "pos"), ("geom_quat", mujoco.mjtObj.mjOBJ_GEOM, "orientation"),
+    ("geom_size", mujoco.mjtObj.mjOBJ_GEOM, "size"),
+    ("site_pos", mujoco.mjtObj.mjOBJ_SITE, "pos"), ("site_quat", mujoco.mjtObj.mjOBJ_SITE, "orientation"),
+    ("site_size", mujoco.mjtObj.mjOBJ_SITE, "size"),
+)
+_KIND_WORD = {mujoco.mjtObj.mjOBJ_BODY: "body", mujoco.mjtObj.mjOBJ_JOINT: "joint",
+              mujoco.mjtObj.mjOBJ_GEOM: "geom", mujoco.mjtObj.mjOBJ_SITE: "site"}
+
+
+def _check_finite(model: mujoco.MjModel, mjcf_path: Path) -> None:
+    """Refuse NaN or infinite positions, sizes, axes and joint limits (MuJoCo compiles them silently)."""
+    for array, kind, what in _FINITE_ARRAYS:
+        values = getattr(model, array)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if len(bad):
+            name = mujoco.mj_id2name(model, kind, int(bad[0])) or f"#{int(bad[0])}"
+            raise InputError(mjcf_path, f"{_KIND_WORD[kind]} '{name}' has {what} {values[bad[0]].tolist()}; "
+                             "expected finite numbers")
+    for j in range(model.njnt):
+        lo, hi = model.jnt_range[j]
+        if model.jnt_limited[j] and not (np.isfinite(lo) and np.isfinite(hi)):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+            raise InputError(mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected finite limits "
+                             "(a hinge without limits: limited=\"false\")")
 
 
 def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
@@ -177,6 +212,9 @@ def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in home
     ):
         raise InputError(where, f"robot.home must be a list of {len(joints)} numbers, one per joint")
+    for k, v in enumerate(home):
+        if not math.isfinite(v):
+            raise InputError(where, f"robot.home[{k}] is {v}; expected a finite joint value")
     return tuple(joints), ee, tuple(float(v) for v in home)
 
 
@@ -248,6 +286,7 @@ def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, rob
             raise InputError(where, f"{item}.states: state names must be lowercase identifiers, found {state!r}")
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise InputError(where, f"{item}.states.{state} must be a joint value (a number)")
+    _check_state_values(item, states, model, joint, where)
     initial = spec.get("initial", next(iter(states)))
     if initial not in states:
         raise InputError(where, f"{item}.initial is {initial!r}; expected one of {list(states)}")
@@ -261,6 +300,23 @@ def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, rob
         states=tuple((str(k), float(v)) for k, v in states.items()), initial=initial,
         verbs=tuple(sorted(verbs.items())),
     )
+
+
+def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: str, where: Path) -> None:
+    """Each state's joint value is finite, inside the joint's range (if limited), and no two are equal."""
+    jid = model.joint(joint).id
+    lo, hi = (float(v) for v in model.jnt_range[jid])
+    seen: dict[float, str] = {}
+    for state, value in states.items():
+        if not math.isfinite(value):
+            raise InputError(where, f"{item}.states.{state} is {value}; expected a finite joint value")
+        if model.jnt_limited[jid] and not lo <= value <= hi:
+            raise InputError(where, f"{item}.states.{state} is {value}, outside the range of joint '{joint}' "
+                             f"[{lo:g}, {hi:g}] in the MJCF")
+        if float(value) in seen:
+            raise InputError(where, f"{item}.states.{state} has the value {value} of state '{seen[float(value)]}'; "
+                             "expected a different joint value per state")
+        seen[float(value)] = state
 
 
 def load_scene(path: Path) -> SceneSpec:

@@ -123,7 +123,7 @@ YAML_CASES = [
     ("home_hits_floor", HOME, "home: [0.0, -2.0, -0.5, 0.0, 0.0]",
      ["robot.home is in collision", "floor-link5_g"]),
     ("malformed_yaml", "joints: [j1, j2, j3, j4, j5]", "joints: [j1, j2, j3, j4, j5]]",
-     ["not valid YAML", "line 5"]),
+     ["YAML syntax error", "line 5"]),
     ("mjcf_missing", "mjcf: scene.xml", "mjcf: missing.xml",
      ["mjcf", "'missing.xml'"]),
 ]

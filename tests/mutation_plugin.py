@@ -1,0 +1,33 @@
+"""pytest plugin for `make mutation` only (see docs/mutation.md): leaves out the tests that need a whole pipeline run.
+
+mutmut reruns the tests that call a mutated function once per mutant, in a fresh pytest session: a
+test using the session's phone or glasshouse run (``phone_run``, ``glasshouse``) would rebuild that
+run (15-60 s) for every mutant, which two shared cores cannot afford. Those tests reach the core
+modules through ``cpmp`` subprocesses anyway, which mutmut cannot trace to a mutant.
+"""
+
+from __future__ import annotations
+
+WHOLE_RUN_FIXTURES = {"phone_run", "glasshouse"}
+
+
+def pytest_collection_modifyitems(config, items):
+    kept, dropped = [], []
+    for item in items:
+        (dropped if WHOLE_RUN_FIXTURES & set(getattr(item, "fixturenames", ())) else kept).append(item)
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = kept
+
+
+def pytest_configure(config):
+    """Child processes (``cpmp`` subprocesses, spawned explorers) run the unmutated code.
+
+    mutmut names the active mutant in this process and in ``MUTANT_UNDER_TEST``; a child that
+    inherits the variable runs mutmut's bookkeeping in a folder without its configuration and
+    fails. Without the variable a child runs the original functions: only in-process calls
+    meet the mutant, which is all mutmut can attribute anyway.
+    """
+    import os
+
+    os.environ.pop("MUTANT_UNDER_TEST", None)

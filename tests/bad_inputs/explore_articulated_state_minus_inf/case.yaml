@@ -1,0 +1,24 @@
+stage: explore
+about: a door state whose joint value is -.inf
+files:
+- path: '{tmp}/glasshouse'
+  from: '{glasshouse_scene}'
+- path: '{tmp}/glasshouse/scene.yaml'
+  edits:
+  - replace:
+    - - 'states: {closed: 0.0, open: -1.5}'
+      - 'states: {closed: 0.0, open: -.inf}'
+args:
+- '{tmp}/glasshouse'
+- --out
+- '{out}'
+- --budget
+- 200
+exit: 3
+message:
+- '{tmp}/glasshouse/scene.yaml'
+- objects.door1.states.open
+- -inf
+- finite
+absent:
+- '{out}'

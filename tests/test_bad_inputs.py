@@ -2,7 +2,7 @@
 
 Each case builds its inputs in a fresh ``tmp_path`` (copying artifacts from the
 session's small phone run, or the repository's scenes and knowledge bases,
-then mutating them), runs the real ``cpmp`` console script once and checks:
+then mutating them), runs the command once and checks:
 
 * the documented exit code;
 * the one line cpmp prints on stderr, ``cpmp <stage>: error: ...``, holds every
@@ -44,6 +44,15 @@ case.yaml keys::
 A case whose subcommand this build of cpmp lacks is skipped; every subcommand
 ``cpmp --help`` lists must have at least one case.
 
+How a case runs: in this process, through Typer's CliRunner (a process start
+costs more than most cases), with pytest's ``capfd`` catching what child
+processes and C libraries write on the real stderr, so that the checks above
+see everything a user would. The first case of every stage (in name order),
+and every ``render`` case (MuJoCo's GL back-end must be chosen before MuJoCo is
+first imported, which this process has long done), run the real ``cpmp``
+console script in a subprocess instead, so each stage is also checked end to
+end as a user starts it.
+
 Placeholders: {plan_steps} and {plan_steps_less_1} (the session phone run's
 plan length, and one less), {root} (the repository), {phone_scene}, {glasshouse_scene},
 {phone_kb}, {phone_tasks}, {glasshouse_kb}, {glasshouse_tasks} (files of the
@@ -62,7 +71,9 @@ import re
 import shutil
 import subprocess
 import sys
+import traceback
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -273,6 +284,44 @@ def _load_cases() -> list:
 
 
 CASES = _load_cases()
+STAGES_IN_SUBPROCESS_ONLY = {"render"}
+
+
+def _subprocess_cases() -> frozenset[str]:
+    """The cases run through the console script: the first of each stage, and every case of a stage above."""
+    first: dict[str, str] = {}
+    chosen = set()
+    for param in CASES:
+        stage = yaml.safe_load((param.values[0] / "case.yaml").read_text(encoding="utf-8"))["stage"]
+        first.setdefault(stage, param.id)
+        if stage in STAGES_IN_SUBPROCESS_ONLY:
+            chosen.add(param.id)
+    return frozenset(chosen | set(first.values()))
+
+
+SUBPROCESS_CASES = _subprocess_cases()
+
+
+@dataclass
+class Finished:
+    returncode: int
+    stderr: str
+
+
+def run_in_process(stage: str, args: list[str], capfd) -> Finished:
+    """``cpmp <stage> <args>`` through CliRunner, from the repository's root as run_cpmp does.
+
+    stderr is CliRunner's (Python-level) followed by what reached file descriptor 2 meanwhile
+    (spawned children, MuJoCo): a traceback anywhere shows. An exception that escapes the CLI
+    (not SystemExit) is a traceback a user would see: it is returned as one.
+    """
+    capfd.readouterr()
+    result = CliRunner().invoke(app, [stage, *args])
+    children = capfd.readouterr().err
+    stderr = children + result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(result.exception))
+    return Finished(result.exit_code, stderr)
 
 
 @functools.lru_cache(maxsize=1)
@@ -297,7 +346,7 @@ def _run_setup(command: list[str]) -> None:
 
 
 @pytest.mark.parametrize("case_dir", CASES)
-def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path):
+def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monkeypatch):
     raw = yaml.safe_load((case_dir / "case.yaml").read_text(encoding="utf-8"))
     assert set(raw) <= CASE_KEYS, f"unknown keys {sorted(set(raw) - CASE_KEYS)}"
     if raw["stage"] not in _commands():
@@ -317,7 +366,12 @@ def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path):
         assert not Path(path).exists(), f"{path} exists before the command runs"
     before = {folder: listing(Path(folder)) for folder in case.get("unchanged", [])}
 
-    done = run_cpmp(case["stage"], *map(str, case["args"]), check=False)
+    args = [str(a) for a in case["args"]]
+    if case_dir.name in SUBPROCESS_CASES:
+        done = run_cpmp(case["stage"], *args, check=False)
+    else:
+        monkeypatch.chdir(ROOT)
+        done = run_in_process(case["stage"], args, capfd)
 
     assert "Traceback" not in done.stderr, done.stderr
     assert done.returncode == case["exit"], done.stderr

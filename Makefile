@@ -8,6 +8,7 @@
 #   make glasshouse           every stage of the glasshouse scene for water_and_light into build/glasshouse/
 #   make glasshouse-pictures  its video, key frames, exploration and decomposition pictures
 #   make glasshouse WORKERS=2 SAMPLING=adaptive SPACE=ef   explorer options (BUILD=dir to keep runs apart)
+#   make mutation             mutation testing of the core modules with mutmut (long: see docs/mutation.md)
 
 PYTHON ?= python3
 VENV := .venv
@@ -40,7 +41,7 @@ GLASSHOUSE_TASK ?= water_and_light
 GLASSHOUSE_BUDGET ?= 10000
 GH_TASK := $(GLASSHOUSE_OUT)/$(GLASSHOUSE_TASK)
 
-.PHONY: all demo test phone glasshouse glasshouse-pictures setup clean
+.PHONY: all demo test phone glasshouse glasshouse-pictures setup clean mutation
 .DELETE_ON_ERROR:
 
 all: demo
@@ -65,6 +66,19 @@ $(INSTALLED): pyproject.toml
 # are left to `.venv/bin/python -m pytest -q`.
 test: $(INSTALLED)
 	$(BIN)/python -m pytest -q -m "not slow"
+
+# Mutation testing (not part of `make test`): mutmut mutates the core modules in a copy under mutants/
+# and reruns, per mutant, the in-process tests that call the mutated function. MUTATION_MODULES picks
+# modules (e.g. MUTATION_MODULES="kb formula"); MUTATION_JOBS mutants run side by side. The scores per
+# module are printed at the end; docs/mutation.md keeps the last full report.
+MUTATION_MODULES ?= formula kb merge extract smooth factored plan decode mode_graph
+MUTATION_JOBS ?= 2
+mutation: $(INSTALLED)
+	$(BIN)/python -m pip install -q -e '.[test,mutation]'
+	@# the mutated copy first on the path, also for child processes; mutation_plugin.py lives in tests/
+	PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests nice -n 10 $(BIN)/mutmut run --max-children $(MUTATION_JOBS) \
+	  $(foreach m,$(MUTATION_MODULES),"cpmp_cli.$(m).*")
+	$(BIN)/python tests/mutation_scores.py mutants
 
 demo: glasshouse glasshouse-pictures
 	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)

@@ -95,6 +95,8 @@ def _long_key(text: str, marks: list) -> str | None:
             continue
         for match in _KEY_ON_A_LINE.finditer(lines[line_number]):
             key = match.group(1).strip()
+            if key[:1] in "'\"" and key[-1:] == key[:1]:
+                key = key[1:-1]  # the name, without its quotes
             if len(key) > MAX_KEY_CHARACTERS:
                 return (f"line {line_number + 1}, column {match.start(1) + 1}: a key of {len(key)} characters "
                         f"('{key[:20]}...'); YAML allows at most {MAX_KEY_CHARACTERS} characters in a key "

@@ -1,4 +1,4 @@
-"""pytest plugin for `make mutation` only (see docs/mutation.md): leaves out the tests that need a whole pipeline run.
+"""pytest plugin for `make mutation` only (see docs/mutation.md): leaves out the tests that cannot kill a mutant.
 
 mutmut reruns the tests that call a mutated function once per mutant, in a fresh pytest session: a
 test using the session's phone or glasshouse run (``phone_run``, ``glasshouse``) would rebuild that
@@ -8,13 +8,28 @@ modules through ``cpmp`` subprocesses anyway, which mutmut cannot trace to a mut
 
 from __future__ import annotations
 
+import inspect
+
 WHOLE_RUN_FIXTURES = {"phone_run", "glasshouse"}
+# A test that starts the console script checks the CLI, in a child that runs the unmutated code (see
+# pytest_configure below); it costs seconds per mutant and can kill none.
+STARTS_CPMP = ("run_cpmp(", "cpmp_executable(", '"-m", "cpmp_cli')
+
+
+def _left_out(item) -> bool:
+    if WHOLE_RUN_FIXTURES & set(getattr(item, "fixturenames", ())):
+        return True
+    try:
+        source = inspect.getsource(item.function)
+    except (AttributeError, OSError, TypeError):
+        return False
+    return any(call in source for call in STARTS_CPMP)
 
 
 def pytest_collection_modifyitems(config, items):
     kept, dropped = [], []
     for item in items:
-        (dropped if WHOLE_RUN_FIXTURES & set(getattr(item, "fixturenames", ())) else kept).append(item)
+        (dropped if _left_out(item) else kept).append(item)
     if dropped:
         config.hook.pytest_deselected(items=dropped)
         items[:] = kept

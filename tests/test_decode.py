@@ -113,3 +113,19 @@ def test_decode_refuses_a_plan_made_for_other_pddl_files(phone_run, tmp_path):
     assert done.returncode == 3
     assert str(other) in done.stderr and "another domain.pddl" in done.stderr
     assert not (tmp_path / "path.json").exists()
+
+
+def test_a_plan_without_its_provenance_line_is_decoded_with_one_warning(phone_run, tmp_path):
+    """Another planner's plan (or one whose last line was cut) cannot be tied to merge.json: say so, once."""
+    plan = (phone_run / "call_all" / "plan.txt").read_text()
+    bare = tmp_path / "plan.txt"
+    bare.write_text("".join(line for line in plan.splitlines(keepends=True) if "cpmp: planned for" not in line))
+    done = run_cpmp(
+        "decode", bare, "--scene", SCENE, "--merge", phone_run / "call_all" / "merge.json",
+        "--kb-m", phone_run / "kb_m.json", "--out", tmp_path,
+    )
+    warnings = [line for line in done.stderr.splitlines() if line.startswith("cpmp decode: warning: ")]
+    assert len(warnings) == 1, done.stderr
+    assert str(bare) in warnings[0] and "merge.json" in warnings[0]
+    # the warning is the only difference: the same replay as the plan with its line
+    assert json.loads((tmp_path / "replay.json").read_text())["ok"] is True

@@ -258,3 +258,59 @@ def test_explore_on_a_folder_without_scene_yaml_exits_3(scene_copy, tmp_path):
     assert len(lines) == 1 and str(scene_copy / "scene.yaml") in lines[0]
     assert "Traceback" not in done.stderr
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- the YAML reader (issue 15)
+
+
+@pytest.mark.parametrize("name", ["yes", "no", "on", "off", "y", "n"])
+def test_yaml_1_1_booleans_stay_names(scene_copy, name):
+    """An object named yes is the string 'yes', not True (PyYAML's YAML 1.1 default)."""
+    edit(scene_copy / "scene.yaml", "  a: {kind: switch", f"  {name}: {{kind: switch")
+    assert name in load_scene(scene_copy).object_names
+
+
+def test_true_and_false_are_still_booleans(tmp_path):
+    from cpmp_cli.yaml_input import read_yaml
+
+    path = tmp_path / "x.yaml"
+    path.write_text("a: true\nb: False\nc: yes\nd: ~\n")
+    assert read_yaml(path, "a test file") == {"a": True, "b": False, "c": "yes", "d": None}
+
+
+def test_a_merge_key_may_be_overridden_but_a_key_not_repeated(tmp_path):
+    from cpmp_cli.yaml_input import read_yaml
+
+    path = tmp_path / "x.yaml"
+    path.write_text("base: &b {kind: switch, zone: z1}\nobj: {<<: *b, zone: z2}\n")
+    assert read_yaml(path, "a test file")["obj"] == {"kind": "switch", "zone": "z2"}
+    path.write_text("obj:\n  zone: z1\n  kind: switch\n  zone: z2\n")
+    with pytest.raises(InputError, match=r"line 4, column 3: duplicate key 'zone' \(first at line 2\)"):
+        read_yaml(path, "a test file")
+
+
+def test_a_long_key_is_named_whatever_pyyaml_says(tmp_path):
+    """PyYAML's message for a key over 1024 characters depends on where it is; ours names the key."""
+    from cpmp_cli.yaml_input import read_yaml
+
+    long = "k" * 1100
+    path = tmp_path / "x.yaml"
+    for text in (f"{long}: 1\n", f"objects:\n  {long}: 1\n  b: 2\n", f"objects: {{{long}: 1}}\n", f"'{long}': 1\n"):
+        path.write_text(text)
+        with pytest.raises(InputError, match="a key of 1100 characters"):
+            read_yaml(path, "a test file")
+
+
+def test_settings_refuse_non_finite_numbers_and_too_many_workers():
+    from cpmp_cli.cores import max_workers
+    from cpmp_cli.explore import ExploreSettings
+
+    for settings, option in ((ExploreSettings(range=float("nan")), "--range"),
+                             (ExploreSettings(range=float("inf")), "--range"),
+                             (ExploreSettings(step=float("nan")), "--step"),
+                             (ExploreSettings(resolution=float("inf")), "--resolution"),
+                             (ExploreSettings(workers=max_workers() + 1), "--workers")):
+        with pytest.raises(InputError) as caught:
+            settings.check()
+        assert caught.value.where == option
+    ExploreSettings(workers=max_workers()).check()

@@ -167,3 +167,26 @@ def test_builders_fold_constants():
     assert fm.from_term({"b": False, "a": True}) == And((a, Not(b)))
     with pytest.raises(ValueError):
         And((a,))
+
+
+# --------------------------------------------------------------------------- found by mutation testing (docs/mutation.md)
+
+
+@pytest.mark.parametrize("text, found", [("a and or b", "(found 'or')"), ("locked and", "(found the end)"),
+                                         ("a )", "(found ')')")])
+def test_parse_errors_say_what_was_found(text, found):
+    with pytest.raises(InputError) as info:
+        fm.parse(text, "w")
+    assert str(info.value).endswith(found)
+
+
+def test_a_true_among_the_literals_is_skipped_not_the_end():
+    """'true and p' (an effect or a task's goal may be written so) sets p."""
+    assert fm.conjunction_of_literals(fm.parse("true and p and not q", "w"), "w") == {"p": True, "q": False}
+    assert fm.conjunction_of_literals(fm.TRUE, "w") == {}
+
+
+def test_a_contradictory_conjunction_names_its_item():
+    with pytest.raises(InputError) as info:
+        fm.conjunction_of_literals(fm.parse("p and not p", "w"), "kb.yaml: rules[0].eff")
+    assert info.value.where == "kb.yaml: rules[0].eff" and "sets 'p' both true and false" in str(info.value)

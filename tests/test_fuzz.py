@@ -24,7 +24,8 @@ from hypothesis import strategies as st
 from conftest import PHONE_KB, PHONE_SCENE, ROOT
 from cpmp_cli import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.kb import _Loader, load_kb, load_tasks
+from cpmp_cli.kb import load_kb, load_tasks
+from cpmp_cli.yaml_input import StrictLoader
 from cpmp_cli.scene import load_scene
 
 GLASSHOUSE_KB = ROOT / "kb" / "glasshouse.yaml"
@@ -143,7 +144,7 @@ def mutate(data, document: Any, rounds: int = 3) -> Any:
 
 def _load_real(path: Path) -> Any:
     # The KB loader's own YAML rules (`on` stays a string), so mutations start from what cpmp reads.
-    return yaml.load(path.read_text(encoding="utf-8"), Loader=_Loader)
+    return yaml.load(path.read_text(encoding="utf-8"), Loader=StrictLoader)
 
 
 @pytest.fixture(scope="module")

@@ -68,16 +68,27 @@ test: $(INSTALLED)
 	$(BIN)/python -m pytest -q -m "not slow"
 
 # Mutation testing (not part of `make test`): mutmut mutates the core modules in a copy under mutants/
-# and reruns, per mutant, the in-process tests that call the mutated function. MUTATION_MODULES picks
-# modules (e.g. MUTATION_MODULES="kb formula"); MUTATION_JOBS mutants run side by side. The scores per
-# module are printed at the end; docs/mutation.md keeps the last full report.
-MUTATION_MODULES ?= formula kb merge extract smooth factored plan decode mode_graph
+# and reruns, per mutant, the in-process tests that call the mutated function, among the module's own
+# test files (MUTATION_TESTS_<module>: see tests/mutation_plugin.py). MUTATION_MODULES picks modules
+# (e.g. MUTATION_MODULES="kb formula"); MUTATION_JOBS mutants run side by side. The scores per module
+# are printed at the end; docs/mutation.md keeps the last report.
+MUTATION_MODULES ?= formula smooth kb extract merge factored plan decode mode_graph
 MUTATION_JOBS ?= 2
+MUTATION_TESTS_formula = test_formula.py,test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_kb = test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_merge = test_merge.py,test_survivors.py
+MUTATION_TESTS_extract = test_extract.py
+MUTATION_TESTS_smooth = test_survivors.py,test_decode.py
+MUTATION_TESTS_factored = test_factored.py,test_survivors.py
+MUTATION_TESTS_plan = test_plan.py,test_factored.py,test_survivors.py
+MUTATION_TESTS_decode = test_decode.py,test_survivors.py
+MUTATION_TESTS_mode_graph = test_extract.py,test_survivors.py
 mutation: $(INSTALLED)
 	$(BIN)/python -m pip install -q -e '.[test,mutation]'
 	@# the mutated copy first on the path, also for child processes; mutation_plugin.py lives in tests/
-	PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests nice -n 10 $(BIN)/mutmut run --max-children $(MUTATION_JOBS) \
-	  $(foreach m,$(MUTATION_MODULES),"cpmp_cli.$(m).*")
+	$(foreach m,$(MUTATION_MODULES),CPMP_MUTATION_TESTS=$(MUTATION_TESTS_$(m)) \
+	  PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests nice -n 10 \
+	  $(BIN)/mutmut run --max-children $(MUTATION_JOBS) "cpmp_cli.$(m).*" && ) true
 	$(BIN)/python tests/mutation_scores.py mutants
 
 demo: glasshouse glasshouse-pictures

@@ -9,6 +9,8 @@ modules through ``cpmp`` subprocesses anyway, which mutmut cannot trace to a mut
 from __future__ import annotations
 
 import inspect
+import os
+from pathlib import Path
 
 WHOLE_RUN_FIXTURES = {"phone_run", "glasshouse"}
 # A test that starts the console script checks the CLI, in a child that runs the unmutated code (see
@@ -16,8 +18,22 @@ WHOLE_RUN_FIXTURES = {"phone_run", "glasshouse"}
 STARTS_CPMP = ("run_cpmp(", "cpmp_executable(", '"-m", "cpmp_cli')
 
 
+def _outside_the_module_tests(item) -> bool:
+    """CPMP_MUTATION_TESTS (comma-separated test files) narrows the tests of one module's run.
+
+    mutmut reruns every selected test that called the mutated function; for a function every stage
+    calls (formula.is_name) that is the whole selection, minutes per mutant on two shared cores. The
+    Makefile sets the module's own test files (MUTATION_TESTS_<module>); a mutant that only another
+    module's tests would kill then counts as surviving: the score can only be lower for it.
+    """
+    files = [f.strip() for f in os.environ.get("CPMP_MUTATION_TESTS", "").split(",") if f.strip()]
+    return bool(files) and Path(str(item.fspath)).name not in files
+
+
 def _left_out(item) -> bool:
     if WHOLE_RUN_FIXTURES & set(getattr(item, "fixturenames", ())):
+        return True
+    if _outside_the_module_tests(item):
         return True
     try:
         source = inspect.getsource(item.function)
@@ -43,6 +59,4 @@ def pytest_configure(config):
     fails. Without the variable a child runs the original functions: only in-process calls
     meet the mutant, which is all mutmut can attribute anyway.
     """
-    import os
-
     os.environ.pop("MUTANT_UNDER_TEST", None)

@@ -27,7 +27,19 @@ def _outside_the_module_tests(item) -> bool:
     module's tests would kill then counts as surviving: the score can only be lower for it.
     """
     files = [f.strip() for f in os.environ.get("CPMP_MUTATION_TESTS", "").split(",") if f.strip()]
-    return bool(files) and Path(str(item.fspath)).name not in files
+    return bool(files) and _testing_a_mutant() and Path(str(item.fspath)).name not in files
+
+
+def _testing_a_mutant() -> bool:
+    """True while a mutant's tests run; False while mutmut lists tests or records which test calls what.
+
+    Filtering those phases would make mutmut forget the other modules' tests (and collect them again).
+    """
+    try:
+        from mutmut.mutation.trampoline import get_mutant_under_test
+    except ImportError:
+        return True
+    return "__mutmut_" in get_mutant_under_test()
 
 
 def _left_out(item) -> bool:

@@ -190,3 +190,30 @@ def test_a_contradictory_conjunction_names_its_item():
     with pytest.raises(InputError) as info:
         fm.conjunction_of_literals(fm.parse("p and not p", "w"), "kb.yaml: rules[0].eff")
     assert info.value.where == "kb.yaml: rules[0].eff" and "sets 'p' both true and false" in str(info.value)
+
+
+def test_keywords_and_capitals_are_not_names():
+    assert fm.is_name("light_on") and fm.is_name("door1_open")
+    for text in ("and", "or", "not", "true", "false", "Locked", "1st", ""):
+        assert not fm.is_name(text), text
+
+
+def test_dnf_terms_come_by_size_then_literals_positive_first():
+    """to_dnf's documented order: by size, then by sorted literals, a positive literal before its negation."""
+    assert fm.to_dnf(fm.parse("(a and b) or c", "w")) == [{"c": True}, {"a": True, "b": True}]
+    assert fm.to_dnf(fm.parse("(d and e) or (not b and c) or a", "w")) == [
+        {"a": True}, {"b": False, "c": True}, {"d": True, "e": True}]
+    assert fm.to_dnf(fm.parse("(not p and r) or (p and q)", "w")) == [{"p": True, "q": True}, {"p": False, "r": True}]
+
+
+def test_dnf_keeps_no_term_that_another_term_absorbs():
+    """A term that is a superset of another adds no models: to_dnf drops it, whatever the order terms come in."""
+    import random
+
+    rng = random.Random(3)
+    names = ["a", "b", "c", "d"]
+    for _ in range(300):
+        terms = [" and ".join(rng.sample(names, rng.randint(1, 3))) for _ in range(rng.randint(2, 5))]
+        dnf = fm.to_dnf(fm.parse(" or ".join(f"({t})" for t in terms), "w"))
+        keys = [set(t.items()) for t in dnf]
+        assert not any(i != j and a <= b for i, a in enumerate(keys) for j, b in enumerate(keys)), dnf

@@ -83,13 +83,20 @@ MUTATION_TESTS_factored = test_factored.py,test_survivors.py
 MUTATION_TESTS_plan = test_plan.py,test_factored.py,test_survivors.py
 MUTATION_TESTS_decode = test_decode.py,test_survivors.py
 MUTATION_TESTS_mode_graph = test_extract.py,test_survivors.py
+# MUTATION_SAMPLE=N checks only each module's fixed sample of N mutants (tests/mutation_scores.py), those
+# not checked yet: what two shared cores manage in an hour (docs/mutation.md); empty: every mutant, again.
+MUTATION_SAMPLE ?=
+MUTATION_ENV = PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests
 mutation: $(INSTALLED)
 	$(BIN)/python -m pip install -q -e '.[test,mutation]'
+	@# mutmut makes mutants/ on its first run; a sample needs the mutants' names, so make them first
+	@[ -z "$(MUTATION_SAMPLE)" ] || [ -d mutants/cpmp_cli ] || $(MUTATION_ENV) $(BIN)/mutmut run --max-children 1 none-yet >/dev/null
 	@# the mutated copy first on the path, also for child processes; mutation_plugin.py lives in tests/
-	$(foreach m,$(MUTATION_MODULES),CPMP_MUTATION_TESTS=$(MUTATION_TESTS_$(m)) \
-	  PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests nice -n 10 \
-	  $(BIN)/mutmut run --max-children $(MUTATION_JOBS) "cpmp_cli.$(m).*" && ) true
-	$(BIN)/python tests/mutation_scores.py mutants
+	$(foreach m,$(MUTATION_MODULES),{ names="$(if $(MUTATION_SAMPLE),$$($(BIN)/python tests/mutation_scores.py \
+	  --names $(m) $(MUTATION_SAMPLE) | tr '\n' ' '),cpmp_cli.$(m).*)"; [ -z "$$names" ] || \
+	  CPMP_MUTATION_TESTS=$(MUTATION_TESTS_$(m)) $(MUTATION_ENV) nice -n 10 \
+	  $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $$names; } && ) true
+	$(BIN)/python tests/mutation_scores.py mutants $(if $(MUTATION_SAMPLE),--sample $(MUTATION_SAMPLE))
 
 demo: glasshouse glasshouse-pictures
 	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)

@@ -2,11 +2,17 @@
 
 mutmut 3 keeps each mutant's outcome (its pytest exit code) in ``mutants/cpmp_cli/<module>.py.meta``;
 ``mutmut results`` lists mutants one by one, this counts them per module. Usage, from the repository:
-``python tests/mutation_scores.py [mutants]``; ``--survivors`` lists the surviving mutants' names.
+``python tests/mutation_scores.py [mutants]``; ``--survivors`` lists the surviving mutants' names;
+``--sample N`` counts only each module's sample of N mutants, and ``--names MODULE N`` prints the
+names of that sample not checked yet (what ``make mutation MUTATION_SAMPLE=N`` hands to mutmut).
+
+The sample of a module is its first N mutants ordered by the SHA-256 of their names: fixed for a
+given source, spread over the module's functions, and the same in every run.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from collections import Counter
@@ -29,10 +35,22 @@ def outcome(code) -> str:
     return "other"
 
 
-def module_counts(folder: Path) -> dict[str, Counter]:
+def _codes(meta: Path) -> dict:
+    return json.loads(meta.read_text(encoding="utf-8")).get("exit_code_by_key", {})
+
+
+def sample(codes: dict, size: int | None) -> dict:
+    """The module's sample of ``size`` mutants (all of them for None)."""
+    if size is None:
+        return codes
+    chosen = sorted(codes, key=lambda name: hashlib.sha256(name.encode()).hexdigest())[:size]
+    return {name: codes[name] for name in chosen}
+
+
+def module_counts(folder: Path, size: int | None = None) -> dict[str, Counter]:
     counts = {}
     for meta in sorted((folder / "cpmp_cli").glob("*.py.meta")):
-        codes = json.loads(meta.read_text(encoding="utf-8")).get("exit_code_by_key", {})
+        codes = sample(_codes(meta), size)
         counts[meta.name.removesuffix(".py.meta")] = Counter(outcome(c) for c in codes.values())
     return counts
 
@@ -64,11 +82,24 @@ def table(counts: dict[str, Counter]) -> str:
 
 
 def main(argv: list[str]) -> int:
+    if "--names" in argv:  # --names MODULE N [folder]
+        at = argv.index("--names")
+        module, size = argv[at + 1], int(argv[at + 2])
+        rest = argv[:at] + argv[at + 3:]
+        folder = Path(rest[0]) if rest else Path("mutants")
+        codes = sample(_codes(folder / "cpmp_cli" / f"{module}.py.meta"), size)
+        print("\n".join(name for name, code in codes.items() if code is None))
+        return 0
+    size = None
+    if "--sample" in argv:
+        at = argv.index("--sample")
+        size = int(argv[at + 1])
+        argv = argv[:at] + argv[at + 2:]
     folder = Path(next((a for a in argv if not a.startswith("--")), "mutants"))
     if "--survivors" in argv:
         print("\n".join(survivors(folder)))
     else:
-        print(table(module_counts(folder)))
+        print(table(module_counts(folder, size)))
     return 0
 
 

@@ -87,12 +87,15 @@ MUTATION_TESTS_mode_graph = test_extract.py,test_survivors.py
 # not checked yet: what two shared cores manage in an hour (docs/mutation.md); empty: every mutant, again.
 MUTATION_SAMPLE ?=
 MUTATION_ENV = PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests
+# A mutant may loop and grow a list without end (formula._tokenize stepping back): past this address
+# space its tests fail with MemoryError (killed) instead of taking the machine's memory.
+MUTATION_MEMORY_KB ?= 4500000
 mutation: $(INSTALLED)
 	$(BIN)/python -m pip install -q -e '.[test,mutation]'
 	@# mutmut makes mutants/ on its first run; a sample needs the mutants' names, so make them first
 	@[ -z "$(MUTATION_SAMPLE)" ] || [ -d mutants/cpmp_cli ] || $(MUTATION_ENV) $(BIN)/mutmut run --max-children 1 none-yet >/dev/null
 	@# the mutated copy first on the path, also for child processes; mutation_plugin.py lives in tests/
-	$(foreach m,$(MUTATION_MODULES),{ names="$(if $(MUTATION_SAMPLE),$$($(BIN)/python tests/mutation_scores.py \
+	ulimit -v $(MUTATION_MEMORY_KB); $(foreach m,$(MUTATION_MODULES),{ names="$(if $(MUTATION_SAMPLE),$$($(BIN)/python tests/mutation_scores.py \
 	  --names $(m) $(MUTATION_SAMPLE) | tr '\n' ' '),cpmp_cli.$(m).*)"; [ -z "$$names" ] || \
 	  CPMP_MUTATION_TESTS=$(MUTATION_TESTS_$(m)) $(MUTATION_ENV) nice -n 10 \
 	  $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $$names; } && ) true

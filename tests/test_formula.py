@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 
 import pytest
 from hypothesis import given, settings
@@ -217,3 +218,18 @@ def test_dnf_keeps_no_term_that_another_term_absorbs():
         dnf = fm.to_dnf(fm.parse(" or ".join(f"({t})" for t in terms), "w"))
         keys = [set(t.items()) for t in dnf]
         assert not any(i != j and a <= b for i, a in enumerate(keys) for j, b in enumerate(keys)), dnf
+
+
+def test_parse_errors_say_what_was_expected():
+    for text, expected in (("(a and b", "expected ')' at column 9"), ("a b", "expected 'and', 'or' or the end"),
+                           ("not", "expected a proposition at column 4")):
+        with pytest.raises(InputError, match=re.escape(expected)):
+            fm.parse(text, "w")
+
+
+def test_and_and_or_need_two_arguments():
+    """The constructors refuse a one-argument And/Or (conj and disj build those); the message says so."""
+    for kind, builder in ((fm.And, "conj"), (fm.Or, "disj")):
+        with pytest.raises(ValueError) as info:
+            kind((fm.Var("p"),))
+        assert str(info.value) == f"{kind.__name__} needs at least two arguments; use {builder}() to build any number"

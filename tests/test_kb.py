@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 from pathlib import Path
 
 import pytest
@@ -213,3 +214,38 @@ def test_unknown_task_lists_the_known_ones(tmp_path):
 def test_missing_file_is_an_input_error(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         load_kb(tmp_path / "nope.yaml")
+
+
+# --------------------------------------------------------------------------- found by mutation testing (docs/mutation.md)
+
+
+def test_a_kb_remembers_its_file(tmp_path):
+    """merge's and decode's messages name the KB a rule or invariant comes from (kb.source)."""
+    path = _write(tmp_path, "kb.yaml", BASE)
+    kb = load_kb(path)
+    assert kb.source == str(path)
+    assert kb_from_json(kb.to_json(), "merge.json: kb").source == "merge.json: kb"
+
+
+def test_derived_must_be_a_mapping(tmp_path):
+    path = _write(tmp_path, "kb.yaml", BASE.replace("axioms:\n", "axioms:\n  derived: [ready]\n"))
+    with pytest.raises(InputError) as info:
+        load_kb(path)
+    assert info.value.where == f"{path}: axioms.derived"
+    assert "expected a mapping derived name -> formula, found a list (['ready'])" in str(info.value)
+
+
+def test_tasks_file_that_is_a_list_says_what_it_found(tmp_path):
+    kb = load_kb(_write(tmp_path, "kb.yaml", BASE))
+    path = _write(tmp_path, "kb.tasks.yaml", "[1, 2]\n")
+    with pytest.raises(InputError, match=re.escape("found a list ([1, 2])")):
+        load_tasks(path, kb)
+
+
+def test_a_goal_nested_too_deeply_names_the_task_and_its_goal(tmp_path):
+    kb = load_kb(_write(tmp_path, "kb.yaml", BASE))
+    goal = "(" * 5000 + "locked" + ")" * 5000
+    path = _write(tmp_path, "kb.tasks.yaml", f"open:\n  init: [locked]\n  goal: '{goal}'\n")
+    with pytest.raises(InputError) as info:
+        load_tasks(path, kb)
+    assert info.value.where == f"{path}: open.goal" and "nested too deeply" in str(info.value)

@@ -449,3 +449,19 @@ def test_unknown_task_and_flavour(tmp_path, phone_kb_m):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_d", tmp_path / "out")
     with pytest.raises(InputError, match="unknown flavour 'pddl3'"):
         run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_b", tmp_path / "out", "pddl3")
+
+
+# --------------------------------------------------------------------------- found by mutation testing (docs/mutation.md)
+
+
+def test_naive_merge_compiles_one_move_per_object_operation(tmp_path, phone_kb_m):
+    """merge --naive: KB_O alone, every button pushed from one place; merge.json says which encoding it is."""
+    cpmp = json.loads((merge(tmp_path, phone_kb_m, "call_all")[1] / "merge.json").read_text())
+    assert cpmp["encoding"] == "cpmp" and "naive_moves" not in cpmp
+    out = tmp_path / "naive"
+    run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_all", out, naive=True)
+    record = json.loads((out / "merge.json").read_text())
+    assert record["encoding"] == "naive"
+    assert record["naive_moves"] == {f"push_{b}": f"touching({b})" for b in BUTTONS}
+    domain = (out / "domain.pddl").read_text()
+    assert "go_free_to" not in domain and "push_key1" in domain

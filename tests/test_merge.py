@@ -465,3 +465,24 @@ def test_naive_merge_compiles_one_move_per_object_operation(tmp_path, phone_kb_m
     assert record["naive_moves"] == {f"push_{b}": f"touching({b})" for b in BUTTONS}
     domain = (out / "domain.pddl").read_text()
     assert "go_free_to" not in domain and "push_key1" in domain
+
+
+@pytest.mark.parametrize("change, where, message", [
+    (lambda d: d.update(articulated={"door": {"states": "open"}}), "articulated.door", "expected a mapping with a 'states' list"),
+    (lambda d: d.update(articulated=[]), ": articulated", "expected a dict, found list"),
+    (lambda d: d.update(objects="a"), ": objects", "expected a list of strings, found 'a'"),
+    (lambda d: d["actions"][0].update(events=[1]), "actions[0].events", "expected a list of strings, found [1]"),
+    (lambda d: d["regions"][0].update(state=[]), "regions[0].state", "expected a mapping object -> state"),
+    (lambda d: d["actions"][0].update(sets=["a"]), "actions[0].sets", "expected a mapping object -> state"),
+    (lambda d: d.update(home_region="nowhere"), ": home_region", "unknown region 'nowhere'"),
+])
+def test_a_malformed_kb_m_names_the_item(tmp_path, change, where, message):
+    """What load_kb_m checks, in-process (tests/bad_inputs runs the same through the CLI)."""
+    path = write_kb_m(tmp_path / "kb_m.json", BUTTONS)
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+    with pytest.raises(InputError) as info:
+        load_kb_m(path)
+    assert info.value.where.startswith(str(path)) and info.value.where.endswith(where), info.value.where
+    assert message in str(info.value)

@@ -475,6 +475,8 @@ def test_naive_merge_compiles_one_move_per_object_operation(tmp_path, phone_kb_m
     (lambda d: d["regions"][0].update(state=[]), "regions[0].state", "expected a mapping object -> state"),
     (lambda d: d["actions"][0].update(sets=["a"]), "actions[0].sets", "expected a mapping object -> state"),
     (lambda d: d.update(home_region="nowhere"), ": home_region", "unknown region 'nowhere'"),
+    (lambda d: d["regions"][1].update(name="Touch A"), "regions[1].name", "expected a PDDL name, found 'Touch A'"),
+    (lambda d: d.pop("actions"), "kb_m.json", "missing key 'actions'"),
 ])
 def test_a_malformed_kb_m_names_the_item(tmp_path, change, where, message):
     """What load_kb_m checks, in-process (tests/bad_inputs runs the same through the CLI)."""

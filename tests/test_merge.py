@@ -293,6 +293,15 @@ def test_object_missing_from_the_scene_is_reported(tmp_path):
     assert result.rules_dropped == 1
 
 
+def test_a_rule_on_a_misspelt_object_suggests_the_scene_s(tmp_path):
+    kb_m = write_kb_m(tmp_path / "kb_m.json", BUTTONS)
+    kb = tmp_path / "phone.yaml"
+    kb.write_text(PHONE.read_text().replace("on: touching(key1)", "on: touching(key11)", 1))
+    _, _, record = merge(tmp_path, kb_m, "call_b", kb=kb)
+    reasons = {r["name"]: r["reason"] for r in record["rules"]}
+    assert "object key11 is not in the scene (did you mean key1?)" in reasons.values()
+
+
 # --------------------------------------------------------------------------- invariants, goals, flavours
 
 SHOWER = """\
@@ -431,8 +440,9 @@ def test_conflicting_rules_name_both(tmp_path, bathroom):
         "  - {name: light_switch",
         "  - {name: light_off, on: touching(light_button), pre: true, eff: not light_on}\n  - {name: light_switch",
     ))
-    with pytest.raises(InputError, match="rules 'light_off' and 'light_switch' can fire together"):
+    with pytest.raises(InputError, match="rules 'light_off' and 'light_switch' can fire together") as info:
         run_merge(kb_m, kb, tasks, "shower", tmp_path / "out")
+    assert info.value.where == str(kb)
 
 
 def test_bad_kb_m_names_the_item(tmp_path):

@@ -244,3 +244,28 @@ def test_decode_refuses_a_plan_for_another_problem(tmp_path):
     # a plan without the line is decoded, with a warning naming the plan and merge.json
     warning = decode._check_plan_provenance(plan_inputs(tmp_path, "d" * 64, "b" * 64, provenance=False), made)
     assert str(tmp_path / "plan.txt") in warning and "merge.json" in warning
+
+
+# --------------------------------------------------------------------------- more, found by mutmut (docs/mutation.md)
+
+
+def test_a_task_must_start_the_doors_as_the_scene_does():
+    kb = load_kb(GLASSHOUSE_KB)
+    tasks = GLASSHOUSE_KB.with_name("glasshouse.tasks.yaml")
+    task = load_tasks(tasks, kb)["water_and_light"]
+    opened = type(task)(task.name, task.description, ("door3_open",), task.goal)
+    with pytest.raises(InputError) as info:
+        compile_merge(glasshouse_kb_m(), kb, opened, str(tasks))
+    assert info.value.where == f"{tasks}: water_and_light.init"
+    assert "'door3_open' is false where exploration started (free)" in str(info.value)
+
+
+def test_an_edge_gives_the_same_points_walked_either_way():
+    """Between two graph vertices the points are the ones explore certified, bit for bit, in both directions."""
+    from cpmp_cli.smooth import motion_points
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        a, b = rng.uniform(-2, 2, 5), rng.uniform(-2, 2, 5)
+        forward, backward = motion_points(a, b, 3, 8, STEP), motion_points(b, a, 8, 3, STEP)
+        assert np.array_equal(forward, backward[::-1])

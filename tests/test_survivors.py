@@ -269,3 +269,28 @@ def test_an_edge_gives_the_same_points_walked_either_way():
         a, b = rng.uniform(-2, 2, 5), rng.uniform(-2, 2, 5)
         forward, backward = motion_points(a, b, 3, 8, STEP), motion_points(b, a, 8, 3, STEP)
         assert np.array_equal(forward, backward[::-1])
+
+
+def test_a_group_is_at_least_one_true_only_if_no_action_can_empty_it():
+    """factored's analysis: {p, not_p} keeps a true member unless an action deletes p without adding not_p."""
+    from cpmp_cli.pddl import StripsAction
+
+    group = frozenset({"p", "not_p"})
+    swap = StripsAction("swap", ("p",), ("not_p",), ("p",))
+    drop = StripsAction("drop", ("p",), (), ("p",))
+    redundant = StripsAction("redundant", ("not_p",), (), ("p",))  # deletes p only while not_p holds
+    assert fp._at_least_one(group, [swap], {"p"})
+    assert fp._at_least_one(group, [redundant], {"p"})
+    assert not fp._at_least_one(group, [drop], {"p"})
+    assert not fp._at_least_one(group, [swap], set())
+
+
+def test_factored_plan_reports_its_time_and_separators():
+    task = read_task(ROOT / "tests" / "fixtures" / "factored" / "relay" / "domain.pddl",
+                     ROOT / "tests" / "fixtures" / "factored" / "relay" / "problem.pddl")
+    partition = build_partition(task, "min-fill")
+    result = fp.factored_plan(task, partition)
+    assert isinstance(result.seconds, float) and result.seconds > 0
+    assert result.nodes
+    for stats in result.nodes:  # the separator as a bit width over the node's own atoms
+        assert isinstance(stats.separator, int) and 0 <= stats.separator <= stats.bag

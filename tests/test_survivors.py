@@ -8,6 +8,7 @@ mutation` can afford them for every mutant.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -294,3 +295,25 @@ def test_factored_plan_reports_its_time_and_separators():
     assert result.nodes
     for stats in result.nodes:  # the separator as a bit width over the node's own atoms
         assert isinstance(stats.separator, int) and 0 <= stats.separator <= stats.bag
+
+
+def test_plan_names_the_signal_that_killed_an_external_planner(tmp_path):
+    from cpmp_cli.errors import ToolFailedError
+    from cpmp_cli.plan import run_plan
+
+    folder = ROOT / "tests" / "fixtures" / "factored" / "relay"
+    suicide = f"{sys.executable} -c 'import os, signal; os.kill(os.getpid(), signal.SIGKILL)' {{domain}} {{problem}} {{plan}}"
+    with pytest.raises(ToolFailedError, match="was killed by SIGKILL"):
+        run_plan(folder / "domain.pddl", folder / "problem.pddl", tmp_path, planner="external", command=suicide,
+                 time_limit=60)
+
+
+def test_plan_passes_on_the_factored_planner_s_input_error(tmp_path):
+    """The factored planner runs in a child; its InputError comes back with the item and the words."""
+    from cpmp_cli.plan import run_plan
+
+    folder = ROOT / "tests" / "fixtures" / "factored" / "derived"
+    with pytest.raises(InputError) as info:
+        run_plan(folder / "domain.pddl", folder / "problem.pddl", tmp_path, planner="factored", time_limit=60)
+    assert info.value.where == "--planner factored"
+    assert "derived predicates are not supported" in str(info.value)

@@ -317,3 +317,32 @@ def test_plan_passes_on_the_factored_planner_s_input_error(tmp_path):
         run_plan(folder / "domain.pddl", folder / "problem.pddl", tmp_path, planner="factored", time_limit=60)
     assert info.value.where == "--planner factored"
     assert "derived predicates are not supported" in str(info.value)
+
+
+def test_replay_counts_every_gap_and_an_empty_path_lasts_nothing(phone_sim, tmp_path):
+    kb, task = tiny_kb(tmp_path, None)
+    there = into_zone(phone_sim, "key1")
+    holes = np.delete(there, [10, 11, 40, 41], axis=0)  # two jumps of three steps
+    result = decode.replay(path_record(phone_sim, [(holes, ["touching(key1)"])]), phone_sim, kb, task)
+    assert result["gaps"] == 2 and result["first_gap"]["sample"] == 10 and not result["ok"]
+    empty = {**path_record(phone_sim, []), "trajectory": {"samples": []}}
+    result = decode.replay(empty, phone_sim, kb, task)
+    assert result["duration"] == 0.0 and result["states_checked"] == 0
+
+
+def test_replay_records_a_door_operated_from_closed_to_open():
+    spec = load_scene(ROOT / "scenes" / "glasshouse")
+    sim = Simulator(spec)
+    kb = load_kb(GLASSHOUSE_KB)
+    task = load_tasks(GLASSHOUSE_KB.with_name("glasshouse.tasks.yaml"), kb)["water_and_light"]
+    doors = [o.name for o in spec.articulated]
+    swing = np.linspace(0.0, -1.5, 76)  # door1's closed -> open, 0.02 rad apart
+    samples = [{"mode": 0, "objects": [float(v) if d == "door1" else 0.0 for d in doors], "q": list(spec.home),
+                "step": 1, "t": float(k)} for k, v in enumerate(swing)]
+    path = {"joints": list(spec.joints), "articulated": doors, "mode_states": [["closed"] * len(doors)],
+            "step_length": STEP, "steps": [{"step": 1, "events": ["open(door1)"]}], "trajectory": {"samples": samples}}
+    result = decode.replay(path, sim, kb, task)
+    (operated,) = result["operated"]
+    assert {k: operated[k] for k in ("step", "object", "from", "to", "samples")} == {
+        "step": 1, "object": "door1", "from": "closed", "to": "open", "samples": 76}
+    assert result["rules_fired"][0]["events"] == ["open(door1)"]

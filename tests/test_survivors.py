@@ -346,3 +346,19 @@ def test_replay_records_a_door_operated_from_closed_to_open():
     assert {k: operated[k] for k in ("step", "object", "from", "to", "samples")} == {
         "step": 1, "object": "door1", "from": "closed", "to": "open", "samples": 76}
     assert result["rules_fired"][0]["events"] == ["open(door1)"]
+
+
+def test_binarize_chains_helpers_named_base_plus_1_plus_2():
+    """A node with four children keeps one and hands the rest to helpers <base>+1, <base>+2 (its docstring)."""
+    root = fp.TreeNode("n0", {"a", "b", "c", "d"}, [])
+    for k, atom in enumerate("abcd", start=1):
+        root.children.append(fp.TreeNode(f"n{k}", {atom}, [], [], root))
+    fp._binarize(root, "n0", 1)
+    nodes, todo = [], [root]
+    while todo:
+        node = todo.pop()
+        assert len(node.children) <= 2 and all(child.parent is node for child in node.children)
+        nodes.append(node.id)
+        todo += node.children
+    assert sorted(n for n in nodes if "+" in n) == ["n0+1", "n0+2"]
+    assert sorted(n for n in nodes if "+" not in n) == ["n0", "n1", "n2", "n3", "n4"]

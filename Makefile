@@ -10,6 +10,7 @@
 #   make glasshouse WORKERS=2 SAMPLING=adaptive SPACE=ef   explorer options (BUILD=dir to keep runs apart)
 #   make ur5                  every stage of the UR5 workcell (scenes/ur5, made by cpmp init) for read_papers
 #   make ur5-scene            regenerate scenes/ur5's robot from example-robot-data into build/ur5-init/ (docs/robots.md)
+#   make mutation             mutation testing of the core modules with mutmut (long: see docs/mutation.md)
 
 PYTHON ?= python3
 VENV := .venv
@@ -49,7 +50,7 @@ UR5_BUDGET ?= 3000
 UR5_SAMPLING ?= adaptive
 UR5_TASK_DIR := $(UR5_OUT)/$(UR5_TASK)
 
-.PHONY: all demo test phone glasshouse glasshouse-pictures ur5 ur5-scene setup clean
+.PHONY: all demo test phone glasshouse glasshouse-pictures ur5 ur5-scene setup clean mutation
 .DELETE_ON_ERROR:
 
 all: demo
@@ -74,6 +75,40 @@ $(INSTALLED): pyproject.toml
 # are left to `.venv/bin/python -m pytest -q`.
 test: $(INSTALLED)
 	$(BIN)/python -m pytest -q -m "not slow"
+
+# Mutation testing (not part of `make test`): mutmut mutates the core modules in a copy under mutants/
+# and reruns, per mutant, the in-process tests that call the mutated function, among the module's own
+# test files (MUTATION_TESTS_<module>: see tests/mutation_plugin.py). MUTATION_MODULES picks modules
+# (e.g. MUTATION_MODULES="kb formula"); MUTATION_JOBS mutants run side by side. The scores per module
+# are printed at the end; docs/mutation.md keeps the last report.
+MUTATION_MODULES ?= formula smooth kb extract merge factored plan decode mode_graph
+MUTATION_JOBS ?= 2
+MUTATION_TESTS_formula = test_formula.py,test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_kb = test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_merge = test_merge.py,test_survivors.py
+MUTATION_TESTS_extract = test_extract.py
+MUTATION_TESTS_smooth = test_survivors.py,test_decode.py
+MUTATION_TESTS_factored = test_factored.py,test_survivors.py
+MUTATION_TESTS_plan = test_plan.py,test_factored.py,test_survivors.py
+MUTATION_TESTS_decode = test_decode.py,test_survivors.py
+MUTATION_TESTS_mode_graph = test_extract.py,test_survivors.py
+# MUTATION_SAMPLE=N checks only each module's fixed sample of N mutants (tests/mutation_scores.py), those
+# not checked yet: what two shared cores manage in an hour (docs/mutation.md); empty: every mutant, again.
+MUTATION_SAMPLE ?=
+MUTATION_ENV = PYTHONPATH=$(CURDIR)/mutants:$(CURDIR)/mutants/tests
+# A mutant may loop and grow a list without end (formula._tokenize stepping back): past this address
+# space its tests fail with MemoryError (killed) instead of taking the machine's memory.
+MUTATION_MEMORY_KB ?= 4500000
+mutation: $(INSTALLED)
+	$(BIN)/python -m pip install -q -e '.[test,mutation]'
+	@# mutmut makes mutants/ on its first run; a sample needs the mutants' names, so make them first
+	@[ -z "$(MUTATION_SAMPLE)" ] || [ -d mutants/cpmp_cli ] || $(MUTATION_ENV) $(BIN)/mutmut run --max-children 1 none-yet >/dev/null
+	@# the mutated copy first on the path, also for child processes; mutation_plugin.py lives in tests/
+	ulimit -v $(MUTATION_MEMORY_KB); $(foreach m,$(MUTATION_MODULES),{ names="$(if $(MUTATION_SAMPLE),$$($(BIN)/python tests/mutation_scores.py \
+	  --names $(m) $(MUTATION_SAMPLE) | tr '\n' ' '),cpmp_cli.$(m).*)"; [ -z "$$names" ] || \
+	  CPMP_MUTATION_TESTS=$(MUTATION_TESTS_$(m)) $(MUTATION_ENV) nice -n 10 \
+	  $(BIN)/mutmut run --max-children $(MUTATION_JOBS) $$names; } && ) true
+	$(BIN)/python tests/mutation_scores.py mutants $(if $(MUTATION_SAMPLE),--sample $(MUTATION_SAMPLE))
 
 demo: glasshouse glasshouse-pictures
 	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)

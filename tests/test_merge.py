@@ -294,6 +294,15 @@ def test_object_missing_from_the_scene_is_reported(tmp_path):
     assert result.rules_dropped == 1
 
 
+def test_a_rule_on_a_misspelt_object_suggests_the_scene_s(tmp_path):
+    kb_m = write_kb_m(tmp_path / "kb_m.json", BUTTONS)
+    kb = tmp_path / "phone.yaml"
+    kb.write_text(PHONE.read_text().replace("on: touching(key1)", "on: touching(key11)", 1))
+    _, _, record = merge(tmp_path, kb_m, "call_b", kb=kb)
+    reasons = {r["name"]: r["reason"] for r in record["rules"]}
+    assert "object key11 is not in the scene (did you mean key1?)" in reasons.values()
+
+
 # --------------------------------------------------------------------------- invariants, goals, flavours
 
 SHOWER = """\
@@ -481,8 +490,9 @@ def test_conflicting_rules_name_both(tmp_path, bathroom):
         "  - {name: light_switch",
         "  - {name: light_off, on: touching(light_button), pre: true, eff: not light_on}\n  - {name: light_switch",
     ))
-    with pytest.raises(InputError, match="rules 'light_off' and 'light_switch' can fire together"):
+    with pytest.raises(InputError, match="rules 'light_off' and 'light_switch' can fire together") as info:
         run_merge(kb_m, kb, tasks, "shower", tmp_path / "out")
+    assert info.value.where == str(kb)
 
 
 def test_bad_kb_m_names_the_item(tmp_path):
@@ -622,3 +632,42 @@ def test_adl_files_with_negative_preconditions_alone_read_in_unified_planning_an
     reader.parse_instance(str(problem))
     plan = _fd_search(out, "astar(lmcut())")
     assert plan_failure(load_task(domain, problem), tuple(plan)) is None
+
+
+# --------------------------------------------------------------------------- found by mutation testing (docs/mutation.md)
+
+
+def test_naive_merge_compiles_one_move_per_object_operation(tmp_path, phone_kb_m):
+    """merge --naive: KB_O alone, every button pushed from one place; merge.json says which encoding it is."""
+    cpmp = json.loads((merge(tmp_path, phone_kb_m, "call_all")[1] / "merge.json").read_text())
+    assert cpmp["encoding"] == "cpmp" and "naive_moves" not in cpmp
+    out = tmp_path / "naive"
+    run_merge(phone_kb_m, PHONE, PHONE_TASKS, "call_all", out, naive=True)
+    record = json.loads((out / "merge.json").read_text())
+    assert record["encoding"] == "naive"
+    assert record["naive_moves"] == {f"push_{b}": f"touching({b})" for b in BUTTONS}
+    domain = (out / "domain.pddl").read_text()
+    assert "go_free_to" not in domain and "push_key1" in domain
+
+
+@pytest.mark.parametrize("change, where, message", [
+    (lambda d: d.update(articulated={"door": {"states": "open"}}), "articulated.door", "expected a mapping with a 'states' list"),
+    (lambda d: d.update(articulated=[]), ": articulated", "expected a dict, found list"),
+    (lambda d: d.update(objects="a"), ": objects", "expected a list of strings, found 'a'"),
+    (lambda d: d["actions"][0].update(events=[1]), "actions[0].events", "expected a list of strings, found [1]"),
+    (lambda d: d["regions"][0].update(state=[]), "regions[0].state", "expected a mapping object -> state"),
+    (lambda d: d["actions"][0].update(sets=["a"]), "actions[0].sets", "expected a mapping object -> state"),
+    (lambda d: d.update(home_region="nowhere"), ": home_region", "unknown region 'nowhere'"),
+    (lambda d: d["regions"][1].update(name="Touch A"), "regions[1].name", "expected a PDDL name, found 'Touch A'"),
+    (lambda d: d.pop("actions"), "kb_m.json", "missing key 'actions'"),
+])
+def test_a_malformed_kb_m_names_the_item(tmp_path, change, where, message):
+    """What load_kb_m checks, in-process (tests/bad_inputs runs the same through the CLI)."""
+    path = write_kb_m(tmp_path / "kb_m.json", BUTTONS)
+    data = json.loads(path.read_text())
+    change(data)
+    path.write_text(json.dumps(data))
+    with pytest.raises(InputError) as info:
+        load_kb_m(path)
+    assert info.value.where.startswith(str(path)) and info.value.where.endswith(where), info.value.where
+    assert message in str(info.value)

@@ -839,16 +839,18 @@ class BenchSettings:
     budget: int = 3000  # explore's --budget (states per mode): a scene takes seconds
     time_limit: float = 30.0  # plan's --time-limit, s
     jobs: int = 1
+    tasks: tuple[str, ...] = TASKS
 
 
-def stage_commands(scene: Path, run_dir: Path, seed: int, sampler: str, budget: int, time_limit: float) -> list:
+def stage_commands(scene: Path, run_dir: Path, seed: int, sampler: str, budget: int, time_limit: float,
+                   tasks: tuple[str, ...] = TASKS) -> list:
     """(stage, argv) of one run: explore and extract once, then merge, plan and decode per task."""
     commands = [
         ("explore", ["explore", str(scene), "--out", str(run_dir), "--seed", str(seed), "--budget", str(budget),
                      "--sampling", sampler]),
         ("extract", ["extract", str(run_dir / "tree.npz"), "--out", str(run_dir)]),
     ]
-    for task in TASKS:
+    for task in tasks:
         task_dir = run_dir / task
         commands += [
             (f"merge_{task}", ["merge", str(run_dir / "kb_m.json"), "--kb", str(scene / "kb.yaml"), "--task", task,
@@ -879,7 +881,8 @@ def run_one(scene: Path, record: dict, seed: int, sampler: str, work: Path, sett
     shutil.rmtree(run_dir, ignore_errors=True)
     run_dir.mkdir(parents=True)
     stages: dict[str, dict] = {}
-    for stage, args in stage_commands(scene, run_dir, seed, sampler, settings.budget, settings.time_limit):
+    for stage, args in stage_commands(scene, run_dir, seed, sampler, settings.budget, settings.time_limit,
+                                      settings.tasks):
         need = _needs(stage)
         if need and stages[need]["exit_code"] != 0:
             stages[stage] = {"seconds": None, "exit_code": None, "skipped_after": need}
@@ -891,10 +894,10 @@ def run_one(scene: Path, record: dict, seed: int, sampler: str, work: Path, sett
            "planar": record["planar"], "mesh": record["mesh"], "door": record["door"] is not None,
            "buttons": len(record["buttons"]), "objects": len(record["buttons"]) + (record["door"] is not None),
            "seed": seed, "sampler": sampler, "stages": stages, "run_dir": str(run_dir)}
-    run.update(read_run(run_dir, record, stages))
+    run.update(read_run(run_dir, record, stages, settings.tasks))
     say(f"  {scene.name} {sampler:8s} seed {seed}: explore {stages['explore']['exit_code']} "
         f"touched {run['touched']}/{run['objects']} saturated {run['saturated']} "
-        + " ".join(f"{t}: plan {run['tasks'][t]['plan_exit']} replay {run['tasks'][t]['replay_ok']}" for t in TASKS))
+        + " ".join(f"{t}: plan {v['plan_exit']} replay {v['replay_ok']}" for t, v in run["tasks"].items()))
     return run
 
 
@@ -941,7 +944,8 @@ def cause_hints(explore: dict, kb_m: dict, record: dict) -> list[str]:
     return hints
 
 
-def read_run(run_dir: Path, record: dict, stages: dict) -> dict:
+def read_run(run_dir: Path, record: dict, stages: dict, tasks: tuple[str, ...] = TASKS) -> dict:
+    """One run's measures, from the artifacts its stages wrote (None where a stage did not run)."""
     explore = read_json(run_dir / "explore.json") or {}
     kb_m = read_json(run_dir / "kb_m.json") or {}
     touched = kb_m.get("touched", explore.get("touched"))
@@ -965,7 +969,7 @@ def read_run(run_dir: Path, record: dict, stages: dict) -> dict:
         "hints": cause_hints(explore, kb_m, record) if explore and kb_m else [],
         "tasks": {},
     }
-    for task in TASKS:
+    for task in tasks:
         plan, decode = stages[f"plan_{task}"], stages[f"decode_{task}"]
         replay = read_json(run_dir / task / "replay.json") or {}
         unsolvable = plan["exit_code"] == 4
@@ -1004,7 +1008,7 @@ def summarise(runs: list[dict], key: Callable[[dict], tuple]) -> list[dict]:
         groups.setdefault(key(run), []).append(run)
     rows = []
     for group, members in sorted(groups.items()):
-        task_runs = [(run, run["tasks"][t]) for run in members for t in TASKS]
+        task_runs = [(run, task) for run in members for task in run["tasks"].values()]
         planned = [t for _, t in task_runs if t["plan_exit"] is not None]
         rows.append({
             "group": list(group), "runs": len(members),
@@ -1059,7 +1063,7 @@ def markdown(result: dict) -> str:
     s = result["settings"]
     lines = [f"# Random scenes: {s['scenes']} scenes x seeds {s['seeds']} x samplers {s['samplers']}", "",
              f"cpmp {result['git']}; explore --budget {s['budget']} (per mode), plan --time-limit {s['time_limit']} s; "
-             f"tasks {', '.join(TASKS)} (solvable by construction: every plan exit 4 is a false 'unsolvable'). "
+             f"tasks {', '.join(s['tasks'])} (solvable by construction: every plan exit 4 is a false 'unsolvable'). "
              f"{result['elapsed_seconds']:.0f} s wall with --jobs {s['jobs']}.", "",
              "## By sampler", "", *_table(result["by_sampler"], ["sampler"]), "",
              "## By family and sampler", "", *_table(result["by_family"], ["family", "sampler"]), "",
@@ -1099,8 +1103,8 @@ def write_csv(path: Path, runs: list[dict]) -> None:
                    None if audit is None else " ".join(f"{k}:{v}" for k, v in audit["kinds"].items()),
                    " ".join(r["hints"])]
             for t in TASKS:
-                task = r["tasks"][t]
-                row += [task["plan_exit"], task["unsolvable"], task["silent"], task["decode_exit"], task["replay_ok"]]
+                task = r["tasks"].get(t, {})
+                row += [task.get(k) for k in ("plan_exit", "unsolvable", "silent", "decode_exit", "replay_ok")]
             writer.writerow(["" if v is None else v for v in row])
 
 
@@ -1137,7 +1141,7 @@ def build_result(runs: list[dict], settings: BenchSettings, elapsed: float) -> d
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
         "settings": {**settings.__dict__, "seeds": list(settings.seeds), "samplers": list(settings.samplers),
-                     "tasks": list(TASKS), "families": list(FAMILIES)},
+                     "tasks": list(settings.tasks), "families": list(FAMILIES)},
         "elapsed_seconds": round(elapsed, 1),
         "by_sampler": summarise(runs, lambda r: (r["sampler"],)),
         "by_family": summarise(runs, lambda r: (r["family"], r["sampler"])),

@@ -1,0 +1,170 @@
+"""bench/random_scenes.py: generated scenes load, every zone is reachable by construction, the pipeline runs on them.
+
+The witness paths are replayed here with cpmp's own scene loader and simulator, independently of the
+generator's bookkeeping; the validator is itself checked on scenes broken on purpose.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+
+import numpy as np
+import pytest
+
+from conftest import load_bench
+
+# Scene indices (their family is FAMILIES[index % 6]): a tabletop, a planar room with a door,
+# a 3D wall with a cabinet door, a wall with an STL-mesh arm. Each takes under 3 s to generate.
+GENERATED = {"table": 1, "planar_door": 3, "wall_door": 4, "mesh_wall": 5}
+
+
+@pytest.fixture(scope="module")
+def bench():
+    return load_bench("random_scenes")
+
+
+@pytest.fixture(scope="module")
+def scenes(bench, tmp_path_factory):
+    root = tmp_path_factory.mktemp("random_scenes")
+    out = {}
+    for family, index in GENERATED.items():
+        folder = root / family
+        out[family] = (folder, bench.generate_scene(index, folder))
+    return out
+
+
+def test_every_zone_has_a_witness_that_replays(bench, scenes):
+    from cpmp_cli.scene import load_scene
+
+    for family, (folder, record) in scenes.items():
+        assert record["family"] == family
+        spec = load_scene(folder)  # cpmp's loader: MJCF compiles, names resolve, home collision-free
+        assert 3 <= len(spec.joints) <= 7
+        assert sorted(p["object"] for p in record["paths"]) == sorted(spec.object_names)
+        assert bench.validate_scene(folder) == [], family
+        if record["door"]:
+            kinds = {p["kind"]: p for p in record["paths"]}
+            assert kinds["hidden"]["modes"] == ["open"] and kinds["handle"]["modes"] == ["closed", "open"]
+            assert all(p["modes"] == ["closed", "open"] for p in record["paths"] if p["kind"] == "button")
+    assert scenes["mesh_wall"][1]["mesh"] and (scenes["mesh_wall"][0] / "link.stl").stat().st_size > 84
+
+
+def _after_presses(kb, task, presses):
+    """The KB state after touching each button in turn (leaving it in between), by cpmp's own semantics."""
+    from cpmp_cli.kb import apply_events
+
+    state = task.initial_state(kb)
+    for button in presses:
+        state, _ = apply_events(kb, state, [f"touching({button})"])
+        state, _ = apply_events(kb, state, [f"released({button})"])
+    return state
+
+
+def test_tasks_need_every_button(scenes):
+    """The witness paths' solution reaches both goals; leaving out any button, or a wrong order, does not."""
+    from cpmp_cli import formula
+    from cpmp_cli.kb import load_kb, load_tasks
+
+    for folder, record in scenes.values():
+        kb = load_kb(folder / "kb.yaml")
+        tasks = load_tasks(folder / "kb.tasks.yaml", kb)
+        order = record["order"]
+        assert sorted(order) == record["buttons"]
+        for name in ("all_pressed", "in_order"):
+            goal = tasks[name].goal
+            assert formula.evaluate(goal, _after_presses(kb, tasks[name], order)), name
+            for left_out in order:
+                assert not formula.evaluate(goal, _after_presses(kb, tasks[name], [b for b in order if b != left_out]))
+        in_order = tasks["in_order"]
+        assert not formula.evaluate(in_order.goal, _after_presses(kb, in_order, order[::-1]))
+        # an out-of-order press clears the progress: the last button first, then the order, still reaches it
+        assert formula.evaluate(in_order.goal, _after_presses(kb, in_order, [order[-1], *order]))
+        if len(order) >= 3:
+            slipped = _after_presses(kb, in_order, [order[0], order[2]])  # the third before the second
+            assert not any(slipped[f"done_{b}"] for b in order)
+
+
+def test_same_index_same_bytes(bench, scenes, tmp_path):
+    folder, _ = scenes["wall_door"]
+    again = tmp_path / "again"
+    bench.generate_scene(GENERATED["wall_door"], again)
+    for path in sorted(folder.iterdir()):
+        assert (again / path.name).read_bytes() == path.read_bytes(), path.name
+
+
+def _copy(folder, tmp_path, name):
+    target = tmp_path / name
+    shutil.copytree(folder, target)
+    return target
+
+
+def test_validation_catches_broken_scenes(bench, scenes, tmp_path):
+    """The validator is what makes 'reachable by construction' checkable: break a scene, it must say so."""
+    from cpmp_cli.scene import Simulator, load_scene
+
+    folder, record = scenes["table"]
+    path = record["paths"][0]
+    zone = path["zone"]
+
+    moved = _copy(folder, tmp_path, "moved")  # a zone away from its path's end
+    xml = (moved / "scene.xml").read_text()
+    xml = re.sub(rf'(<site name="{zone}" type="sphere" pos=")([^"]+)"', r'\g<1>0.0 0.0 2.5"', xml)
+    (moved / "scene.xml").write_text(xml)
+    assert any("ends outside its zone" in p for p in bench.validate_scene(moved))
+
+    blocked = _copy(folder, tmp_path, "blocked")  # an obstacle on a path, where its end-effector passes
+    sim = Simulator(load_scene(blocked))
+    points = bench.dense_points(np.array(path["waypoints"]))
+    at = sim.end_effectors(points[[len(points) * 2 // 3]])[0]
+    box = f'<geom name="blocker" type="box" pos="{at[0]} {at[1]} {at[2]}" size="0.02 0.02 0.02" {bench.ENV}/>'
+    xml = (blocked / "scene.xml").read_text().replace("<worldbody>", "<worldbody>\n    " + box, 1)
+    (blocked / "scene.xml").write_text(xml)
+    assert any(f"{path['object']}: collision" in p for p in bench.validate_scene(blocked))
+
+    grown = _copy(folder, tmp_path, "grown")  # another zone grown over the first path's end
+    other = record["paths"][1]["zone"]
+    xml = (grown / "scene.xml").read_text()
+    centre = re.search(rf'<site name="{zone}" type="sphere" pos="([^"]+)"', xml).group(1)
+    xml = re.sub(rf'<site name="{other}" type="sphere" pos="[^"]+" size="[^"]+"',
+                 f'<site name="{other}" type="sphere" pos="{centre}" size="0.2"', xml)
+    (grown / "scene.xml").write_text(xml)
+    assert any("enters another zone" in p for p in bench.validate_scene(grown))
+
+    door_folder, _ = scenes["wall_door"]
+    ghost = _copy(door_folder, tmp_path, "ghost")  # a door that blocks nothing hides nothing
+    xml = (ghost / "scene.xml").read_text()
+    xml = re.sub(r'(<geom name="door_panel"[^>]*)contype="2" conaffinity="1"', r'\1contype="0" conaffinity="0"', xml)
+    (ghost / "scene.xml").write_text(xml)
+    assert any("free with the door closed" in p for p in bench.validate_scene(ghost))
+
+
+def _pipeline(bench, scenes, family, tmp_path, seed, sampler, budget):
+    folder, record = scenes[family]
+    settings = bench.BenchSettings(scenes=1, seeds=(seed,), samplers=(sampler,), budget=budget, time_limit=20.0,
+                                   tasks=("all_pressed",))
+    return bench.run_one(folder, record, seed, sampler, tmp_path, settings)
+
+
+def _solved_or_audited(run) -> bool:
+    task = run["tasks"]["all_pressed"]
+    return bool((task["plan_exit"] == 0 and task["replay_ok"]) or (run["audit"] or {}).get("findings"))
+
+
+def test_pipeline_solves_a_generated_tabletop(bench, scenes, tmp_path):
+    run = _pipeline(bench, scenes, "table", tmp_path, 1, "adaptive", 1500)
+    assert run["stages"]["explore"]["exit_code"] == 0  # cpmp explore accepts the generated scene
+    assert run["touched"] == run["objects"]
+    assert _solved_or_audited(run), run["tasks"]
+    row = json.loads(json.dumps(run))  # the record is plain JSON, as the benchmark writes it
+    assert row["actions_per_touched"] == pytest.approx(row["actions"] / row["touched"], abs=1e-3)
+
+
+@pytest.mark.xfail(strict=False, reason="issue 12 failure 2 on main a476d26: the cabinet door's handle is touched in "
+                   "both modes but explore records no switch edge, so the hidden button looks unreachable and plan "
+                   "proves the task unsolvable, with no audit in explore.json")
+def test_pipeline_solves_or_audits_a_cabinet_door(bench, scenes, tmp_path):
+    run = _pipeline(bench, scenes, "wall_door", tmp_path, 1, "adaptive", 3000)
+    assert run["stages"]["explore"]["exit_code"] == 0
+    assert _solved_or_audited(run), (run["hints"], run["tasks"])

@@ -17,7 +17,9 @@ from conftest import load_bench
 
 # Scene indices (their family is FAMILIES[index % 6]): a tabletop, a planar room with a door,
 # a 3D wall with a cabinet door, a wall with an STL-mesh arm. Each takes under 3 s to generate.
-GENERATED = {"table": 1, "planar_door": 3, "wall_door": 4, "mesh_wall": 5}
+# In scene 21 a path passes the hidden button's geometry: had the generator checked paths in a
+# scene without it, its own validation would refuse the scene (tried on purpose).
+GENERATED = {"table": 1, "planar_door": 21, "wall_door": 4, "mesh_wall": 5}
 
 
 @pytest.fixture(scope="module")
@@ -161,10 +163,14 @@ def test_pipeline_solves_a_generated_tabletop(bench, scenes, tmp_path):
     assert row["actions_per_touched"] == pytest.approx(row["actions"] / row["touched"], abs=1e-3)
 
 
-@pytest.mark.xfail(strict=False, reason="issue 12 failure 2 on main a476d26: the cabinet door's handle is touched in "
-                   "both modes but explore records no switch edge, so the hidden button looks unreachable and plan "
-                   "proves the task unsolvable, with no audit in explore.json")
 def test_pipeline_solves_or_audits_a_cabinet_door(bench, scenes, tmp_path):
+    """On main a476d26 this run hits issue 12's failure 2; it is an expected failure for that reason only."""
     run = _pipeline(bench, scenes, "wall_door", tmp_path, 1, "adaptive", 3000)
     assert run["stages"]["explore"]["exit_code"] == 0
-    assert _solved_or_audited(run), (run["hints"], run["tasks"])
+    if _solved_or_audited(run):
+        return
+    if any(hint.startswith("missing_switch") for hint in run["hints"]):
+        pytest.xfail("issue 12 failure 2 (main a476d26): the cabinet door's handle is touched in both modes but "
+                     "explore records no switch edge, so the hidden button is out of reach in KB_M and plan proves "
+                     "the task unsolvable, with no audit finding")
+    pytest.fail(f"unsolvable and not audited, for another reason than a missing switch: {run['hints']} {run['tasks']}")

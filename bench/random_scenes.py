@@ -1062,7 +1062,7 @@ def _table(rows: list[dict], group_names: list[str]) -> list[str]:
 def markdown(result: dict) -> str:
     s = result["settings"]
     lines = [f"# Random scenes: {s['scenes']} scenes x seeds {s['seeds']} x samplers {s['samplers']}", "",
-             f"cpmp {result['git']}; explore --budget {s['budget']} (per mode), plan --time-limit {s['time_limit']} s; "
+             f"cpmp {result['git']} (cpmp_cli tree {str(result.get('cpmp_cli_tree'))[:10]}); explore --budget {s['budget']} (per mode), plan --time-limit {s['time_limit']} s; "
              f"tasks {', '.join(s['tasks'])} (solvable by construction: every plan exit 4 is a false 'unsolvable'). "
              f"{result['elapsed_seconds']:.0f} s wall with --jobs {s['jobs']}.", "",
              "## By sampler", "", *_table(result["by_sampler"], ["sampler"]), "",
@@ -1134,10 +1134,23 @@ def write_plot(path: Path, result: dict) -> None:
     plt.close(fig)
 
 
+def cpmp_tree() -> Optional[str]:
+    """The git tree of cpmp_cli/ (the code measured, whatever bench/ files changed), None outside git."""
+    import subprocess
+
+    try:
+        done = subprocess.run(["git", "rev-parse", "HEAD:cpmp_cli"], cwd=ROOT, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "cpmp_cli"], cwd=ROOT, capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "") if done.returncode == 0 else None
+
+
 def build_result(runs: list[dict], settings: BenchSettings, elapsed: float) -> dict:
     runs = sorted(runs, key=lambda r: (r["index"], r["sampler"], r["seed"]))
     return {
-        "format": "cpmp.bench.random_scenes", "git": git_revision(),
+        "format": "cpmp.bench.random_scenes", "git": git_revision(), "cpmp_cli_tree": cpmp_tree(),
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
         "settings": {**settings.__dict__, "seeds": list(settings.seeds), "samplers": list(settings.samplers),
@@ -1189,12 +1202,38 @@ def run_benchmark(settings: BenchSettings, out: Path, name: str, work: Path, res
     return result
 
 
+def combine(inputs: list[Path], out: Path, name: str) -> dict:
+    """One result from several benchmark JSONs (e.g. seeds run by separate processes); a run twice is kept once."""
+    runs, seen, seconds, first = [], set(), 0.0, None
+    for path in inputs:
+        result = json.loads(path.read_text(encoding="utf-8"))
+        first = first or result
+        seconds += result["elapsed_seconds"]
+        for run in result["runs"]:
+            key = (run["scene"], run["seed"], run["sampler"])
+            if key not in seen:
+                seen.add(key)
+                runs.append(run)
+    s = first["settings"]
+    settings = BenchSettings(max(r["index"] for r in runs) + 1, tuple(sorted({r["seed"] for r in runs})),
+                             tuple(sorted({r["sampler"] for r in runs}, reverse=True)), s["budget"], s["time_limit"],
+                             s["jobs"], tuple(s["tasks"]))
+    combined = build_result(runs, settings, seconds)
+    combined["combined_from"] = [str(p) for p in inputs]
+    write_results(out, name, combined)
+    return combined
+
+
 def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command")
     gen = sub.add_parser("generate", help="write one scene folder")
     gen.add_argument("index", type=int)
     gen.add_argument("--out", type=Path, required=True)
+    comb = sub.add_parser("combine", help="merge benchmark JSONs (seeds run by separate processes) into one result")
+    comb.add_argument("inputs", type=Path, nargs="+")
+    comb.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    comb.add_argument("--name", default="random_scenes")
     for p in (parser,):
         p.add_argument("--scenes", type=int, default=30, help="scenes 0..N-1 (default 30)")
         p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
@@ -1217,6 +1256,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         record = generate_scene(args.index, args.out)
         print(f"{args.out}: scene {args.index} ({record['family']}, {record['joints']} joints), "
               f"buttons {record['buttons']}, hidden {record['hidden']}, door {record['door']}")
+        return 0
+    if args.command == "combine":
+        print(markdown(combine(args.inputs, args.out, args.name)))
         return 0
     scenes, seeds = (len(FAMILIES), [1]) if args.quick else (args.scenes, args.seeds)
     settings = BenchSettings(scenes, tuple(seeds), tuple(args.samplers), args.budget, args.time_limit, args.jobs)

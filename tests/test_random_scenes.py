@@ -174,3 +174,22 @@ def test_pipeline_solves_or_audits_a_cabinet_door(bench, scenes, tmp_path):
                      "explore records no switch edge, so the hidden button is out of reach in KB_M and plan proves "
                      "the task unsolvable, with no audit finding")
     pytest.fail(f"unsolvable and not audited, for another reason than a missing switch: {run['hints']} {run['tasks']}")
+
+
+def test_cause_hints_name_what_the_artifacts_show(bench):
+    """The benchmark's reading of explore.json and kb_m.json for a false 'unsolvable' (scene_004's case)."""
+    record = {"door": "door"}
+    explore = {"modes": [{"name": "initial", "reachable": ["b2", "door"]},
+                         {"name": "door_open", "reachable": ["b1", "b2", "door"]}],
+               "switches": [], "grafts": [{"object": "b1", "mode": "door_open"}]}
+    kb_m = {"unreachable": [], "regions": [{"mode": "initial", "labels": ["touching(b2)"]},
+                                           {"mode": "initial", "labels": ["touching(b2)"]},
+                                           {"mode": "door_open", "labels": ["touching(b2)"]}]}
+    assert bench.cause_hints(explore, kb_m, record) == [
+        "missing_switch(handle touched in both modes)", "grafts:b1@door_open", "fragmented:1"]
+    explore["switches"] = [{"object": "door", "from": "initial", "to": "door_open", "vertex": 3}]
+    kb_m["regions"].pop(0)
+    kb_m["unreachable"] = ["b1"]
+    assert bench.cause_hints(explore, kb_m, record) == ["untouched:b1", "grafts:b1@door_open"]
+    explore["modes"].pop()
+    assert "mode_not_reached:door_open" in bench.cause_hints(explore, kb_m, record)

@@ -1059,12 +1059,22 @@ def _table(rows: list[dict], group_names: list[str]) -> list[str]:
     return lines
 
 
+def _coverage(result: dict) -> str:
+    """How many of the scene x seed x sampler runs the result holds (an interrupted run holds fewer)."""
+    s = result["settings"]
+    per_seed = {seed: sum(1 for r in result["runs"] if r["seed"] == seed) for seed in s["seeds"]}
+    wanted = s["scenes"] * len(s["samplers"])
+    return (f"Runs: {len(result['runs'])} of {wanted * len(s['seeds'])} ("
+            + ", ".join(f"seed {seed}: {n} of {wanted}" for seed, n in per_seed.items()) + ").")
+
+
 def markdown(result: dict) -> str:
     s = result["settings"]
     lines = [f"# Random scenes: {s['scenes']} scenes x seeds {s['seeds']} x samplers {s['samplers']}", "",
              f"cpmp {result['git']} (cpmp_cli tree {str(result.get('cpmp_cli_tree'))[:10]}); explore --budget {s['budget']} (per mode), plan --time-limit {s['time_limit']} s; "
              f"tasks {', '.join(s['tasks'])} (solvable by construction: every plan exit 4 is a false 'unsolvable'). "
              f"{result['elapsed_seconds']:.0f} s wall with --jobs {s['jobs']}.", "",
+             _coverage(result), "",
              "## By sampler", "", *_table(result["by_sampler"], ["sampler"]), "",
              "## By family and sampler", "", *_table(result["by_family"], ["family", "sampler"]), "",
              "## Tasks reported unsolvable although solvable by construction", ""]

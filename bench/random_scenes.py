@@ -62,7 +62,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from phone_stages import count_plan_steps, cpmp_command, git_revision, read_json, run_stage, say  # noqa: E402
+from phone_stages import count_plan_steps, git_revision, read_json, run_stage, say  # noqa: E402
 
 FAMILIES = ("wall", "table", "planar", "planar_door", "wall_door", "mesh_wall")
 DOOR_FAMILIES = ("planar_door", "wall_door")
@@ -694,7 +694,7 @@ def generate_scene(index: int, folder: Path) -> dict:
     raise GeneratorError(f"scene {index} ({family}): no layout in {ATTEMPTS} attempts had every zone reachable")
 
 
-def _candidate_scene(index: int, layout: Layout, rng, folder: Path, buttons: list[Target]):
+def _candidate_scene(index: int, layout: Layout, folder: Path, buttons: list[Target]):
     """Write the layout with every candidate button (zones at their nominal centres) and load it; None if home collides.
 
     Every button that may be kept is in this scene, so a path checked here stays collision-free
@@ -734,7 +734,7 @@ def _place_zones(index: int, layout: Layout, rng, folder: Path):
     wanted = int(rng.integers(3, 6))  # buttons in all, the hidden one included
     candidates = _spaced_targets(rng, layout.sample_button, 12, layout.zone_radius)
     hidden_targets = [door["sample_hidden"](rng) for _ in range(4)] if (door := layout.door) else []
-    sim = _candidate_scene(index, layout, rng, folder, candidates + hidden_targets)
+    sim = _candidate_scene(index, layout, folder, candidates + hidden_targets)
     if sim is None:
         return None
     both = ["closed", "open"] if door else ["closed"]

@@ -208,15 +208,20 @@ def test_merge_stopped_by_its_time_limit_exits_5_and_writes_nothing(phone_run, t
     assert listing(tmp_path) == {}
 
 
-def test_decode_stopped_by_its_time_limit_ends_its_child_and_writes_nothing(marked, phone_run, tmp_path):
+def test_decode_stopped_by_its_time_limit_leaves_no_child_and_writes_nothing(marked, phone_run, tmp_path):
+    """A limit far below decode's own time (~0.5 s idle, counted from the stage's start) always runs out.
+
+    A limit near decode's time would make the test depend on the machine's load; the child's end on an
+    interruption mid-smoothing is tested with SIGINT above.
+    """
     task = phone_run / "call_all"
     done = subprocess.run(
         [*cpmp_executable(), "decode", str(task / "plan.txt"), "--scene", str(PHONE_SCENE),
-         "--kb-m", str(phone_run / "kb_m.json"), "--out", str(tmp_path), "--time-limit", "1"],
+         "--kb-m", str(phone_run / "kb_m.json"), "--out", str(tmp_path), "--time-limit", "0.05"],
         cwd=ROOT, env=marked.env, capture_output=True, text=True, timeout=120,
     )
     assert done.returncode == 5, done.stderr
-    assert len(done.stderr.strip().splitlines()) == 1 and "--time-limit of 1 s ran out" in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "--time-limit of 0.05 s ran out" in done.stderr
     assert marked.survivors() == []
     assert listing(tmp_path) == {}
 

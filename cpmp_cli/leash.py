@@ -77,7 +77,8 @@ def _exit_like(returncode: int) -> None:
         sys.exit(returncode)
     sig = -returncode
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))  # a crashing planner leaves no core here
-    signal.signal(sig, signal.SIG_DFL)
+    if sig not in (signal.SIGKILL, signal.SIGSTOP):  # those two have no handler to reset (EINVAL)
+        signal.signal(sig, signal.SIG_DFL)
     os.kill(os.getpid(), sig)
     sys.exit(128 + sig)  # a signal that does not kill by default
 

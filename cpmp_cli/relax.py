@@ -61,6 +61,7 @@ class Merged:
     kept_rules: tuple[str, ...]  # the rules merge kept (the others never fire)
     findings: tuple[Mapping[str, Any], ...] = ()  # kb_m.json audit findings (cpmp encoding only)
     regions: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # kb_m.json region records
+    naive: bool = False  # merge --naive: compiled the same way (its own domain name, no no-op actions)
 
 
 @dataclass
@@ -196,7 +197,7 @@ def apply(merged: Merged, changes: tuple[Change, ...]) -> tuple[KnowledgeBase, K
 def compile_variant(merged: Merged, changes: tuple[Change, ...]) -> StripsTask:
     """The merged STRIPS task with ``changes`` made; InputError when merge refuses it."""
     kb, kb_m = apply(merged, changes)
-    return compile_merge(kb_m, kb, merged.task, merged.where, "strips").strips
+    return compile_merge(kb_m, kb, merged.task, merged.where, "strips", naive=merged.naive).strips
 
 
 # --------------------------------------------------------------------------- the search for causes
@@ -296,7 +297,7 @@ def merged_from(merge: Mapping[str, Any], merge_path: Path, kb_m_path: Path, kb_
     if merge.get("encoding") == "naive":
         from cpmp_cli.naive import naive_kb_m
 
-        return Merged(kb, naive_kb_m(kb_m), task, where, kept)  # no motions: no connections to add
+        return Merged(kb, naive_kb_m(kb_m), task, where, kept, naive=True)  # no motions: no connections to add
     audit = kb_m_record.get("audit") or {}
     findings = tuple(f for f in audit.get("findings", []) if isinstance(f, dict))
     regions = {r["name"]: r for r in kb_m_record.get("regions", []) if isinstance(r, dict) and "name" in r}
@@ -309,7 +310,8 @@ def reproduces(merged: Merged, merge: Mapping[str, Any]) -> bool:
 
     from cpmp_cli.pddl import domain_text, problem_text
 
-    strips = compile_merge(merged.kb_m, merged.kb, merged.task, merged.where, str(merge.get("flavour", "strips"))).strips
+    strips = compile_merge(merged.kb_m, merged.kb, merged.task, merged.where, str(merge.get("flavour", "strips")),
+                           naive=merged.naive).strips
     outputs = merge.get("outputs", {})
     digest = lambda text: hashlib.sha256(text.encode("utf-8")).hexdigest()  # noqa: E731
     return outputs.get("domain.pddl") == digest(domain_text(strips)) and outputs.get("problem.pddl") == digest(problem_text(strips))

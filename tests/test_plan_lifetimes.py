@@ -70,8 +70,8 @@ def check_stopped(proc: subprocess.Popen, tmpdir: Path, planner_pids: set[int], 
     else:
         assert proc.returncode == 128 + sig, stderr
         lines = stderr.strip().splitlines()
-        assert lines == [f"cpmp plan: error: interrupted by {signal.Signals(sig).name}:"
-                         " the planner was stopped, plan.txt left as it was"], stderr
+        assert lines == [f"cpmp plan: interrupted by {signal.Signals(sig).name};"
+                         " nothing written (the previous files are intact)"], stderr
     wait_for(lambda: not any(alive(pid) for pid in planner_pids), 15, f"planner processes {planner_pids} to die")
     wait_for(lambda: not processes_in(tmpdir), 15, "no process working in the temporary folder")
     wait_for(lambda: list(tmpdir.iterdir()) == [], 15, f"the temporary folder to go: {list(tmpdir.iterdir())}")

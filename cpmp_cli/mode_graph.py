@@ -20,7 +20,7 @@ is made ready for extraction and decoding:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -143,18 +143,22 @@ def _with_chain(sim: Simulator, graph: ModeGraph, points: np.ndarray, links: lis
     grafted = set(graph.grafted)
     if kind == EDGE_GRAFT:
         grafted |= {name for bit, name in enumerate(sim.spec.object_names) if new_mask & (1 << bit)}
-    return ModeGraph(
+    return _extended(graph, points, labels, np.array(links, dtype=np.int64).reshape(-1, 2), kind,
+                     grafted=tuple(sorted(grafted)))
+
+
+def _extended(graph: ModeGraph, points: np.ndarray, labels: np.ndarray, links: np.ndarray, kind: int,
+              **changes) -> ModeGraph:
+    """``graph`` with vertices ``points`` (their ``labels``) and edges ``links`` of one kind appended."""
+    return replace(
+        graph,
         vertices=np.concatenate([graph.vertices, points]),
-        edges=np.concatenate([graph.edges, np.array(links, dtype=np.int64).reshape(-1, 2)]),
+        edges=np.concatenate([graph.edges, links]).astype(np.int64),
         edge_kind=np.concatenate([graph.edge_kind, np.full(len(links), kind, dtype=np.uint8)]),
         labels=np.concatenate([graph.labels, labels]),
         growth=np.concatenate([graph.growth, np.full(len(points), graph.tree_states, dtype=np.int64)]),
-        tree_states=graph.tree_states,
         first_touch=dict(graph.first_touch),
-        seconds=graph.seconds,
-        saturated=graph.saturated,
-        stats=graph.stats,
-        grafted=tuple(sorted(grafted)),
+        **changes,
     )
 
 
@@ -170,19 +174,7 @@ def close_again(sim: Simulator, graph: ModeGraph, settings, labels) -> ModeGraph
                                              only=set(int(x) for x in labels))
     if not len(closure):
         return graph
-    return ModeGraph(
-        vertices=np.concatenate([graph.vertices, joining_points]),
-        edges=np.concatenate([graph.edges, closure]).astype(np.int64),
-        edge_kind=np.concatenate([graph.edge_kind, np.full(len(closure), EDGE_CLOSURE, dtype=np.uint8)]),
-        labels=np.concatenate([graph.labels, sim.label_masks(joining_points)]),
-        growth=np.concatenate([graph.growth, np.full(len(joining_points), graph.tree_states, dtype=np.int64)]),
-        tree_states=graph.tree_states,
-        first_touch=dict(graph.first_touch),
-        seconds=graph.seconds,
-        saturated=graph.saturated,
-        stats=graph.stats,
-        grafted=graph.grafted,
-    )
+    return _extended(graph, joining_points, sim.label_masks(joining_points), closure, EDGE_CLOSURE)
 
 
 def label_pieces(labels: np.ndarray, edges: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ stage to completion. It counts, per trial:
   explore.json's counts against tree.npz's arrays, kb_m.json's tree hash and
   kb_m.pddl's header, merge.json's output hashes against the PDDL files,
   partition.json's domain hash, path.json's steps against replay.json's);
-- bad exit codes: an interrupted stage must exit 130 (SIGINT, SIGTERM), be
+- bad exit codes: an interrupted stage must exit 130 (SIGINT) or 143 (SIGTERM), be
   killed (SIGKILL) or have finished (0); the rerun must exit 0; stderr of an
   interrupted stage must be at most one line without a traceback.
 
@@ -63,7 +63,7 @@ SIGNALS = (("SIGINT", "group"), ("SIGTERM", "pid"), ("SIGKILL", "pid"))
 # the signal itself: SIGKILL always; SIGTERM when it comes before cpmp set its handler (Python's start-up,
 # the imports) or, like SIGINT, after the stage returned (the interpreter's exit restores the default
 # handlers): nothing of the stage runs then. A SIGINT during the imports is Python's own traceback: noisy.
-ALLOWED_EXITS = {"SIGINT": (0, 130, -2), "SIGTERM": (0, 130, -15), "SIGKILL": (0, -9)}
+ALLOWED_EXITS = {"SIGINT": (0, 130, -2), "SIGTERM": (0, 143, -15), "SIGKILL": (0, -9)}
 COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", "mixed_after_rerun", "bad_exit")
 
 
@@ -227,7 +227,7 @@ def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget:
         "mixed_after_rerun": int(bool(set_problems(stage, work))),
         "noisy": int(noisy),
         "bad_exit": 0,
-        "detail": "; ".join(mixed_now + ([stderr.strip()[-300:]] if noisy or code not in (0, 130) else [])),
+        "detail": "; ".join(mixed_now + ([stderr.strip()[-300:]] if noisy or code not in (0, 130, 143) else [])),
     }
 
 

@@ -74,7 +74,7 @@ $(INSTALLED): pyproject.toml
 # The slow sweeps (pytest -m slow: hundreds more random tasks against Fast Downward)
 # are left to `.venv/bin/python -m pytest -q`.
 test: $(INSTALLED)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -m "not slow" --durations=15
 
 # Mutation testing (not part of `make test`): mutmut mutates the core modules in a copy under mutants/
 # and reruns, per mutant, the in-process tests that call the mutated function, among the module's own

@@ -32,7 +32,7 @@ import numpy as np
 
 from cpmp_cli import artifacts, audit, processes
 from cpmp_cli.errors import InputError
-from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, write_tree
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, key_pieces, write_tree
 from cpmp_cli.motion import interpolate
 
 # The saturation rule: a mode's tree stops growing once no new label has
@@ -646,13 +646,11 @@ def _switch_candidates(spec: SceneSpec, graph, obj_name: str, per_piece: int) ->
     (first, middle, last...), so a piece that winds through several postures
     offers several of them; pieces come in order of their first vertex.
     """
-    from cpmp_cli.mode_graph import label_pieces
-
     bit = spec.object_names.index(obj_name)
     touching = np.flatnonzero(graph.labels & (1 << bit))
     if not len(touching):
         return []
-    piece = label_pieces(graph.labels, graph.edges)[touching]
+    piece = key_pieces(graph.labels, graph.edges)[touching]  # one mode: labels are the keys
     chosen = []
     for p in sorted(set(piece.tolist()), key=lambda p: int(touching[piece == p][0])):
         members = touching[piece == p]
@@ -672,10 +670,10 @@ def _join_into_mode(sim, connector, graph, q: np.ndarray, settings: ExploreSetti
     pieces like any edge, so the switch still lands in a region the planner
     can leave. Every query is bounded by ``connect_checks`` validity checks.
     """
-    from cpmp_cli.mode_graph import attach, label_pieces
+    from cpmp_cli.mode_graph import attach
 
     label = sim.labels_at(q)
-    pieces = label_pieces(graph.labels, graph.edges)
+    pieces = key_pieces(graph.labels, graph.edges)
     for keep_label in (True, False):
         candidates = np.flatnonzero(graph.labels == label) if keep_label else np.arange(len(graph.vertices))
         for target in _nearest_per_piece(graph.vertices, candidates, pieces, q, settings.switch_tries):

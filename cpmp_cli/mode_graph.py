@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_TREE
+from cpmp_cli.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_TREE, key_pieces
 from cpmp_cli.motion import interpolate, interpolate_edge
 from cpmp_cli.scene import Simulator
 
@@ -177,17 +177,6 @@ def close_again(sim: Simulator, graph: ModeGraph, settings, labels) -> ModeGraph
     return _extended(graph, joining_points, sim.label_masks(joining_points), closure, EDGE_CLOSURE)
 
 
-def label_pieces(labels: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """(n,) the piece of every vertex: connected components of the edges that keep their labels."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = len(labels)
-    kept = edges[labels[edges[:, 0]] == labels[edges[:, 1]]]
-    graph = coo_matrix((np.ones(len(kept)), (kept[:, 0], kept[:, 1])), shape=(n, n))
-    return connected_components(graph, directed=False)[1]
-
-
 def _label_vertices(sim: Simulator, vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Label bitmask (n,) and end-effector position (n, 3) of every vertex."""
     ee = sim.end_effectors(vertices)
@@ -269,7 +258,7 @@ def _close_regions(sim, vertices, edges, labels, settings, only: set[int] | None
     from cpmp_cli.rrt import LabelConnector
 
     n = len(vertices)
-    piece = label_pieces(labels, edges)
+    piece = key_pieces(labels, edges)  # within one mode the labels are the keys
     roots = _UnionFind(piece)
     connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
     added, new_vertices = [], []

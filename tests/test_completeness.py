@@ -14,7 +14,7 @@ from conftest import ROOT, assert_certified_edge, run_cpmp
 from cpmp_cli import audit
 from cpmp_cli.explore import ExploreSettings, _join_into_mode
 from cpmp_cli.graph import Tree, interchangeable_pieces, key_pieces, read_tree
-from cpmp_cli.mode_graph import explore_mode, graft, label_pieces
+from cpmp_cli.mode_graph import explore_mode, graft
 from cpmp_cli.scene import Simulator, load_scene
 
 PHONE = ROOT / "scenes" / "phone"
@@ -133,13 +133,13 @@ def test_a_graft_that_crosses_a_zone_leaves_no_free_piece_behind(phone_graph):
         pytest.skip("no zone vertex with a free configuration just beyond it in this small graph")
     path = _tree_path(graph, int(v))
     waypoints = np.concatenate([graph.vertices[path], [beyond[0]]])
-    pieces_before = len(np.unique(label_pieces(graph.labels, graph.edges)[graph.labels == free]))
+    pieces_before = len(np.unique(key_pieces(graph.labels, graph.edges)[graph.labels == free]))
     grown = graft(sim, graph, 0, waypoints, settings)
     assert grown is not None
     n = len(graph.vertices)
     new_free = np.flatnonzero(grown.labels[n:] == free) + n
     assert len(new_free) and grown.labels[-1] == free, "the chain ends in free space beyond the zone"
-    pieces = label_pieces(grown.labels, grown.edges)
+    pieces = key_pieces(grown.labels, grown.edges)
     assert pieces[new_free[-1]] == pieces[0], "the stretch beyond the zone is joined to home's free piece"
     assert len(np.unique(pieces[grown.labels == free])) <= pieces_before
 
@@ -171,7 +171,7 @@ def test_a_switch_join_lands_across_labels_when_no_same_label_vertex_is_reachabl
                 grown.growth, sim.spec.joints, sim.spec.object_names, settings.step, "phone")
     for e in np.flatnonzero(np.any(grown.edges >= n, axis=1)):
         assert_certified_edge(sim, tree, e)
-    assert label_pieces(grown.labels, grown.edges)[q_local] != -1
+    assert key_pieces(grown.labels, grown.edges)[q_local] != -1
 
 
 # ------------------------------------------------------------------ the audit on real runs

@@ -78,7 +78,7 @@ def _die_with_parent(parent_pid: int) -> None:
     during our start-up raised here; it is ignored before it is unblocked.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_WHILE_SPAWNING)
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
@@ -88,19 +88,48 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)  # the parent is gone already: do nothing on its behalf
 
 
+# SIGALRM is the --time-limit (``time_limit``): raised in the middle of ``Process.start``, it
+# would cut the pipe that hands the spawned child its pickled start-up data, before the
+# child's pid is known and so before it can be killed, and the orphan prints an EOFError
+# traceback on the user's terminal.
+_HELD_WHILE_SPAWNING = {signal.SIGINT, signal.SIGTERM, signal.SIGALRM}
+
+
 @contextmanager
 def _spawning():
-    """SIGINT and SIGTERM held back while a child starts: the child inherits the mask, so a
-    signal during its start-up waits until it has set up (``_die_with_parent``); here it is
-    delivered as soon as the child is started, and the child is ended like any other time."""
-    if threading.current_thread() is not threading.main_thread():
+    """SIGINT, SIGTERM and the time limit's SIGALRM held back while a child starts: the child
+    inherits the mask, so a signal during its start-up waits until it has set up
+    (``_die_with_parent``); here it is delivered as soon as the child is started, and the child
+    is ended like any other time. The child also starts with MuJoCo's rendering off
+    (``_without_rendering``)."""
+    with _without_rendering():
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+@contextmanager
+def _without_rendering():
+    """``MUJOCO_GL=disable`` in the environment a child is started with, unless the user chose one.
+
+    Spawned children explore and simplify; they never render. Importing MuJoCo with
+    ``MUJOCO_GL`` unset imports glfw, whose import runs a Python subprocess to read the
+    library's version: a grandchild no parent-death signal reaches, which, when its parent is
+    killed (a time limit, Ctrl-C), writes a BrokenPipeError traceback on the user's terminal.
+    """
+    if "MUJOCO_GL" in os.environ:
         yield
         return
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    os.environ["MUJOCO_GL"] = "disable"
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        os.environ.pop("MUJOCO_GL", None)
 
 
 def _end(process) -> None:

@@ -461,3 +461,25 @@ def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, mon
         time.sleep(0.5)  # a pending alarm would be raised here
     assert (tmp_path / "kb_m.json").read_text() == "{}\n" and (tmp_path / "kb_m.pddl").read_text() == "; kb_m\n"
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+# --------------------------------------------------------------------------- children's environment
+
+
+def _rendering_choice() -> tuple[str | None, bool]:
+    """In a spawned child: its MUJOCO_GL, and whether importing MuJoCo imported glfw."""
+    import mujoco  # noqa: F401  (the import is what is tested)
+
+    return os.environ.get("MUJOCO_GL"), "glfw" in sys.modules
+
+
+def test_spawned_children_start_with_rendering_off_unless_the_user_chose(monkeypatch):
+    """glfw's import starts a version-probing grandchild that no parent-death signal reaches:
+    killed mid-import by a time limit, it printed a BrokenPipeError traceback after the one line."""
+    from cpmp_cli import processes
+
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    assert processes.run_in_fresh_process("the probe", ROOT, _rendering_choice) == ("disable", False)
+    assert "MUJOCO_GL" not in os.environ  # this process is left as it was
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    assert processes.run_in_fresh_process("the probe", ROOT, _rendering_choice)[0] == "egl"

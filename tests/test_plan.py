@@ -442,11 +442,13 @@ def big_task(tmp_path: Path, copies: int) -> tuple[Path, Path]:
 
 
 def test_reading_a_large_domain_stops_at_the_time_limit(tmp_path):
-    domain, problem = big_task(tmp_path, 300)  # ~8700 actions: cpmp's reader takes seconds
+    # ~29000 actions: cpmp's reader takes 3.5 s on an idle machine and longer on a loaded one,
+    # while the instant planner is done in well under the 1 s limit on either.
+    domain, problem = big_task(tmp_path, 1000)
     instant = script(tmp_path, "instant.py", "import sys; open(sys.argv[1], 'w').write('(a)\\n')")
     start = time.monotonic()
-    with pytest.raises(LimitReachedError, match=r"reading the PDDL .*did not finish within 1\.5 s"):
-        run_plan(domain, problem, tmp_path, time_limit=1.5, planner="external", command=f"{instant} {{plan}}")
+    with pytest.raises(LimitReachedError, match=r"reading the PDDL .*did not finish within 1 s"):
+        run_plan(domain, problem, tmp_path, time_limit=1.0, planner="external", command=f"{instant} {{plan}}")
     assert time.monotonic() - start < 3
 
 

@@ -79,19 +79,19 @@ test: $(INSTALLED)
 # Mutation testing (not part of `make test`): mutmut mutates the core modules in a copy under mutants/
 # and reruns, per mutant, the in-process tests that call the mutated function, among the module's own
 # test files (MUTATION_TESTS_<module>: see tests/mutation_plugin.py). MUTATION_MODULES picks modules
-# (e.g. MUTATION_MODULES="kb formula"); MUTATION_JOBS mutants run side by side. The scores per module
+# (e.g. MUTATION_MODULES="symbolic.kb pddl.formula"); MUTATION_JOBS mutants run side by side. The scores per module
 # are printed at the end; docs/mutation.md keeps the last report.
-MUTATION_MODULES ?= formula smooth kb extract merge factored plan decode mode_graph
+MUTATION_MODULES ?= pddl.formula replay.smooth symbolic.kb symbolic.extract symbolic.merge planning.factored planning.plan replay.decode motion.mode_graph
 MUTATION_JOBS ?= 2
-MUTATION_TESTS_formula = test_formula.py,test_kb.py,test_merge.py,test_survivors.py
-MUTATION_TESTS_kb = test_kb.py,test_merge.py,test_survivors.py
-MUTATION_TESTS_merge = test_merge.py,test_survivors.py
-MUTATION_TESTS_extract = test_extract.py
-MUTATION_TESTS_smooth = test_survivors.py,test_decode.py
-MUTATION_TESTS_factored = test_factored.py,test_survivors.py
-MUTATION_TESTS_plan = test_plan.py,test_factored.py,test_survivors.py
-MUTATION_TESTS_decode = test_decode.py,test_survivors.py
-MUTATION_TESTS_mode_graph = test_extract.py,test_survivors.py
+MUTATION_TESTS_pddl.formula = test_formula.py,test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_symbolic.kb = test_kb.py,test_merge.py,test_survivors.py
+MUTATION_TESTS_symbolic.merge = test_merge.py,test_survivors.py
+MUTATION_TESTS_symbolic.extract = test_extract.py
+MUTATION_TESTS_replay.smooth = test_survivors.py,test_decode.py
+MUTATION_TESTS_planning.factored = test_factored.py,test_survivors.py
+MUTATION_TESTS_planning.plan = test_plan.py,test_factored.py,test_survivors.py
+MUTATION_TESTS_replay.decode = test_decode.py,test_survivors.py
+MUTATION_TESTS_motion.mode_graph = test_extract.py,test_survivors.py
 # MUTATION_SAMPLE=N checks only each module's fixed sample of N mutants (tests/mutation_scores.py), those
 # not checked yet: what two shared cores manage in an hour (docs/mutation.md); empty: every mutant, again.
 MUTATION_SAMPLE ?=
@@ -111,7 +111,7 @@ mutation: $(INSTALLED)
 	$(BIN)/python tests/mutation_scores.py mutants $(if $(MUTATION_SAMPLE),--sample $(MUTATION_SAMPLE))
 
 demo: glasshouse glasshouse-pictures
-	@$(BIN)/python -m cpmp_cli.summary $(GLASSHOUSE_OUT) $(GH_TASK)
+	@$(BIN)/python -m cpmp_cli.pictures.summary $(GLASSHOUSE_OUT) $(GH_TASK)
 
 phone: $(PHONE_TASK)/replay.json $(PHONE_TASK)/partition.json
 

@@ -35,8 +35,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cpmp_cli import rrt  # noqa: E402
-from cpmp_cli.scene import Simulator, load_model, load_scene  # noqa: E402
+from cpmp_cli.motion import rrt  # noqa: E402
+from cpmp_cli.motion.scene import Simulator, load_model, load_scene  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
 SCENES = ("phone", "glasshouse", "ur5")

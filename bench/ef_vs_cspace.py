@@ -43,7 +43,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
 
-from cpmp_cli.extract import action_signatures  # "the same actions": region pieces merged
+from cpmp_cli.symbolic.extract import action_signatures  # "the same actions": region pieces merged
 
 ROOT = Path(__file__).resolve().parents[1]
 PHONE_SCENE = ROOT / "scenes" / "phone"

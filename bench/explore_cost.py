@@ -44,9 +44,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cpmp_cli import rrt  # noqa: E402
-from cpmp_cli.explore import ExploreSettings, task_seed  # noqa: E402
-from cpmp_cli.scene import Simulator, load_scene  # noqa: E402
+from cpmp_cli.motion import rrt  # noqa: E402
+from cpmp_cli.motion.explore import ExploreSettings, task_seed  # noqa: E402
+from cpmp_cli.motion.scene import Simulator, load_scene  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
 
@@ -68,7 +68,7 @@ class _RecordingChecker(rrt.CollisionChecker):
 
 def _grow(sim, home, settings, seed, recording: bool):
     """One growth from ``seed``; (seconds, seconds in IK, validity checks, tree size, checked states or None)."""
-    from cpmp_cli import ik
+    from cpmp_cli.motion import ik
 
     original, original_goal = rrt.CollisionChecker, ik.zone_goal
     made, in_ik = [], [0.0]

@@ -10,14 +10,14 @@ The tools, all installed from PyPI and run offline:
 
 - parsers: unified-planning's PDDLReader, pyperplan (parse + ground), the
   ``pddl`` package, tarski, Fast Downward's translator (parse + ground, as
-  ``cpmp_cli.pddl_read.ground_with_fast_downward`` calls it);
+  ``cpmp_cli.pddl.reader.ground_with_fast_downward`` calls it);
 - planners: Fast Downward lama-first and ``astar(lmcut())`` (optimal; no axioms
   allowed), pyperplan (gbf, h^FF), every unified-planning OneshotPlanner engine
   that is installed (through UP's own API on UP's parse), cpmp's factored planner.
 
 A plan is *valid* when unified-planning's validator accepts it on the same
 files; where UP cannot read them (``:derived``), cpmp's own simulator
-(cpmp_cli.pddl.simulate) on cpmp's reader's task decides, and the cell says so.
+(cpmp_cli.pddl.task.simulate) on cpmp's reader's task decides, and the cell says so.
 
     .venv/bin/python bench/flavour_matrix.py            # writes bench/results/flavour_matrix.{csv,json,md,png}
 """
@@ -42,7 +42,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from cpmp_cli.plan import _fd_driver, parse_plan_text  # noqa: E402
+from cpmp_cli.planning.plan import _fd_driver
+from cpmp_cli.artifacts.plan_file import parse_plan_text  # noqa: E402
 
 SCENES = {  # name -> (scene folder, knowledge base, task, explore budget)
     "phone": ("scenes/phone", "kb/phone.yaml", "call_all", 8000),
@@ -115,7 +116,7 @@ def parse_tarski(d: Path, p: Path) -> None:
 
 
 def parse_fd(d: Path, p: Path) -> None:
-    from cpmp_cli.pddl_read import ground_with_fast_downward
+    from cpmp_cli.pddl.reader import ground_with_fast_downward
 
     ground_with_fast_downward(d, p)
 
@@ -158,7 +159,7 @@ def plan_pyperplan(d, p):
 
 def plan_factored(d, p):
     with tempfile.TemporaryDirectory(prefix="cpmp-matrix-factored-") as tmp:
-        done = subprocess.run([sys.executable, "-m", "cpmp_cli.factored", str(d), str(p), "--plan", f"{tmp}/plan"],
+        done = subprocess.run([sys.executable, "-m", "cpmp_cli.planning.factored", str(d), str(p), "--plan", f"{tmp}/plan"],
                               capture_output=True, text=True, cwd=ROOT, timeout=TIME_LIMIT)
         if done.returncode != 0:
             raise RuntimeError(done.stderr.strip().splitlines()[-1] if done.stderr.strip() else f"exit {done.returncode}")
@@ -201,12 +202,12 @@ def installed_up_engines() -> list[str]:
 def validate(d: Path, p: Path, steps: list) -> tuple[bool, str]:
     steps = [" ".join(s) if isinstance(s, list) else s for s in steps]
     try:
-        from cpmp_cli.plan import load_task, plan_failure
+        from cpmp_cli.planning.plan import load_task, plan_failure
 
         task = load_task(d, p)
     except Exception:  # noqa: BLE001 - UP cannot read it: cpmp's simulator
-        from cpmp_cli.pddl import simulate
-        from cpmp_cli.pddl_read import read_task
+        from cpmp_cli.pddl.task import simulate
+        from cpmp_cli.pddl.reader import read_task
 
         return simulate(read_task(d, p), steps).ok, "cpmp simulate"
     return plan_failure(task, tuple(steps)) is None, "unified-planning"

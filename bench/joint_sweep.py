@@ -46,7 +46,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Optional
 
-from cpmp_cli.extract import action_signatures
+from cpmp_cli.symbolic.extract import action_signatures
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent

@@ -12,9 +12,9 @@ limit:
   outcome (unsolvable, limit, or "not STRIPS"/"unreadable" from its translator).
 - ``cpmp plan``: the console script with its defaults (Fast Downward, then its
   validation), exactly as a user runs it on the two files; solved when it exits 0.
-  What its reader and validator accept is the plan stage's (cpmp_cli/plan.py) at
+  What its reader and validator accept is the plan stage's (cpmp_cli/planning/plan.py) at
   the time of the run: the git revision is recorded.
-- ``factored``: ``python -m cpmp_cli.factored`` (what ``cpmp plan --planner
+- ``factored``: ``python -m cpmp_cli.planning.factored`` (what ``cpmp plan --planner
   factored`` runs): cpmp's own files as they are, any other STRIPS grounded by
   Fast Downward's translator, min-fill partition, Algorithm 4 at depth 8. Its
   status record gives the partition's width. Its plan is checked independently
@@ -56,7 +56,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from cpmp_cli.errors import LimitReachedError  # noqa: E402
-from cpmp_cli.plan import _fd_driver, _run_limited  # noqa: E402
+from cpmp_cli.planning.plan import _fd_driver, _run_limited  # noqa: E402
 
 _REGISTERED = re.compile(r'^\s*\("(?P<name>[a-z0-9_]+)",\s*\{', re.M)
 
@@ -162,7 +162,7 @@ def run_cpmp_plan(domain: Path, problem: Path, time_limit: float) -> dict:
 def run_factored(domain: Path, problem: Path, time_limit: float) -> dict:
     with tempfile.TemporaryDirectory(prefix="cpmp-gym-factored-") as tmp:
         work = Path(tmp)
-        argv = [sys.executable, "-m", "cpmp_cli.factored", str(domain), str(problem),
+        argv = [sys.executable, "-m", "cpmp_cli.planning.factored", str(domain), str(problem),
                 "--plan", str(work / "plan.txt"), "--status", str(work / "status.json")]
         finished, wall, cpu = _timed(argv, work, time_limit, "factored")
         record = {"wall": wall, "cpu": cpu}
@@ -205,15 +205,15 @@ def _pyperplan_replay(domain: Path, problem: Path, steps: list[str]) -> bool:
 
 
 def _up_valid(domain: Path, problem: Path, steps: list[str]) -> bool:
-    from cpmp_cli.plan import load_task, plan_failure
+    from cpmp_cli.planning.plan import load_task, plan_failure
 
     return plan_failure(load_task(domain, problem), tuple(steps)) is None
 
 
 def _fd_grounded_replay(domain: Path, problem: Path, steps: list[str]) -> bool:
     """Last resort: Fast Downward's grounding (the one the planner used) and cpmp's simulator."""
-    from cpmp_cli.pddl import simulate
-    from cpmp_cli.pddl_read import ground_with_fast_downward
+    from cpmp_cli.pddl.task import simulate
+    from cpmp_cli.pddl.reader import ground_with_fast_downward
 
     grounded = ground_with_fast_downward(domain, problem)
     by_step = {step: name for name, step in (grounded.plan_names or {}).items()}

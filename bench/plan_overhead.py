@@ -139,7 +139,7 @@ def timed(argv: list[str], cwd: Path, env: Optional[dict] = None) -> tuple[float
 
 
 def fd_argv(domain: Path, problem: Path, time_limit: float) -> list[str]:
-    from cpmp_cli.plan import _fd_driver
+    from cpmp_cli.planning.plan import _fd_driver
 
     return [sys.executable, str(_fd_driver()), "--alias", "lama-first", "--overall-time-limit",
             f"{max(1, math.ceil(time_limit))}s", "--plan-file", "sas_plan", str(domain), str(problem)]

@@ -12,7 +12,7 @@ a planar arm, a door (hinge, states closed/open, a handle zone) hiding a button
 in a niche or a cabinet, and a wall with an STL-mesh arm; 3 to 7 joints.
 
 Every zone is placed where a collision-free path from home ends: damped least
-squares (``cpmp_cli.ik.solve``) finds a collision-free configuration whose
+squares (``cpmp_cli.motion.ik.solve``) finds a collision-free configuration whose
 end-effector is near a point in front of a button, OMPL's RRTConnect joins it
 to home under MuJoCo collision checks (in every mode the path must serve), and
 the zone's sphere is centred on that configuration's end-effector. A path is
@@ -442,7 +442,7 @@ class _Connector:
     def __init__(self, sim, door_values: list[Optional[float]]):
         import mujoco
 
-        from cpmp_cli import rrt
+        from cpmp_cli.motion import rrt
 
         self.checks, self.dimension = 0, len(sim.lower)
         model, data, index, d = sim.model, sim.data, sim.qpos_index, self.dimension
@@ -490,7 +490,7 @@ class _Connector:
 
 def dense_points(waypoints: np.ndarray) -> np.ndarray:
     """Every sample point explore and replay would check along the waypoints' straight motions."""
-    from cpmp_cli.motion import interpolate
+    from cpmp_cli.motion.segments import interpolate
 
     chunks = [interpolate(a, b, STEP)[:-1] for a, b in zip(waypoints, waypoints[1:])]
     return np.concatenate(chunks + [waypoints[-1:]])
@@ -515,7 +515,7 @@ def _collision_free(sim, points: np.ndarray, modes: list[str]) -> bool:
 
 def _sweep_clear(sim, q: np.ndarray) -> bool:
     """The door swings closed -> open (explore's sample points) with the arm at ``q``, touching nothing."""
-    from cpmp_cli.explore import sweep_values
+    from cpmp_cli.motion.segments import sweep_values
 
     _set_door(sim, "closed")
     for value in sweep_values(0.0, OPEN, STEP):
@@ -528,7 +528,7 @@ def _sweep_clear(sim, q: np.ndarray) -> bool:
 def find_witness(sim, connector: _Connector, rng, target: Target, radius: float, modes: list[str],
                  name: str, kind: str, end_ok=lambda q: True, connects: int = 3) -> Optional[Witness]:
     """A path from home to a configuration whose end-effector is near the target's zone centre, or None."""
-    from cpmp_cli import ik
+    from cpmp_cli.motion import ik
 
     home = np.array(sim.spec.home)
     wanted = target.zone_centre
@@ -674,7 +674,7 @@ def _write(folder: Path, files: dict[str, bytes | str]) -> None:
 
 def generate_scene(index: int, folder: Path) -> dict:
     """Write scene ``index`` into ``folder`` and return its witness record; same index, same bytes."""
-    from cpmp_cli import rrt
+    from cpmp_cli.motion import rrt
 
     family = FAMILIES[index % len(FAMILIES)]
     for attempt in range(ATTEMPTS):
@@ -701,7 +701,7 @@ def _candidate_scene(index: int, layout: Layout, folder: Path, buttons: list[Tar
     in the written scene, which has the same geometry less the buttons not kept.
     """
     from cpmp_cli.errors import InputError
-    from cpmp_cli.scene import Simulator, load_scene
+    from cpmp_cli.motion.scene import Simulator, load_scene
 
     fake = [Witness(f"c{k + 1}", "button", [], np.zeros((1, layout.joints)), t.zone_centre, layout.zone_radius,
                     np.zeros((1, 3)), t) for k, t in enumerate(buttons)]
@@ -788,8 +788,8 @@ def validate_scene(folder: Path) -> list[str]:
     swing is clear with the arm at the end of the handle's path. Home touches no zone.
     """
     from cpmp_cli.errors import InputError
-    from cpmp_cli.kb import load_kb, load_tasks
-    from cpmp_cli.scene import Simulator, load_scene
+    from cpmp_cli.symbolic.kb import load_kb, load_tasks
+    from cpmp_cli.motion.scene import Simulator, load_scene
 
     record = json.loads((folder / "witness.json").read_text())
     try:

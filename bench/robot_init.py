@@ -33,8 +33,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from cpmp_cli.errors import CpmpError  # noqa: E402
-from cpmp_cli.robot_init import DEFAULT_SAMPLES, run_init  # noqa: E402
-from cpmp_cli.scene import Simulator, load_scene  # noqa: E402
+from cpmp_cli.motion.robot_init import DEFAULT_SAMPLES, run_init  # noqa: E402
+from cpmp_cli.motion.scene import Simulator, load_scene  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
 ARMS = {  # folder of example-robot-data's robots/ -> the arm URDFs in it

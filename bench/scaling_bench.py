@@ -9,7 +9,7 @@ a wall-clock limit, ``--repeats`` times; the median wall time is reported.
 
 Planners (what runs, exactly):
 
-- ``factored``: ``python -m cpmp_cli.factored`` (what ``cpmp plan --planner factored``
+- ``factored``: ``python -m cpmp_cli.planning.factored`` (what ``cpmp plan --planner factored``
   runs): read the PDDL, partition (min-fill), Algorithm 4 at depth 8, replay.
 - ``fd``: Fast Downward's driver with alias lama-first (what ``cpmp plan --planner
   fd`` runs, the paper's NaiveSolution with a general-purpose planner).
@@ -19,7 +19,7 @@ Planners (what runs, exactly):
   time, so this is FD at its fastest here.
 - ``pyperplan``: ``pyperplan -s gbf -H hff`` (greedy best-first search with h^FF).
 
-Every plan is checked by cpmp's own simulator (cpmp_cli.pddl.simulate) on the
+Every plan is checked by cpmp's own simulator (cpmp_cli.pddl.task.simulate) on the
 task; a plan that fails is recorded as ``invalid``. A planner that reaches the
 time limit on a family is not run on that family's larger N (status
 ``skipped``). Timings are wall clock, including each process's start-up; nothing
@@ -57,12 +57,13 @@ if str(ROOT) not in sys.path:
 sys.path.insert(0, str(ROOT / "bench"))
 
 import scaling_domains  # noqa: E402
-from cpmp_cli.artifacts import sha256_file  # noqa: E402
+from cpmp_cli.artifacts.files import sha256_file  # noqa: E402
 from cpmp_cli.errors import LimitReachedError  # noqa: E402
-from cpmp_cli.partition import build_partition  # noqa: E402
-from cpmp_cli.pddl import simulate  # noqa: E402
-from cpmp_cli.pddl_read import read_task  # noqa: E402
-from cpmp_cli.plan import _fd_driver, _run_limited, parse_plan_text  # noqa: E402
+from cpmp_cli.planning.partition import build_partition  # noqa: E402
+from cpmp_cli.pddl.task import simulate  # noqa: E402
+from cpmp_cli.pddl.reader import read_task  # noqa: E402
+from cpmp_cli.planning.plan import _fd_driver, _run_limited
+from cpmp_cli.artifacts.plan_file import parse_plan_text  # noqa: E402
 
 FAMILIES = {  # name -> (generator family, task)
     "rooms-chain": ("rooms-chain", "tour"),
@@ -92,7 +93,7 @@ def git_revision() -> str | None:
 def _argv(planner: str, domain: Path, problem: Path, work: Path, time_limit: float) -> tuple[list[str], Path]:
     if planner == "factored":
         plan = work / "plan.txt"
-        return [sys.executable, "-m", "cpmp_cli.factored", str(domain), str(problem), "--plan", str(plan),
+        return [sys.executable, "-m", "cpmp_cli.planning.factored", str(domain), str(problem), "--plan", str(plan),
                 "--status", str(work / "status.json")], plan
     if planner in ("fd", "fd-noinv"):
         plan = work / "sas_plan"

@@ -2,7 +2,7 @@
 
 Each family is built from a small *unit*: a KB_M (regions and the moves between
 them, as extract writes kb_m.json) and a KB_O (rules, invariants), merged by
-``cpmp merge`` itself (cpmp_cli.merge.run_merge), so the unit's actions carry
+``cpmp merge`` itself (cpmp_cli.symbolic.merge.run_merge), so the unit's actions carry
 exactly merge's encoding: one action per rule subset and DNF term,
 complements ``not_<p>``, invariants regressed into preconditions. The unit is
 then copied N times with its names prefixed and its shared regions renamed,
@@ -44,10 +44,10 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from a checkout
     sys.path.insert(0, str(ROOT))
 
-from cpmp_cli.artifacts import dumps_canonical, write_text_atomic  # noqa: E402
-from cpmp_cli.merge import run_merge  # noqa: E402
-from cpmp_cli.pddl import StripsAction, StripsTask, domain_text, problem_text  # noqa: E402
-from cpmp_cli.pddl_read import read_task  # noqa: E402
+from cpmp_cli.artifacts.files import dumps_canonical, write_text_atomic  # noqa: E402
+from cpmp_cli.symbolic.merge import run_merge  # noqa: E402
+from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text  # noqa: E402
+from cpmp_cli.pddl.reader import read_task  # noqa: E402
 
 FAMILIES = ("rooms-chain", "rooms-tree", "keypads")
 TASKS = {"rooms-chain": ("tour", "trapped"), "rooms-tree": ("tour", "trapped"), "keypads": ("call_all",)}

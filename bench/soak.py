@@ -128,38 +128,38 @@ def sha256(path: Path) -> str:
 
 def set_problems(stage: str, folder: Path) -> list[str]:
     """What is wrong with the stage's files in ``folder`` (empty: a whole, readable set), read as cpmp reads."""
-    from cpmp_cli import artifacts
+    from cpmp_cli.artifacts import files
     from cpmp_cli.errors import CpmpError
-    from cpmp_cli.graph import read_tree
+    from cpmp_cli.artifacts.graph import read_tree
 
     task = folder / "call_all"
     try:
         if stage.startswith("explore"):
             tree, _ = read_tree(folder / "tree.npz")
-            report = artifacts.read_json(folder / "explore.json", "explore")
+            report = files.read_json(folder / "explore.json", "explore")
             if report["vertices"] != len(tree.vertices) or report["edges"] != len(tree.edges):
                 return ["explore.json counts another tree than tree.npz"]
         elif stage == "extract":
-            kb_m = artifacts.read_json(folder / "kb_m.json", "kb_m")
+            kb_m = files.read_json(folder / "kb_m.json", "kb_m")
             header = (folder / "kb_m.pddl").read_text().splitlines()[0]
             if kb_m["inputs"]["tree.npz"] != sha256(folder / "tree.npz"):
                 return ["kb_m.json was made from another tree.npz"]
             if f"{len(kb_m['regions'])} regions, {len(kb_m['actions'])} actions" not in header:
                 return ["kb_m.pddl is of another kb_m.json"]
         elif stage == "merge":
-            merge = artifacts.read_json(task / "merge.json", "merge")
+            merge = files.read_json(task / "merge.json", "merge")
             for name in ("domain.pddl", "problem.pddl"):
                 if merge["outputs"][name] != sha256(task / name):
                     return [f"{name} is of another merge than merge.json"]
         elif stage == "partition":
-            record = artifacts.read_json(task / "partition.json", "partition")
+            record = files.read_json(task / "partition.json", "partition")
             if record["inputs"]["domain.pddl"] != sha256(task / "domain.pddl"):
                 return ["partition.json was made from another domain.pddl"]
             if not (task / "partition.dot").read_text().startswith(("graph", "digraph", "strict")):
                 return ["partition.dot is damaged"]
         elif stage == "decode":
-            path = artifacts.read_json(task / "path.json", "path")
-            replay = artifacts.read_json(task / "replay.json", "replay")
+            path = files.read_json(task / "path.json", "path")
+            replay = files.read_json(task / "replay.json", "replay")
             if replay["inputs"] != path["inputs"] or replay["steps"] != len(path["steps"]):
                 return ["replay.json replays another path.json"]
     except (CpmpError, OSError, KeyError, ValueError, IndexError) as exc:

@@ -3,7 +3,7 @@
 
 For each seed, explores the phone scene (and a 2-joint phone arm) through the
 installed ``cpmp``, merges an unsolvable task, and runs the relaxation of
-cpmp_cli/relax.py twice on the same merged task: deciding each variant with
+cpmp_cli/planning/relax.py twice on the same merged task: deciding each variant with
 cpmp_cli/solvable.decide (relaxed reachability, then an exact breadth-first
 search, Fast Downward only beyond its size) and with Fast Downward alone. Both
 must name the same causes; the script reports the wall seconds of each, their
@@ -42,9 +42,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cpmp_cli import relax  # noqa: E402
-from cpmp_cli.merge import run_merge  # noqa: E402
-from cpmp_cli.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable  # noqa: E402
+from cpmp_cli.planning import relax  # noqa: E402
+from cpmp_cli.symbolic.merge import run_merge  # noqa: E402
+from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable  # noqa: E402
 
 PHONE_KB = ROOT / "kb" / "phone.yaml"
 PHONE_TASKS = ROOT / "kb" / "phone.tasks.yaml"

@@ -54,7 +54,7 @@ def _say(text: str) -> None:
 
 def _interrupted_line(stage: str, interruption: KeyboardInterrupt) -> str:
     """One line for Ctrl-C or SIGTERM: which signal, and whether the stage's files were written before it."""
-    from cpmp_cli.artifacts import COMMITTED
+    from cpmp_cli.artifacts.files import COMMITTED
 
     name = interruption.signal_name if isinstance(interruption, StageInterrupted) else "SIGINT"
     done = [f"{s.stage}'s files in {s.folder}" for s in COMMITTED]
@@ -121,7 +121,7 @@ def init(
     samples: int = typer.Option(10000, help="Random configurations the self-collision matrix samples."),
 ) -> None:
     """A scene folder from a robot: MuJoCo compiles it; joints, end-effector site, free home, self-collision matrix."""
-    from cpmp_cli.robot_init import run_init
+    from cpmp_cli.motion.robot_init import run_init
 
     if samples < 1:
         raise typer.BadParameter("must be at least 1", param_hint="--samples")
@@ -165,9 +165,9 @@ def explore(
                    "explore saves what it has, stopped_by: time."),
 ) -> None:
     """Explore the scene's C-space (OMPL's RRT) or EF-Space with MuJoCo collision checking; label every vertex."""
-    from cpmp_cli.audit import summary_line
+    from cpmp_cli.motion.audit import summary_line
     from cpmp_cli.errors import IncompleteExplorationError
-    from cpmp_cli.explore import ExploreSettings, run_explore
+    from cpmp_cli.motion.explore import ExploreSettings, run_explore
 
     given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,
              "space": space, "resolution": resolution, "workers": workers, "connect_checks": connect_checks,
@@ -197,7 +197,7 @@ def extract(
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for kb_m.json and kb_m.pddl (default: the tree's)."),
 ) -> None:
     """Algorithm 3: regions and the actions between them (KB_M) from the explored graph."""
-    from cpmp_cli.extract import run_extract
+    from cpmp_cli.symbolic.extract import run_extract
 
     record = run_extract(tree, _writable(out or tree.parent))
     _say(
@@ -226,8 +226,8 @@ def merge(
     ),
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
-    from cpmp_cli.merge import run_merge
-    from cpmp_cli.pddl import FLAVOURS
+    from cpmp_cli.symbolic.merge import run_merge
+    from cpmp_cli.pddl.task import FLAVOURS
     from cpmp_cli.processes import time_limit as limited
 
     if flavour not in FLAVOURS:
@@ -255,11 +255,11 @@ def partition(
     ),
 ) -> None:
     """PartitionKBtoTree: tree-decompose the domain's interaction graph; assign each action to a node."""
-    from cpmp_cli.partition import HEURISTICS, run_partition
+    from cpmp_cli.planning.partition import HEURISTICS, run_partition
 
     if heuristic not in HEURISTICS:
         raise typer.BadParameter(f"unknown heuristic {heuristic!r}; choose one of {list(HEURISTICS)}", param_hint="--heuristic")
-    from cpmp_cli.artifacts import check_member
+    from cpmp_cli.artifacts.files import check_member
 
     check_member(domain)  # merge's domain.pddl, not one left from another merge
     result = run_partition(domain, _writable(out or domain.parent), heuristic, places, problem=problem)
@@ -304,7 +304,7 @@ def plan(
     ),
 ) -> None:
     """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
-    from cpmp_cli.plan import PLANNERS, UP_PREFIX, VALIDATORS, process_start, run_plan
+    from cpmp_cli.planning.plan import PLANNERS, UP_PREFIX, VALIDATORS, process_start, run_plan
 
     if planner not in PLANNERS and not (planner.startswith(UP_PREFIX) and len(planner) > len(UP_PREFIX)):
         raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)} or up:NAME", param_hint="--planner")
@@ -317,7 +317,7 @@ def plan(
     if optimal and fd_alias != "lama-first":
         raise typer.BadParameter("--optimal chooses Fast Downward's configuration; give --fd-alias or --optimal, not both", param_hint="--optimal")
     if planner == "fd" and fd_alias != "lama-first":
-        from cpmp_cli.plan import fd_aliases
+        from cpmp_cli.planning.plan import fd_aliases
 
         if fd_alias not in fd_aliases():
             raise typer.BadParameter(f"unknown alias {fd_alias!r}; Fast Downward's are {', '.join(fd_aliases())}", param_hint="--fd-alias")
@@ -328,7 +328,7 @@ def plan(
     problem = problem or domain.with_name("problem.pddl")
     if planner == "factored" and partition_file is None and domain.with_name("partition.json").is_file():
         partition_file = domain.with_name("partition.json")
-    from cpmp_cli.artifacts import check_member
+    from cpmp_cli.artifacts.files import check_member
 
     for pddl_file in (domain, problem):
         check_member(pddl_file)  # the domain and problem one merge wrote together
@@ -339,7 +339,7 @@ def plan(
             optimal=optimal, validator=validator, plan_file=plan_file, started=process_start(),
         )
     except UnsolvableError:
-        from cpmp_cli.whynot import explain
+        from cpmp_cli.planning.whynot import explain
 
         for line in explain(domain, problem, budget=why_budget):  # the reasons, in terms of the scene
             _say(f"cpmp plan: why: {line}")
@@ -363,7 +363,7 @@ def decode(
     ),
 ) -> None:
     """Turn the plan into a joint-space path on the graph, smooth and time it, and replay it in MuJoCo."""
-    from cpmp_cli.decode import DecodeInputs, run_decode
+    from cpmp_cli.replay.decode import DecodeInputs, run_decode
     from cpmp_cli.processes import time_limit as limited
 
     merge_json = merge_json or plan_file.with_name("merge.json")
@@ -428,7 +428,7 @@ def render(
     lookat: Optional[str] = typer.Option(None, help="The point the camera looks at, x,y,z in m."),
 ) -> None:
     """Render the decoded path in MuJoCo (offscreen, EGL or OSMesa): replay.mp4 and keyframes.png."""
-    from cpmp_cli import gl
+    from cpmp_cli.pictures import gl
 
     if plane is not None and plane not in ("xy", "yz", "xz"):
         raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
@@ -437,7 +437,7 @@ def render(
         rate=rate, hold=hold, plane=plane, azimuth=azimuth, elevation=elevation, distance=distance, lookat=_lookat(lookat),
     )
     backend = gl.choose_backend()  # before anything imports MuJoCo
-    from cpmp_cli.render import RenderSettings, run_render
+    from cpmp_cli.pictures.render import RenderSettings, run_render
 
     result = run_render(path_file, scene, _writable(out or path_file.parent), RenderSettings(**settings_args))
     cam = result.camera
@@ -462,7 +462,7 @@ def picture(
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (default: exploration.png or decomposition.png beside the artifact)."),
 ) -> None:
     """Draw an artifact as a PNG: the exploration, one panel per mode, or the partition's tree."""
-    from cpmp_cli import pictures
+    from cpmp_cli.pictures import figures
 
     if artifact.suffix == ".npz":
         if scene is None:
@@ -470,21 +470,21 @@ def picture(
         if plane is not None and plane not in ("xy", "yz", "xz"):
             raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
         beside = artifact.with_name("kb_m.json")
-        inputs = pictures.ExplorationInputs(
+        inputs = figures.ExplorationInputs(
             tree=artifact, scene=scene, kb_m=kb_m or (beside if beside.is_file() else None), path=path_file, plane=plane,
         )
-        target = out or artifact.with_name(pictures.EXPLORATION_FILE)
+        target = out or artifact.with_name(figures.EXPLORATION_FILE)
         _writable(target.parent)
-        panels = pictures.exploration_picture(inputs, target)
+        panels = figures.exploration_picture(inputs, target)
         _say(f"picture: {len(panels)} mode panel(s) of the exploration" + (" with the path" if path_file else "") + f" in {target}")
         return
-    if drawer not in pictures.DRAWERS:
-        raise typer.BadParameter(f"unknown drawer {drawer!r}; choose one of {list(pictures.DRAWERS)}", param_hint="--drawer")
+    if drawer not in figures.DRAWERS:
+        raise typer.BadParameter(f"unknown drawer {drawer!r}; choose one of {list(figures.DRAWERS)}", param_hint="--drawer")
     if artifact.suffix != ".json":
         raise typer.BadParameter(f"{artifact}: expected tree.npz or partition.json", param_hint="ARTIFACT")
-    target = out or artifact.with_name(pictures.DECOMPOSITION_FILE)
+    target = out or artifact.with_name(figures.DECOMPOSITION_FILE)
     _writable(target.parent)
-    how = pictures.partition_picture(artifact, target, drawer)
+    how = figures.partition_picture(artifact, target, drawer)
     _say(f"picture: the decomposition drawn with {how} in {target}")
 
 
@@ -496,7 +496,7 @@ def show(
     """Summarise an artifact: its counts, and its regions, actions, rules or steps as tables (rich on a terminal)."""
     import sys
 
-    from cpmp_cli.show import describe, plain_text, print_rich
+    from cpmp_cli.pictures.show import describe, plain_text, print_rich
 
     report = describe(artifact)
     if sys.stdout.isatty():
@@ -538,7 +538,7 @@ def _time_limit(value: Optional[float], name: str = "--time-limit") -> Optional[
 
 def _writable(folder: Path) -> Path:
     """The output folder, refused before any work when it cannot be written (exit 3)."""
-    from cpmp_cli.artifacts import check_output_folder
+    from cpmp_cli.artifacts.files import check_output_folder
 
     check_output_folder(folder)
     return folder

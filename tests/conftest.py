@@ -39,7 +39,7 @@ def load_bench(name: str):
 def assert_certified_edge(sim, tree, e: int) -> None:
     """Edge ``e`` is a certified motion: its sample points are collision-free and keep the first
     vertex's labels until the last point, which has the second vertex's."""
-    from cpmp_cli.motion import interpolate_edge
+    from cpmp_cli.motion.segments import interpolate_edge
 
     a, b = (int(v) for v in tree.edges[e])
     points = interpolate_edge(tree.vertices[a], tree.vertices[b], a, b, tree.step)

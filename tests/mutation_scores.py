@@ -47,17 +47,23 @@ def sample(codes: dict, size: int | None) -> dict:
     return {name: codes[name] for name in chosen}
 
 
+def _module_name(folder: Path, meta: Path) -> str:
+    """``mutants/cpmp_cli/pddl/formula.py.meta`` -> ``pddl.formula`` (the name MUTATION_MODULES uses)."""
+    relative = meta.relative_to(folder / "cpmp_cli").as_posix().removesuffix(".py.meta")
+    return relative.replace("/", ".")
+
+
 def module_counts(folder: Path, size: int | None = None) -> dict[str, Counter]:
     counts = {}
-    for meta in sorted((folder / "cpmp_cli").glob("*.py.meta")):
+    for meta in sorted((folder / "cpmp_cli").rglob("*.py.meta")):
         codes = sample(_codes(meta), size)
-        counts[meta.name.removesuffix(".py.meta")] = Counter(outcome(c) for c in codes.values())
+        counts[_module_name(folder, meta)] = Counter(outcome(c) for c in codes.values())
     return counts
 
 
 def survivors(folder: Path) -> list[str]:
     names = []
-    for meta in sorted((folder / "cpmp_cli").glob("*.py.meta")):
+    for meta in sorted((folder / "cpmp_cli").rglob("*.py.meta")):
         codes = json.loads(meta.read_text(encoding="utf-8")).get("exit_code_by_key", {})
         names += sorted(k for k, c in codes.items() if outcome(c) == "survived")
     return names
@@ -87,7 +93,7 @@ def main(argv: list[str]) -> int:
         module, size = argv[at + 1], int(argv[at + 2])
         rest = argv[:at] + argv[at + 3:]
         folder = Path(rest[0]) if rest else Path("mutants")
-        codes = sample(_codes(folder / "cpmp_cli" / f"{module}.py.meta"), size)
+        codes = sample(_codes(folder / "cpmp_cli" / f"{module.replace('.', '/')}.py.meta"), size)
         print("\n".join(name for name, code in codes.items() if code is None))
         return 0
     size = None

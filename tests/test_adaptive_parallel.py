@@ -11,8 +11,8 @@ import pytest
 
 from conftest import GLASSHOUSE_SCENE, PHONE_SCENE, run_cpmp
 from cpmp_cli.errors import CpmpError, InputError
-from cpmp_cli.extract import action_signatures
-from cpmp_cli.graph import read_tree
+from cpmp_cli.symbolic.extract import action_signatures
+from cpmp_cli.artifacts.graph import read_tree
 
 
 @pytest.fixture(scope="module")
@@ -72,9 +72,9 @@ def test_two_workers_write_the_bytes_one_worker_writes(tmp_path):
 
 
 def test_a_task_seed_repeats_a_growth_whatever_ran_before():
-    from cpmp_cli import rrt
-    from cpmp_cli.explore import ExploreSettings
-    from cpmp_cli.scene import Simulator, load_scene
+    from cpmp_cli.motion import rrt
+    from cpmp_cli.motion.explore import ExploreSettings
+    from cpmp_cli.motion.scene import Simulator, load_scene
 
     spec = load_scene(PHONE_SCENE)
     sim = Simulator(spec)
@@ -96,7 +96,7 @@ def test_a_task_seed_repeats_a_growth_whatever_ran_before():
 
 def test_the_recorder_keeps_states_in_arrays_not_python_objects():
     """96 bytes per 9-joint state (values, label, parent key; x1.5 while an array doubles); a list of 9 floats costs ~340."""
-    from cpmp_cli import rrt
+    from cpmp_cli.motion import rrt
 
     class Sim:  # what _Growth needs of a simulator
         def set_configuration(self, q):
@@ -135,7 +135,7 @@ def test_a_worker_dying_is_an_error_not_a_hang(tmp_path):
 
 def test_an_input_error_in_a_worker_names_the_file(tmp_path):
     from cpmp_cli import processes
-    from cpmp_cli.scene import load_scene
+    from cpmp_cli.motion.scene import load_scene
 
     bad = tmp_path / "scene.yaml"
     bad.write_text("name: [unclosed\n")

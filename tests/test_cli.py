@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from conftest import PHONE_KB, PHONE_SCENE, run_cpmp
 from cpmp_cli.cli import app
-from cpmp_cli.plan import format_plan, read_plan
+from cpmp_cli.artifacts.plan_file import format_plan, read_plan
 
 COMMANDS = ["init", "explore", "extract", "merge", "partition", "plan", "decode", "render", "picture", "show"]
 PHONE_TASKS = ["call_all", "call_all_derived", "call_b", "unlock_only"]

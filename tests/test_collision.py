@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from cpmp_cli import rrt
+from cpmp_cli.motion import rrt
 from cpmp_cli.errors import InputError
-from cpmp_cli.scene import Simulator, geom_label, load_scene, robot_bodies
+from cpmp_cli.motion.scene import Simulator, geom_label, load_scene, robot_bodies
 
 SCENE_XML = """<mujoco model="collision_rule">
   <compiler angle="radian"/>

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_certified_edge, run_cpmp
-from cpmp_cli import audit
-from cpmp_cli.explore import ExploreSettings, _join_into_mode
-from cpmp_cli.graph import Tree, interchangeable_pieces, key_pieces, read_tree
-from cpmp_cli.mode_graph import explore_mode, graft
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.motion import audit
+from cpmp_cli.motion.explore import ExploreSettings, _join_into_mode
+from cpmp_cli.artifacts.graph import Tree, interchangeable_pieces, key_pieces, read_tree
+from cpmp_cli.motion.mode_graph import graft
+from cpmp_cli.motion.explorers import explore_mode
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 PHONE = ROOT / "scenes" / "phone"
 
@@ -94,7 +95,7 @@ def phone_graph():
     spec = load_scene(PHONE)
     sim = Simulator(spec)
     settings = ExploreSettings(budget=3000, seed=3)
-    from cpmp_cli import rrt
+    from cpmp_cli.motion import rrt
 
     rrt.reseed(3)
     return sim, explore_mode(sim, np.array(spec.home), settings), settings
@@ -147,7 +148,7 @@ def test_a_graft_that_crosses_a_zone_leaves_no_free_piece_behind(phone_graph):
 def test_a_switch_join_lands_across_labels_when_no_same_label_vertex_is_reachable(phone_graph):
     """Tier two of _join_into_mode: q joins the graph by a certified chain even if no vertex shares its labels."""
     sim, graph, settings = phone_graph
-    from cpmp_cli.rrt import LabelConnector
+    from cpmp_cli.motion.rrt import LabelConnector
 
     touching = np.flatnonzero(graph.labels != graph.labels[0])
     q = graph.vertices[touching[0]].copy()
@@ -250,7 +251,8 @@ def _fd_optimal_cost(domain, problem, folder) -> int | None:
 
 def test_the_quotient_keeps_every_optimal_plan_length(phone_run, tmp_path, monkeypatch):
     """Bisimilar pieces merged: every task's optimal plan is exactly as long as on the raw pieces."""
-    from cpmp_cli import extract, graph
+    from cpmp_cli.symbolic import extract
+    from cpmp_cli.artifacts import graph
 
     kb_m = json.loads((phone_run / "kb_m.json").read_text())
     with_quotient = tmp_path / "quotient"

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from conftest import ROOT, run_cpmp
-from cpmp_cli.decode import _kb_and_task, add_trajectory, replay
-from cpmp_cli.graph import read_tree
-from cpmp_cli.scene import Simulator, load_scene
-from cpmp_cli.trajectory import scene_limits
+from cpmp_cli.replay.decode import _kb_and_task, add_trajectory, replay
+from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.motion.scene import Simulator, load_scene
+from cpmp_cli.replay.trajectory import scene_limits
 
 SCENE = ROOT / "scenes" / "phone"
 

@@ -9,7 +9,8 @@ import sys
 from pathlib import Path
 
 from conftest import PHONE_KB, PHONE_SCENE, run_cpmp, run_phone_pipeline
-from cpmp_cli.plan import format_plan, validate_plan
+from cpmp_cli.planning.plan import validate_plan
+from cpmp_cli.artifacts.plan_file import format_plan
 
 
 def _json(path: Path) -> dict:
@@ -91,7 +92,7 @@ def test_another_seed_gives_another_tree(phone_run, tmp_path):
 
 
 def test_demo_summary_reads_every_artifact(phone_run):
-    from cpmp_cli.summary import summary_lines
+    from cpmp_cli.pictures.summary import summary_lines
 
     lines = summary_lines(phone_run, phone_run / "call_all")
     states = json.loads((phone_run / "explore.json").read_text())["states"]

@@ -11,11 +11,12 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from conftest import GLASSHOUSE_SCENE, PHONE_KB, PHONE_SCENE, assert_certified_edge, run_cpmp
-from cpmp_cli import ef_space, ik
-from cpmp_cli.extract import action_signatures
-from cpmp_cli.graph import read_tree
-from cpmp_cli.motion import interpolate
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.motion import ef_space
+from cpmp_cli.motion import ik
+from cpmp_cli.symbolic.extract import action_signatures
+from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.motion.segments import interpolate
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 # A planar three-link arm whose end-effector can go round a post: the same
 # cell is reached by postures on either side of it. Without the post the

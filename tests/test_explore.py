@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, SMALL_BUDGET, assert_certified_edge, run_cpmp
-from cpmp_cli.graph import EDGE_CLOSURE, read_tree
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.artifacts.graph import EDGE_CLOSURE, read_tree
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 
 def test_report_has_the_promised_keys(phone_run):
@@ -84,7 +84,7 @@ def test_help_states_the_real_defaults():
     from typer.testing import CliRunner
 
     from cpmp_cli.cli import app
-    from cpmp_cli.explore import ExploreSettings
+    from cpmp_cli.motion.explore import ExploreSettings
 
     text = " ".join(CliRunner().invoke(app, ["explore", "--help"], terminal_width=200).output.split())
     defaults = ExploreSettings()

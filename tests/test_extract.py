@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from cpmp_cli.extract import events_between, extract_actions, find_regions
-from cpmp_cli.graph import EDGE_TREE, Tree
+from cpmp_cli.symbolic.extract import events_between, extract_actions, find_regions
+from cpmp_cli.artifacts.graph import EDGE_TREE, Tree
 
 OBJECTS = ("a", "b")
 
@@ -107,7 +107,7 @@ def test_properties_of_extraction_on_random_trees(tree):
     assert len(set(names)) == len(names)
     assert len({a.name for a in ex.actions}) == len(ex.actions)
     # a region holds one mode and label; its pieces are connected by same-label edges
-    from cpmp_cli.graph import key_pieces
+    from cpmp_cli.artifacts.graph import key_pieces
 
     piece = key_pieces(tree.keys, tree.edges)
     for index, region in enumerate(regions):

@@ -15,12 +15,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import PHONE_SCENE, ROOT, load_bench, run_cpmp
-from cpmp_cli import factored as fp
+from cpmp_cli.planning import factored as fp
 from cpmp_cli.errors import InputError, LimitReachedError, UnsolvableError
-from cpmp_cli.partition import HEURISTICS, build_partition, check_partition, load_places
-from cpmp_cli.pddl import StripsAction, StripsTask, domain_text, problem_text, simulate
-from cpmp_cli.pddl_read import read_task
-from cpmp_cli.plan import load_task, plan_failure, read_plan
+from cpmp_cli.planning.partition import HEURISTICS, build_partition, check_partition, load_places
+from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text, simulate
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.planning.plan import load_task, plan_failure
+from cpmp_cli.artifacts.plan_file import read_plan
 
 FIXTURES = Path(__file__).parent / "fixtures"
 SOLVABLE = {"corridor": 5, "goal-holds": 0, "relay": 7, "negative": 7}
@@ -163,7 +164,7 @@ def test_reshaped_trees_stay_tree_decompositions(domains):
 
 
 def test_a_separator_too_wide_to_enumerate_is_a_limit_not_a_hang():
-    from cpmp_cli.partition import Node, Partition
+    from cpmp_cli.planning.partition import Node, Partition
 
     props = [f"p{i:02d}" for i in range(17)]
     sets = [StripsAction(f"set-{p}", (), (p,), ()) for p in props]
@@ -237,7 +238,7 @@ def test_same_task_gives_the_same_plan_whatever_the_hash_seed(domains, tmp_path)
     for seed in ("0", "7"):
         out = tmp_path / f"plan-{seed}.txt"
         subprocess.run(
-            [sys.executable, "-m", "cpmp_cli.factored", str(paths[0]), str(paths[1]), "--plan", str(out)],
+            [sys.executable, "-m", "cpmp_cli.planning.factored", str(paths[0]), str(paths[1]), "--plan", str(out)],
             check=True, env={**os.environ, "PYTHONHASHSEED": seed}, cwd=ROOT, capture_output=True,
         )
         plans.append(out.read_bytes())
@@ -369,7 +370,7 @@ def test_a_tree_deeper_than_the_recursion_limit_still_plans(domains, tmp_path):
     """
     paths = domains.write_instance(domains.generate("rooms-chain", 128), tmp_path)
     code = (
-        "import sys; sys.setrecursionlimit(150); from cpmp_cli.factored import main; "
+        "import sys; sys.setrecursionlimit(150); from cpmp_cli.planning.factored import main; "
         f"sys.exit(main([{str(paths[0])!r}, {str(paths[1])!r}, '--plan', {str(tmp_path / 'plan.txt')!r}]))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -386,7 +387,7 @@ LIFTED = FIXTURES / "lifted" / "typed-gripper"
 def test_typed_pddl_is_grounded_by_fast_downward_and_its_factored_plan_validates():
     """Types, parameters, constants, equality, a negative precondition: grounded by FD's translator,
     decomposed and planned as cpmp's own files are; unified-planning's validator checks the plan."""
-    from cpmp_cli.pddl_read import read_any_task
+    from cpmp_cli.pddl.reader import read_any_task
 
     domain, problem = LIFTED / "domain.pddl", LIFTED / "problem.pddl"
     grounded = read_any_task(domain, problem)
@@ -426,7 +427,7 @@ def _broken_copy(tmp_path: Path, old: str, new: str) -> Path:
 def test_typed_pddl_the_factored_planner_cannot_take_is_one_clear_line(tmp_path, old, new, words):
     domain = _broken_copy(tmp_path, old, new)
     done = subprocess.run(
-        [sys.executable, "-m", "cpmp_cli.factored", str(domain), str(tmp_path / "problem.pddl"),
+        [sys.executable, "-m", "cpmp_cli.planning.factored", str(domain), str(tmp_path / "problem.pddl"),
          "--plan", str(tmp_path / "plan.txt"), "--status", str(tmp_path / "status.json")],
         capture_output=True, text=True, cwd=ROOT,
     )

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cpmp_cli import formula as fm
+from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.formula import And, Const, Not, Or, Var
+from cpmp_cli.pddl.formula import And, Const, Not, Or, Var
 
 NAMES = ("a", "b", "c", "d")
 

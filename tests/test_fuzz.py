@@ -22,11 +22,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import PHONE_KB, PHONE_SCENE, ROOT
-from cpmp_cli import formula as fm
+from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.kb import load_kb, load_tasks
-from cpmp_cli.yaml_input import StrictLoader
-from cpmp_cli.scene import load_scene
+from cpmp_cli.symbolic.kb import load_kb, load_tasks
+from cpmp_cli.artifacts.yaml_input import StrictLoader
+from cpmp_cli.motion.scene import load_scene
 
 GLASSHOUSE_KB = ROOT / "kb" / "glasshouse.yaml"
 GLASSHOUSE_SCENE = ROOT / "scenes" / "glasshouse"

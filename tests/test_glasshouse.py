@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from conftest import GLASSHOUSE_BUDGET, GLASSHOUSE_KB, GLASSHOUSE_SCENE, run_cpmp
-from cpmp_cli.graph import EDGE_SWITCH, read_tree
-from cpmp_cli.pddl import simulate
-from cpmp_cli.pddl_read import read_task
-from cpmp_cli.plan import read_plan
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.artifacts.graph import EDGE_SWITCH, read_tree
+from cpmp_cli.pddl.task import simulate
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.artifacts.plan_file import read_plan
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 SCENE, KB, BUDGET = GLASSHOUSE_SCENE, GLASSHOUSE_KB, GLASSHOUSE_BUDGET  # the `glasshouse` fixture's (conftest.py)
 
@@ -136,7 +136,7 @@ def test_the_naive_hierarchical_plan_has_no_downward_refinement(glasshouse, tmp_
 
 
 def test_the_adl_flavour_inlines_the_derived_goal_and_fast_downward_solves_it(glasshouse, tmp_path):
-    from cpmp_cli.plan import _validator
+    from cpmp_cli.planning.plan import _validator
 
     run_cpmp("merge", glasshouse / "kb_m.json", "--kb", KB, "--task", "water_and_light", "--out", tmp_path,
              "--flavour", "adl")

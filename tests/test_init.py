@@ -1,4 +1,4 @@
-"""``cpmp init``: a scene from a URDF or an MJCF (cpmp_cli/robot_init.py, docs/robots.md).
+"""``cpmp init``: a scene from a URDF or an MJCF (cpmp_cli/motion/robot_init.py, docs/robots.md).
 
 Most tests use a small URDF written here, built so each class of the
 self-collision matrix occurs for a known reason: a ``package://`` mesh, a
@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from conftest import PHONE_SCENE, run_cpmp
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 CUBE_TRIANGLES = [
     [(0, 0, 0), (1, 0, 0), (1, 1, 0)], [(0, 0, 0), (1, 1, 0), (0, 1, 0)],

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from cpmp_cli import formula as fm
+from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.kb import (
+from cpmp_cli.symbolic.kb import (
     apply_events,
     broken_invariants,
     kb_from_json,

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from conftest import PHONE_KB, PHONE_SCENE, ROOT, cpmp_executable, run_cpmp
-from cpmp_cli import artifacts
+from cpmp_cli.artifacts import files
 from cpmp_cli.errors import OutputError
 
 HUGE_BUDGET = "100000000"  # an exploration that never ends by itself within a test
@@ -314,7 +314,7 @@ def test_a_write_failing_for_lack_of_space_is_an_output_error_naming_the_file(tm
 
     monkeypatch.setattr(os, "fsync", full)
     with pytest.raises(OutputError) as caught:
-        artifacts.write_json(tmp_path / "kb_m.json", {"a": 1})
+        files.write_json(tmp_path / "kb_m.json", {"a": 1})
     assert str(tmp_path / "kb_m.json") in str(caught.value) and "disk is full" in str(caught.value)
     assert caught.value.exit_code == 3
     assert listing(tmp_path) == {}
@@ -337,7 +337,7 @@ def test_a_stage_waits_for_the_folder_lock_and_commits_its_set_after(phone_run, 
     run_cpmp("merge", phone_run / "kb_m.json", "--kb", PHONE_KB, "--task", "call_all", "--out", tmp_path)
     before = listing(tmp_path)
     err = tmp_path.parent / f"{tmp_path.name}.stderr"
-    with artifacts.folder_lock(tmp_path):  # another writer in the middle of its commit
+    with files.folder_lock(tmp_path):  # another writer in the middle of its commit
         with open(err, "w") as handle:
             merge = subprocess.Popen([*cpmp_executable(), "merge", str(phone_run / "kb_m.json"), "--kb", str(PHONE_KB),
                                       "--task", "unlock_only", "--out", str(tmp_path)], cwd=ROOT, stderr=handle)
@@ -352,7 +352,7 @@ def test_a_stage_waits_for_the_folder_lock_and_commits_its_set_after(phone_run, 
     record = json.loads((tmp_path / "merge.json").read_text())
     assert record["task"] == "unlock_only"
     for name in ("domain.pddl", "problem.pddl"):
-        assert record["outputs"][name] == artifacts.sha256_file(tmp_path / name)
+        assert record["outputs"][name] == files.sha256_file(tmp_path / name)
     assert not [n for n in listing(tmp_path) if n.endswith(".tmp")]
 
 
@@ -383,7 +383,7 @@ def test_a_merge_killed_between_two_renames_leaves_no_mixed_set_for_plan(phone_r
     record = json.loads((tmp_path / "merge.json").read_text())
     plan_text = (tmp_path / "plan.txt").read_text()
     for name in ("domain.pddl", "problem.pddl"):
-        assert record["outputs"][name] == artifacts.sha256_file(tmp_path / name), f"{name} is of another merge"
+        assert record["outputs"][name] == files.sha256_file(tmp_path / name), f"{name} is of another merge"
         assert record["outputs"][name] in plan_text, f"plan.txt was planned for another {name}"
     assert not [n for n in listing(tmp_path) if n.endswith(".tmp")]
 
@@ -402,7 +402,7 @@ def test_plan_refuses_a_domain_replaced_from_another_merge(phone_run, tmp_path):
 
 
 def test_a_partition_without_a_picture_removes_the_old_picture_of_its_set(tmp_path, monkeypatch):
-    from cpmp_cli import partition as part
+    from cpmp_cli.planning import partition as part
 
     domain = ROOT / "tests" / "fixtures" / "pddl" / "corridor" / "domain.pddl"
     if shutil.which("dot") is None:
@@ -417,7 +417,7 @@ def test_a_partition_without_a_picture_removes_the_old_picture_of_its_set(tmp_pa
 def test_explore_commits_its_two_files_from_the_stage_process(tmp_path):
     run_cpmp("explore", PHONE_SCENE, "--out", tmp_path, "--budget", "500")
     manifest = json.loads((tmp_path / ".explore.set.json").read_text())
-    assert manifest["files"] == {name: artifacts.sha256_file(tmp_path / name) for name in ("explore.json", "tree.npz")}
+    assert manifest["files"] == {name: files.sha256_file(tmp_path / name) for name in ("explore.json", "tree.npz")}
 
 
 # --------------------------------------------------------------------------- temporary files of other writers
@@ -438,7 +438,7 @@ def test_a_write_removes_only_temporary_files_whose_writer_is_dead(tmp_path):
     for path in (live, dead, old, young):
         path.write_bytes(b"half")
     os.utime(old, (time.time() - 86400, time.time() - 86400))
-    artifacts.write_bytes_atomic(target, b"{}\n")
+    files.write_bytes_atomic(target, b"{}\n")
     assert target.read_bytes() == b"{}\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["kb_m.json", live.name, young.name])
 
@@ -447,17 +447,17 @@ def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, mon
     """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
     from cpmp_cli import processes
 
-    real_apply = artifacts._apply
+    real_apply = files._apply
 
     def slow_apply(folder, manifest):  # a slow disk: the renames outlast the limit
         time.sleep(0.5)
         real_apply(folder, manifest)
 
-    monkeypatch.setattr(artifacts, "_apply", slow_apply)
+    monkeypatch.setattr(files, "_apply", slow_apply)
     with processes.time_limit(0.2):
-        with artifacts.OutputSet(tmp_path, "extract"):
-            artifacts.write_text_atomic(tmp_path / "kb_m.json", "{}\n")
-            artifacts.write_text_atomic(tmp_path / "kb_m.pddl", "; kb_m\n")
+        with files.OutputSet(tmp_path, "extract"):
+            files.write_text_atomic(tmp_path / "kb_m.json", "{}\n")
+            files.write_text_atomic(tmp_path / "kb_m.pddl", "; kb_m\n")
         time.sleep(0.5)  # a pending alarm would be raised here
     assert (tmp_path / "kb_m.json").read_text() == "{}\n" and (tmp_path / "kb_m.pddl").read_text() == "; kb_m\n"
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]

@@ -1,7 +1,7 @@
 """Γ(KB_M, KB_O): the compiled STRIPS task must behave like the KB's physical semantics.
 
 The reference semantics here is written from the raw YAML, independently of
-cpmp_cli.kb and of the compiler: when a move causes events, every rule
+cpmp_cli.symbolic.kb and of the compiler: when a move causes events, every rule
 triggered by one of them whose pre holds before the move fires.
 """
 
@@ -18,12 +18,13 @@ import pytest
 import yaml
 from pyperplan.planner import HEURISTICS, SEARCHES, search_plan
 
-from cpmp_cli import formula as fm
+from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.kb import load_kb, load_tasks
-from cpmp_cli.merge import compile_merge, load_kb_m, run_merge
-from cpmp_cli.naive import naive_kb_m
-from cpmp_cli.pddl import at_region, simulate
+from cpmp_cli.symbolic.kb import load_kb, load_tasks
+from cpmp_cli.symbolic.merge import compile_merge, run_merge
+from cpmp_cli.symbolic.kb_m import load_kb_m
+from cpmp_cli.symbolic.naive import naive_kb_m
+from cpmp_cli.pddl.task import at_region, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 PHONE = ROOT / "kb" / "phone.yaml"
@@ -541,7 +542,7 @@ rules:
 
 
 def _applicable_somewhere(task) -> set[str]:
-    """Independent of cpmp_cli.pddl's search: breadth-first over plans, each applied by simulate."""
+    """Independent of cpmp_cli.pddl.task's search: breadth-first over plans, each applied by simulate."""
     plans, seen, used = [[]], {frozenset(task.init)}, set()
     while plans:
         plan = plans.pop(0)
@@ -589,7 +590,7 @@ def test_prune_drops_exactly_the_actions_no_reachable_state_uses(tmp_path, exclu
 
 
 def test_prune_falls_back_to_the_delete_relaxation_on_large_tasks(tmp_path, exclusive, monkeypatch):
-    import cpmp_cli.merge as merge_module
+    import cpmp_cli.symbolic.merge as merge_module
 
     kb, tasks, kb_m = exclusive
     monkeypatch.setattr(merge_module, "EXACT_PRUNE_WORK", 1)
@@ -620,7 +621,7 @@ def test_adl_files_with_negative_preconditions_alone_read_in_unified_planning_an
     from tarski.io import PDDLReader as TarskiReader
     from unified_planning.io import PDDLReader
 
-    from cpmp_cli.plan import load_task, plan_failure
+    from cpmp_cli.planning.plan import load_task, plan_failure
 
     _, out, _ = merge(tmp_path, phone_kb_m, "call_all_derived", flavour="adl")
     domain, problem = out / "domain.pddl", out / "problem.pddl"

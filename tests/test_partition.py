@@ -16,10 +16,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT, load_bench, run_cpmp
-from cpmp_cli import partition as part
+from cpmp_cli.planning import partition as part
 from cpmp_cli.errors import InputError
-from cpmp_cli.pddl import StripsAction, StripsTask, domain_text, problem_text
-from cpmp_cli.pddl_read import read_domain, read_task
+from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text
+from cpmp_cli.pddl.reader import read_domain, read_task
 
 FIXTURES = Path(__file__).parent / "fixtures"
 CORRIDOR = FIXTURES / "pddl" / "corridor"
@@ -294,7 +294,7 @@ def test_min_fill_chooses_exactly_as_networkx_does(n, density, rng):
     """partition.MinFill is networkx's min_fill_in_heuristic made incremental: same order, same tree."""
     from networkx.algorithms.approximation.treewidth import min_fill_in_heuristic
 
-    from cpmp_cli.partition import MinFill, elimination_tree
+    from cpmp_cli.planning.partition import MinFill, elimination_tree
 
     edges = [(u, v) for u in range(n) for v in range(u + 1, n) if rng.random() < density]
     assert elimination_tree(n, edges, MinFill()) == elimination_tree(n, edges, min_fill_in_heuristic)

@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from cpmp_cli import plan as plan_mod
+from cpmp_cli.planning import plan as plan_mod
 from cpmp_cli.errors import InputError, LimitReachedError, ToolFailedError, UnsolvableError
-from cpmp_cli.plan import PLANNERS, parse_plan_text, read_plan, run_plan, validate_plan
+from cpmp_cli.planning.plan import PLANNERS, run_plan, validate_plan
+from cpmp_cli.artifacts.plan_file import parse_plan_text, read_plan
 
 FIXTURES = Path(__file__).parent / "fixtures" / "pddl"
 CORRIDOR_PLAN = ("pick-key", "go-r1-r2", "unlock", "go-r2-r3", "press")
@@ -423,7 +424,7 @@ def test_fast_downwards_translator_errors_are_input_errors(tmp_path):
 
 
 def test_the_default_path_never_imports_unified_planning(tmp_path):
-    probe = ("import sys; from cpmp_cli.plan import run_plan; "
+    probe = ("import sys; from cpmp_cli.planning.plan import run_plan; "
              f"run_plan({str(task('corridor')[0])!r}, {str(task('corridor')[1])!r}, {str(tmp_path)!r}); "
              "print(sorted(m for m in sys.modules if m.startswith(('unified_planning', 'up_', 'numpy'))))")
     done = __import__("subprocess").run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)

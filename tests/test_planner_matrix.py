@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 
 from conftest import PHONE_KB, run_cpmp
-from cpmp_cli.plan import _validator, run_plan
-from cpmp_cli.pddl_read import read_task
+from cpmp_cli.planning.plan import _validator, run_plan
+from cpmp_cli.pddl.reader import read_task
 
 FLAVOURS = ("strips", "adl")
 # What each tool reads today (the rest it refuses: an xfail with its own message).
@@ -80,8 +80,8 @@ def _action_count_fd(domain: Path, problem: Path) -> int:
 
 
 def _translated(domain: Path, problem: Path) -> str:
-    from cpmp_cli.plan import _fd_driver
-    from cpmp_cli.sas import TRANSLATE_OPTIONS
+    from cpmp_cli.planning.plan import _fd_driver
+    from cpmp_cli.pddl.sas import TRANSLATE_OPTIONS
 
     sas = domain.with_name("matrix.sas")
     subprocess.run([sys.executable, str(_fd_driver()), "--sas-file", str(sas), "--translate", str(domain), str(problem),

@@ -38,7 +38,7 @@ def scenes(bench, tmp_path_factory):
 
 
 def test_every_zone_has_a_witness_that_replays(bench, scenes):
-    from cpmp_cli.scene import load_scene
+    from cpmp_cli.motion.scene import load_scene
 
     for family, (folder, record) in scenes.items():
         assert record["family"] == family
@@ -55,7 +55,7 @@ def test_every_zone_has_a_witness_that_replays(bench, scenes):
 
 def _after_presses(kb, task, presses):
     """The KB state after touching each button in turn (leaving it in between), by cpmp's own semantics."""
-    from cpmp_cli.kb import apply_events
+    from cpmp_cli.symbolic.kb import apply_events
 
     state = task.initial_state(kb)
     for button in presses:
@@ -66,8 +66,8 @@ def _after_presses(kb, task, presses):
 
 def test_tasks_need_every_button(scenes):
     """The witness paths' solution reaches both goals; leaving out any button, or a wrong order, does not."""
-    from cpmp_cli import formula
-    from cpmp_cli.kb import load_kb, load_tasks
+    from cpmp_cli.pddl import formula
+    from cpmp_cli.symbolic.kb import load_kb, load_tasks
 
     for folder, record in scenes.values():
         kb = load_kb(folder / "kb.yaml")
@@ -104,7 +104,7 @@ def _copy(folder, tmp_path, name):
 
 def test_validation_catches_broken_scenes(bench, scenes, tmp_path):
     """The validator is what makes 'reachable by construction' checkable: break a scene, it must say so."""
-    from cpmp_cli.scene import Simulator, load_scene
+    from cpmp_cli.motion.scene import Simulator, load_scene
 
     folder, record = scenes["table"]
     path = record["paths"][0]

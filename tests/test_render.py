@@ -18,10 +18,12 @@ import pytest
 from PIL import Image
 
 from conftest import GLASSHOUSE_SCENE, PHONE_SCENE, ROOT, run_cpmp
-from cpmp_cli import artifacts, pictures
-from cpmp_cli.plan import read_plan
-from cpmp_cli.render import Poses, auto_camera, frame_indices, heights_matter, path_poses, scene_plane
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.artifacts import files
+from cpmp_cli.pictures import figures
+from cpmp_cli.artifacts.plan_file import read_plan
+from cpmp_cli.pictures.render import frame_indices
+from cpmp_cli.pictures.view import Poses, auto_camera, heights_matter, path_poses, scene_plane
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 SMALL = ("--width", "160", "--height", "120", "--fps", "10", "--rate", "8", "--hold", "0.2")
 FIXTURE_PARTITION = ROOT / "tests" / "fixtures" / "pictures" / "partition.json"
@@ -75,7 +77,7 @@ def test_one_key_frame_per_plan_step_and_each_differs_from_the_last(glasshouse_r
 
 def test_doors_pass_through_their_joint_values_while_the_robot_holds(glasshouse):
     spec = load_scene(GLASSHOUSE_SCENE)
-    path = artifacts.read_json(glasshouse / "water_and_light" / "path.json", "path")
+    path = files.read_json(glasshouse / "water_and_light" / "path.json", "path")
     poses = path_poses(path, spec)
     door1 = [o.name for o in spec.articulated].index("door1")
     opening = next(s["step"] for s in path["steps"] if s["action"].startswith("open_door1"))
@@ -223,7 +225,7 @@ def test_picture_refuses_bad_input_with_one_line(phone_run, glasshouse, tmp_path
 
 def test_the_decomposition_is_drawn_without_graphviz_too(tmp_path):
     target = tmp_path / "decomposition.png"
-    assert pictures.partition_picture(FIXTURE_PARTITION, target, "matplotlib") == "matplotlib"
+    assert figures.partition_picture(FIXTURE_PARTITION, target, "matplotlib") == "matplotlib"
     [panel] = _panels(target)
     assert panel["nodes"] == 4
     assert _crops(target)[0].std() > 2  # a few nodes on white

@@ -11,7 +11,7 @@ import time
 import pytest
 
 from conftest import PHONE_SCENE, ROOT, cpmp_executable
-from cpmp_cli.artifacts import write_bytes_atomic
+from cpmp_cli.artifacts.files import write_bytes_atomic
 
 ARTIFACTS = ("tree.npz", "explore.json")
 

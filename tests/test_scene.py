@@ -1,4 +1,4 @@
-"""The phone scene generator and scene.yaml / MJCF validation (cpmp_cli.scene)."""
+"""The phone scene generator and scene.yaml / MJCF validation (cpmp_cli.motion.scene)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 
 from conftest import PHONE_SCENE, run_cpmp
 from cpmp_cli.errors import InputError
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 GENERATOR = PHONE_SCENE / "generate.py"
 PHONE_OBJECTS = {"key1", "key2", "unlock", "lock", "a", "b", "c", "call"}
@@ -271,7 +271,7 @@ def test_yaml_1_1_booleans_stay_names(scene_copy, name):
 
 
 def test_true_and_false_are_still_booleans(tmp_path):
-    from cpmp_cli.yaml_input import read_yaml
+    from cpmp_cli.artifacts.yaml_input import read_yaml
 
     path = tmp_path / "x.yaml"
     path.write_text("a: true\nb: False\nc: yes\nd: ~\n")
@@ -279,7 +279,7 @@ def test_true_and_false_are_still_booleans(tmp_path):
 
 
 def test_a_merge_key_may_be_overridden_but_a_key_not_repeated(tmp_path):
-    from cpmp_cli.yaml_input import read_yaml
+    from cpmp_cli.artifacts.yaml_input import read_yaml
 
     path = tmp_path / "x.yaml"
     path.write_text("base: &b {kind: switch, zone: z1}\nobj: {<<: *b, zone: z2}\n")
@@ -291,7 +291,7 @@ def test_a_merge_key_may_be_overridden_but_a_key_not_repeated(tmp_path):
 
 def test_a_long_key_is_named_whatever_pyyaml_says(tmp_path):
     """PyYAML's message for a key over 1024 characters depends on where it is; ours names the key."""
-    from cpmp_cli.yaml_input import read_yaml
+    from cpmp_cli.artifacts.yaml_input import read_yaml
 
     long = "k" * 1100
     path = tmp_path / "x.yaml"
@@ -303,7 +303,7 @@ def test_a_long_key_is_named_whatever_pyyaml_says(tmp_path):
 
 def test_settings_refuse_non_finite_numbers_and_too_many_workers():
     from cpmp_cli.cores import max_workers
-    from cpmp_cli.explore import ExploreSettings
+    from cpmp_cli.motion.explore import ExploreSettings
 
     for settings, option in ((ExploreSettings(range=float("nan")), "--range"),
                              (ExploreSettings(range=float("inf")), "--range"),

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from conftest import PHONE_SCENE, ROOT, cpmp_executable, run_cpmp
-from cpmp_cli.graph import read_tree
-from cpmp_cli.plan import read_plan
-from cpmp_cli.show import JSON_KINDS, artifact_kind
+from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.artifacts.plan_file import read_plan
+from cpmp_cli.pictures.show import JSON_KINDS, artifact_kind
 
 FIXTURE_PARTITION = ROOT / "tests" / "fixtures" / "pictures" / "partition.json"
 

@@ -14,15 +14,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cpmp_cli import decode, factored as fp, ik
+from cpmp_cli.replay import decode
+from cpmp_cli.planning import factored as fp
+from cpmp_cli.motion import ik
 from cpmp_cli.errors import InputError
-from cpmp_cli.kb import load_kb, load_tasks
-from cpmp_cli.merge import KbM, Move, compile_merge, load_kb_m
-from cpmp_cli.motion import interpolate
-from cpmp_cli.partition import build_partition
-from cpmp_cli.pddl_read import read_task
-from cpmp_cli.scene import Simulator, load_scene
-from cpmp_cli.smooth import Walk, certify
+from cpmp_cli.symbolic.kb import load_kb, load_tasks
+from cpmp_cli.symbolic.merge import compile_merge
+from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
+from cpmp_cli.motion.segments import interpolate
+from cpmp_cli.planning.partition import build_partition
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.motion.scene import Simulator, load_scene
+from cpmp_cli.replay.smooth import Walk, certify
 
 ROOT = Path(__file__).resolve().parents[1]
 PHONE_SCENE = ROOT / "scenes" / "phone"
@@ -263,7 +266,7 @@ def test_a_task_must_start_the_doors_as_the_scene_does():
 
 def test_an_edge_gives_the_same_points_walked_either_way():
     """Between two graph vertices the points are the ones explore certified, bit for bit, in both directions."""
-    from cpmp_cli.smooth import motion_points
+    from cpmp_cli.replay.smooth import motion_points
 
     rng = np.random.default_rng(5)
     for _ in range(20):
@@ -274,7 +277,7 @@ def test_an_edge_gives_the_same_points_walked_either_way():
 
 def test_a_group_is_at_least_one_true_only_if_no_action_can_empty_it():
     """factored's analysis: {p, not_p} keeps a true member unless an action deletes p without adding not_p."""
-    from cpmp_cli.pddl import StripsAction
+    from cpmp_cli.pddl.task import StripsAction
 
     group = frozenset({"p", "not_p"})
     swap = StripsAction("swap", ("p",), ("not_p",), ("p",))
@@ -299,7 +302,7 @@ def test_factored_plan_reports_its_time_and_separators():
 
 def test_plan_names_the_signal_that_killed_an_external_planner(tmp_path):
     from cpmp_cli.errors import ToolFailedError
-    from cpmp_cli.plan import run_plan
+    from cpmp_cli.planning.plan import run_plan
 
     folder = ROOT / "tests" / "fixtures" / "factored" / "relay"
     suicide = f"{sys.executable} -c 'import os, signal; os.kill(os.getpid(), signal.SIGKILL)' {{domain}} {{problem}} {{plan}}"
@@ -310,7 +313,7 @@ def test_plan_names_the_signal_that_killed_an_external_planner(tmp_path):
 
 def test_plan_passes_on_the_factored_planner_s_input_error(tmp_path):
     """The factored planner runs in a child; its InputError comes back with the item and the words."""
-    from cpmp_cli.plan import run_plan
+    from cpmp_cli.planning.plan import run_plan
 
     folder = ROOT / "tests" / "fixtures" / "factored" / "derived"
     with pytest.raises(InputError) as info:

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import PHONE_KB, ROOT, SMALL_BUDGET, run_cpmp
-from cpmp_cli import trajectory as tj
-from cpmp_cli.decode import _kb_and_task, add_trajectory, replay
+from cpmp_cli.replay import trajectory as tj
+from cpmp_cli.replay.decode import _kb_and_task, add_trajectory, replay
 from cpmp_cli.errors import InputError
-from cpmp_cli.graph import read_tree
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 PHONE = ROOT / "scenes" / "phone"
 GLASSHOUSE = ROOT / "scenes" / "glasshouse"
@@ -137,7 +137,7 @@ def test_smoothing_shortens_the_phone_path_and_its_duration(phone_run):
 
 
 def test_a_walk_that_fails_certification_keeps_its_graph_edges(phone_run, monkeypatch):
-    from cpmp_cli import decode
+    from cpmp_cli.replay import decode
 
     tree, _ = read_tree(phone_run / "tree.npz")
     spec = load_scene(PHONE)

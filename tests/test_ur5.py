@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_cpmp
-from cpmp_cli.scene import Simulator, load_scene
+from cpmp_cli.motion.scene import Simulator, load_scene
 
 SCENE = ROOT / "scenes" / "ur5"
 KB = ROOT / "kb" / "ur5.yaml"

@@ -11,12 +11,13 @@ from pathlib import Path
 import pytest
 
 from conftest import PHONE_KB, ROOT, run_cpmp
-from cpmp_cli import relax
-from cpmp_cli.merge import run_merge
-from cpmp_cli.pddl import StripsAction, StripsTask, simulate
-from cpmp_cli.pddl_read import read_task
-from cpmp_cli.solvable import decide
-from cpmp_cli.whynot import explain, relaxed_reachable
+from cpmp_cli.planning import relax
+from cpmp_cli.symbolic.merge import run_merge
+from cpmp_cli.pddl.task import StripsAction, StripsTask, simulate
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.planning.solvable import decide
+from cpmp_cli.pddl.task import reachable_atoms
+from cpmp_cli.planning.whynot import explain
 
 
 def test_relaxed_reachability_ignores_deletes_and_stops_at_missing_preconditions():
@@ -29,7 +30,7 @@ def test_relaxed_reachability_ignores_deletes_and_stops_at_missing_preconditions
         ),
         init=("a",), goal=("c",),
     )
-    assert relaxed_reachable(task) == {"a", "b", "c"}  # 'bc' needs a, which 'ab' deleted: relaxed, still fine
+    assert reachable_atoms(task) == {"a", "b", "c"}  # 'bc' needs a, which 'ab' deleted: relaxed, still fine
 
 
 def test_a_two_joint_arm_cannot_call_and_plan_says_why(tmp_path):
@@ -399,7 +400,7 @@ def test_a_hypothetical_switch_causes_the_label_events_of_the_regions_it_joins(t
 
 
 def test_no_pair_is_only_claimed_when_every_pair_was_decided():
-    from cpmp_cli.whynot import _attribution_lines
+    from cpmp_cli.planning.whynot import _attribution_lines
 
     cut = relax.Attribution(candidates=4, tried=4, pairs_total=6, pairs_tried=3, out_of_budget=True)
     lines = _attribution_lines(cut, budget=2, per_variant=1)
@@ -450,7 +451,7 @@ def _random_kb(rng) -> str:
 def _pyperplan_solves(task, folder: Path) -> bool:
     from pyperplan.planner import SEARCHES, search_plan
 
-    from cpmp_cli.pddl import domain_text, problem_text
+    from cpmp_cli.pddl.task import domain_text, problem_text
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "domain.pddl").write_text(domain_text(task))

@@ -1,0 +1,748 @@
+"""Stage 1, explore: OMPL graphs of the robot's C-space, one per mode, in the MuJoCo scene.
+
+A *mode* holds every articulated object (door, drawer) at one of its states.
+Explore starts in the scene's initial mode and moves breadth-first to every
+mode the robot can reach by operating an object from its zone, growing one
+graph per mode (``explorers.explore_mode``: OMPL's RRT, labels, certification,
+closure). Then each way of operating an object becomes a *switch* edge: the
+robot holds a configuration in the object's zone while the object sweeps from
+one state to the other; the sweep must be collision-free, and the
+configuration is connected into the new mode's graph by an OMPL RRTConnect
+query that keeps its labels.
+
+Each mode's exploration and each zone search is a task seeded from the run's
+seed and the task's own key (``task_seed``; ``rrt.reseed``), so a task's
+graph does not depend on which process ran it or what ran before:
+``--workers N`` explores modes side by side (``processes.TaskPool``) and
+writes the same bytes as one worker. The work runs in a fresh child process
+(``processes.run_in_fresh_process``), so OMPL or MuJoCo crashing is an error
+line, not a dead command.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import sys
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from cpmp_cli.artifacts import files
+from cpmp_cli.motion import audit
+from cpmp_cli import processes
+from cpmp_cli.errors import InputError
+from cpmp_cli.artifacts.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, key_pieces, write_tree
+from cpmp_cli.motion.explorers import EXPLORERS
+from cpmp_cli.motion.segments import sweep_values
+
+# The saturation rule: a mode's tree stops growing once no new label has
+# appeared for a window of states (by default a quarter of the budget); the
+# exploration is saturated when every mode's tree stopped that way and no
+# reachable mode was left unexplored.
+SATURATION_WINDOW_FRACTION = 0.25
+# Adaptive growth seeks every zone with IK goals first and only then counts the
+# window, so a shorter one suffices: the zones were sought, not waited for.
+ADAPTIVE_WINDOW_FRACTION = 0.1
+SAMPLINGS = ("uniform", "adaptive")
+SPACES = tuple(EXPLORERS)  # --space
+
+
+@dataclass(frozen=True)
+class ExploreSettings:
+    """What the user may set for one exploration."""
+
+    budget: int = 20000  # tree states OMPL grows in each mode (the paper used 80000)
+    seed: int = 1
+    range: float = 0.3  # RRT's maximum extension, radians in joint space
+    step: float = 0.02  # collision/label sampling step along motions, radians
+    closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
+    connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces or lands a switch
+    switch_tries: int = 4  # per switch: zone configurations tried per piece, and join targets tried per kind
+    max_modes: int = 64  # modes explored at most
+    window: int | None = None  # states without a new label that end a mode's growth (None: budget / 4)
+    probe_tries: int = 200  # random starts of the IK search for goals in a zone a mode has not touched
+    probe_goals: int = 3  # IK goals tried with OMPL per such zone
+    sampling: str = "uniform"  # uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in untouched zones
+    zone_bias: float = 0.2  # adaptive: the share of RRT's samples that are zone goals
+    space: str = "c"  # c: grow in C-space (RRT); ef: grow over end-effector cells (paper section 5)
+    resolution: float = 0.05  # ef: edge of a workspace cell, metres
+    workers: int = 1  # processes that explore modes side by side (artifacts do not depend on it)
+    time_limit: float | None = None  # wall-clock seconds for the whole exploration (None: no limit)
+    deadline: float | None = None  # time.time() past which every phase stops (run_explore sets it)
+    progress: bool = False
+
+    def out_of_time(self) -> bool:
+        """True once the wall-clock limit has passed: every phase then stops and explore saves what it has."""
+        return self.deadline is not None and time.time() >= self.deadline
+
+    @property
+    def uniform_window(self) -> int:
+        """The uniform explorer's window (adaptive growth falls back to it for a zone it gave up)."""
+        return self.window if self.window is not None else max(1, int(self.budget * SATURATION_WINDOW_FRACTION))
+
+    @property
+    def saturation_window(self) -> int:
+        if self.window is not None:
+            return self.window
+        fraction = ADAPTIVE_WINDOW_FRACTION if self.sampling == "adaptive" else SATURATION_WINDOW_FRACTION
+        return max(1, int(self.budget * fraction))
+
+    def check(self) -> None:
+        """Refuse settings the explorer cannot use, naming the option (NaN fails every comparison)."""
+        import math
+
+        from cpmp_cli.cores import WORKERS_PER_CORE, max_workers, usable_cores
+
+        if self.budget < 2:
+            raise InputError("--budget", f"must be at least 2 states, got {self.budget}")
+        if not 0 < self.range < math.inf:  # first: --step is checked against it
+            raise InputError("--range", f"must be a positive finite angle in radians, got {self.range}")
+        if not 0 < self.step <= self.range:
+            raise InputError("--step", f"must be in (0, range={self.range}], got {self.step}")
+        if self.seed < 0:
+            raise InputError("--seed", f"must be a non-negative integer, got {self.seed}")
+        if self.max_modes < 1:
+            raise InputError("--max-modes", f"must be at least 1, got {self.max_modes}")
+        if self.window is not None and self.window < 1:
+            raise InputError("--window", f"must be at least 1 state, got {self.window}")
+        if self.sampling not in SAMPLINGS:
+            raise InputError("--sampling", f"must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
+        if not 0 < self.zone_bias < 1:
+            raise InputError("--zone-bias", f"must be in (0, 1), got {self.zone_bias}")
+        if self.space not in SPACES:
+            raise InputError("--space", f"must be one of {', '.join(SPACES)}, got {self.space!r}")
+        if not 0 < self.resolution < math.inf:
+            raise InputError("--resolution", f"must be a positive finite length in metres, got {self.resolution}")
+        if self.workers < 1:
+            raise InputError("--workers", f"must be at least 1, got {self.workers}")
+        if self.connect_checks < 1:
+            raise InputError("--connect-checks", f"must be at least 1, got {self.connect_checks}")
+        if self.switch_tries < 1:
+            raise InputError("--switch-tries", f"must be at least 1, got {self.switch_tries}")
+        if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InputError("--time-limit", f"must be a positive number of seconds, got {self.time_limit}")
+        if self.workers > max_workers():
+            raise InputError("--workers", f"must be at most {max_workers()} ({WORKERS_PER_CORE} per core of the "
+                             f"{usable_cores()} this process may use), got {self.workers}")
+
+
+@dataclass(frozen=True)
+class ExploreResult:
+    tree_path: Path
+    report_path: Path
+    report: dict
+
+
+def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> ExploreResult:
+    """Explore a scene and write ``tree.npz`` and ``explore.json`` into ``out_dir``.
+
+    The explorer's process writes the artifacts itself and hands back only the
+    report: a million-state graph is never copied between processes. It only
+    stages them; this process, the one the user started, commits them as one
+    set (``files.OutputSet``), so a killed stage writes nothing.
+    """
+    settings.check()
+    if settings.time_limit is not None:
+        settings = replace(settings, deadline=time.time() + settings.time_limit)
+    # The scene is read in the explorer's process only: this one stays small (no MuJoCo) while it waits.
+    with files.OutputSet(out_dir, "explore") as outputs:
+        report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
+                                                str(scene_path), settings, outputs)
+    return ExploreResult(Path(out_dir) / "tree.npz", Path(out_dir) / "explore.json", report)
+
+
+def _explore_and_write(scene_yaml: str, settings: ExploreSettings, outputs: files.OutputSet) -> dict:
+    """The explorer's own process: grow the graph of every mode, write the artifacts, return the report."""
+    from cpmp_cli.motion.scene import load_scene
+
+    spec = load_scene(Path(scene_yaml))
+    started = time.perf_counter()
+    grown = grow_graph(spec, settings)
+    tree = Tree(
+        vertices=grown.pop("vertices"),
+        edges=grown.pop("edges"),
+        edge_kind=grown.pop("edge_kind"),
+        labels=grown.pop("labels"),
+        modes=grown.pop("modes"),
+        growth=grown.pop("growth"),
+        joints=spec.joints,
+        objects=spec.object_names,
+        step=settings.step,
+        scene=spec.name,
+        articulated=tuple(o.name for o in spec.articulated),
+        mode_states=tuple(tuple(m["objects"].values()) for m in grown["modes_explored"]),
+        initial_mode=spec.initial_mode,
+        verbs=tuple((o.name, state, verb) for o in spec.articulated for state, verb in o.verbs),
+        state_names=tuple(o.state_names for o in spec.articulated),
+    )
+    inputs = spec.input_files
+    with outputs.staging():  # staged only: the stage's own process commits them
+        write_tree(outputs.folder / "tree.npz", tree, files.artifact_header("tree", inputs), _settings_record(settings),
+                   grown["audit"])
+        report = _report(spec, settings, tree, grown, time.perf_counter() - started)
+        files.write_json(outputs.folder / "explore.json", {**files.artifact_header("explore", inputs), **report})
+    return report
+
+
+def _saturation_rule(settings: ExploreSettings) -> str:
+    """The rule that stopped each mode's growth, in words (explore.json ``saturation_rule``)."""
+    rule = (f"each mode's tree grows until no new label has appeared for {settings.saturation_window} of its "
+            f"states (or {settings.budget} states, the budget per mode, are spent)")
+    if settings.sampling == "adaptive":
+        rule += (f"; the window counts from the last new label or the last zone search that ended (a zone touched "
+                 f"or given up), and while a zone given up stays untouched it is the uniform "
+                 f"{settings.uniform_window} states")
+    return rule + "; saturated when every explored mode's tree stopped that way and no reachable mode was left"
+
+
+def _settings_record(settings: ExploreSettings) -> dict:
+    record = asdict(settings)
+    record.pop("progress")
+    record.pop("workers")  # how many processes explored does not change what they found
+    record.pop("deadline")  # a moment, not a setting: time_limit says it
+    record["window"] = settings.saturation_window  # the window in force, not None for "the default"
+    return record
+
+
+def _report(spec: SceneSpec, settings: ExploreSettings, tree: Tree, grown: dict, seconds: float) -> dict:
+    first = grown["first_touch"]
+    touched = sorted(o for bit, o in enumerate(spec.object_names) if np.any(tree.labels & (1 << bit)))
+    modes = grown["modes_explored"]
+    out_of_time = grown["out_of_time"] or any(m["stopped_by"] == "time" for m in modes)
+    saturated = all(m["saturated"] for m in modes) and not grown["modes_left"] and not out_of_time
+    keys = tree.keys
+    return {
+        "scene": spec.name,
+        "settings": _settings_record(settings),
+        "seed": settings.seed,
+        "states": int(sum(m["states"] for m in modes)),
+        "vertices": int(len(tree.vertices)),
+        "edges": int(len(tree.edges)),
+        "edges_by_kind": {
+            name: int(np.sum(tree.edge_kind == kind))
+            for name, kind in (("tree", EDGE_TREE), ("split", EDGE_SPLIT), ("closure", EDGE_CLOSURE),
+                               ("switch", EDGE_SWITCH), ("graft", EDGE_GRAFT))
+        },
+        "label_changing_edges": int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])),
+        "touched": touched,
+        "unreachable": sorted(set(spec.object_names) - set(touched)),
+        "first_touch": first,
+        "modes": modes,
+        "modes_left": grown["modes_left"],
+        "modes_blocked": grown["modes_blocked"],
+        "switches": grown["switches"],
+        "switch_attempts": grown["switch_attempts"],
+        "saturated": bool(saturated),
+        "stopped_by": "time" if out_of_time else "saturation" if saturated else "budget",
+        "saturation_rule": _saturation_rule(settings),
+        "grafts": grown["grafts"],
+        "audit": grown["audit"],
+        "seconds": round(seconds, 3),
+        "seconds_by_phase": {k: round(v, 3) for k, v in grown["seconds"].items()},
+    }
+
+
+# ---------------------------------------------------------------- processes and tasks
+
+
+def _worker_context(scene_yaml: str) -> tuple:
+    """What every exploration task works with in a worker: the scene and a simulator of it."""
+    from cpmp_cli.motion.scene import Simulator, load_scene
+
+    spec = load_scene(Path(scene_yaml))
+    return spec, Simulator(spec)
+
+
+def task_seed(seed: int, *key) -> int:
+    """The seed of one task (a mode's exploration, a zone search), from the run's seed and the task's key.
+
+    Tasks seeded by their keys give the same graphs whichever worker runs them
+    and in whatever order, which is what makes ``--workers`` safe.
+    """
+    digest = hashlib.sha256(repr((int(seed), *key)).encode()).digest()
+    return int.from_bytes(digest[:4], "big") % (2**31 - 2) + 1
+
+
+def _explore_mode_task(context: tuple, mode: tuple[str, ...], settings: ExploreSettings, start=None):
+    """One mode's graph (``explorers.explore_mode``) grown from home, or from ``start`` when given.
+
+    None when the start collides there (a door that opens into the arm's home
+    pose): the breadth-first search then starts the mode from a configuration
+    that operated the object (``_switch_start``).
+    """
+    from cpmp_cli.motion import rrt
+    from cpmp_cli.motion.explorers import explore_mode
+
+    spec, sim = context
+    origin = np.array(spec.home if start is None else start, dtype=np.float64)
+    sim.set_mode(mode)
+    if sim.collides(origin):
+        return None
+    seed = task_seed(settings.seed, "mode", mode)
+    rrt.reseed(seed)
+    graph = explore_mode(sim, origin, replace(settings, seed=seed))
+    graph.stats["start"] = "home" if start is None else "a configuration that operated an object (home collides)"
+    return graph
+
+
+def grow_graph(spec: SceneSpec, settings: ExploreSettings) -> dict:
+    """Explore every reachable mode breadth-first, then connect the switches.
+
+    After the modes known so far are explored, a zone touched in one mode but
+    not in another is sought there too (``_graft_missing_zones``): a path to it
+    can open the way to further modes, so the two alternate until neither finds
+    anything new. Modes and zone searches are tasks of a ``TaskPool``.
+    """
+    from cpmp_cli.motion import rrt
+    from cpmp_cli.motion.rrt import LabelConnector
+    from cpmp_cli.motion.scene import Simulator
+
+    sim = Simulator(spec)
+    graphs, queue, seconds, grafts, tried, blocked = {}, [spec.initial_mode], {}, [], {}, []
+    task_settings = replace(settings, progress=settings.progress and settings.workers == 1)
+    with processes.TaskPool(settings.workers, _worker_context, (str(spec.yaml_path),), (spec, sim),
+                            "the explorer", spec.yaml_path) as pool:
+        tasks = _ModeTasks(pool, spec, task_settings)
+        for round_ in range(settings.max_modes + 1):
+            _explore_queued(sim, spec, settings, graphs, queue, seconds, tasks, blocked)
+            if settings.out_of_time():
+                break
+            started = time.perf_counter()
+            grafts += _graft_missing_zones(pool, sim, spec, graphs, task_settings, tried, round_)
+            seconds["graft"] = seconds.get("graft", 0.0) + time.perf_counter() - started
+            for mode in graphs:
+                queue += [m for m in _operable_modes(spec, mode, graphs[mode]) if m not in graphs and m not in queue]
+            if not queue or len(graphs) >= settings.max_modes:
+                break
+    started = time.perf_counter()
+    rrt.reseed(task_seed(settings.seed, "switches"))
+    connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
+    assembled = _assemble(sim, spec, graphs, settings, connector)
+    seconds["switch"] = time.perf_counter() - started
+    assembled["modes_left"] = [_mode_record(spec, m) for m in queue]
+    assembled["modes_blocked"] = [_mode_record(spec, m) for m in blocked]
+    assembled["seconds"] = seconds
+    assembled["grafts"] = grafts
+    assembled["audit"] = _audit(spec, assembled.pop("graphs"), assembled, queue, blocked, settings)
+    assembled["out_of_time"] = settings.out_of_time()
+    return assembled
+
+
+class _ModeTasks:
+    """Each mode's exploration as a pool task, asked for in breadth-first order.
+
+    With more than one worker, workers left idle by the breadth-first queue
+    explore modes one operation away from the known ones ahead of time
+    (speculatively): a mode's graph depends only on the mode and the seed, so
+    a graph made early is the one the queue would have made, and one never
+    reached is dropped.
+    """
+
+    def __init__(self, pool: processes.TaskPool, spec: SceneSpec, settings: ExploreSettings):
+        self.pool, self.spec, self.settings = pool, spec, settings
+        self.ids: dict[tuple, int] = {}
+
+    def request(self, mode: tuple[str, ...]) -> None:
+        if mode not in self.ids and len(self.ids) < self.settings.max_modes * 2:
+            self.ids[mode] = self.pool.submit(_explore_mode_task, mode, self.settings)
+
+    def keep_workers_busy(self, known: list[tuple[str, ...]]) -> None:
+        for mode in known:
+            self.request(mode)
+        if self.pool.workers < 2:
+            return
+        for mode in list(self.ids):
+            for neighbour in _neighbour_modes(self.spec, mode):
+                if self.pool.outstanding() > self.pool.workers:  # one more than the workers: none waits for the BFS
+                    return
+                self.request(neighbour)
+
+    def graph(self, mode: tuple[str, ...]):
+        self.request(mode)
+        return self.pool.result(self.ids[mode])
+
+    def graph_from(self, mode: tuple[str, ...], start: np.ndarray):
+        """The mode's graph grown from ``start`` instead of home (home collides there)."""
+        return self.pool.result(self.pool.submit(_explore_mode_task, mode, self.settings, start))
+
+
+def _neighbour_modes(spec: SceneSpec, mode: tuple[str, ...], objects=None) -> list[tuple[str, ...]]:
+    """Modes that differ from ``mode`` in one articulated object's state (of ``objects``' indices, if given)."""
+    return [mode[:k] + (state,) + mode[k + 1 :] for k, obj in enumerate(spec.articulated)
+            if objects is None or k in objects for state in obj.state_names if state != mode[k]]
+
+
+def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dict, queue: list, seconds: dict,
+                    tasks: _ModeTasks, blocked: list) -> None:
+    """Breadth-first over modes: take each queued mode's graph, queue the modes it can operate into.
+
+    A mode whose home configuration collides is grown from a configuration
+    of a known mode that operates an object into it; with none, it goes to
+    ``blocked``, which the audit reports.
+    """
+    while queue and len(graphs) < settings.max_modes and not settings.out_of_time():
+        tasks.keep_workers_busy(queue)
+        mode = queue.pop(0)
+        if settings.progress and sys.stderr.isatty():
+            from cpmp_cli.motion import progress
+
+            progress.mode_started(_mode_tag(spec, mode) or "initial", len(queue))
+        graph = tasks.graph(mode)
+        if graph is None:
+            start = _switch_start(sim, spec, graphs, mode, settings.step)
+            graph = tasks.graph_from(mode, start) if start is not None else None
+        if graph is None:
+            blocked.append(mode)
+            continue
+        graphs[mode] = graph
+        for phase, spent in graph.seconds.items():
+            seconds[phase] = seconds.get(phase, 0.0) + spent
+        queue += [m for m in _operable_modes(spec, mode, graph) if m not in graphs and m not in queue]
+
+
+def _switch_start(sim, spec: SceneSpec, graphs: dict, mode, step: float, tries: int = 2000):
+    """A configuration from which some explored mode operates an object into ``mode`` (clear sweep), or None.
+
+    Explored modes are taken in exploration order, their vertices in the
+    object's zone in id order: the choice is deterministic.
+    """
+    for known, graph in graphs.items():
+        differ = [k for k in range(len(mode)) if known[k] != mode[k]]
+        if len(differ) != 1:
+            continue
+        k = differ[0]
+        bit = spec.object_names.index(spec.articulated[k].name)
+        for v in np.flatnonzero(graph.labels & (1 << bit))[:tries]:
+            if _sweep_is_clear(sim, spec, graph.vertices[v], known, k, mode[k], step):
+                return graph.vertices[v].copy()
+    return None
+
+
+def _graft_missing_zones(pool, sim, spec: SceneSpec, graphs: dict, settings: ExploreSettings, tried: dict,
+                         round_: int) -> list[dict]:
+    """Seek in each mode the zones its graph has not touched, one pool task per mode.
+
+    A (mode, zone) pair is sought once, and again only when a donor (below)
+    has appeared since. Donors are taken from the graphs as they were before
+    this round, so the tasks are independent of each other.
+    """
+    jobs = []
+    for mode in list(graphs):
+        sim.set_mode(mode)
+        wanted = {}
+        for bit in range(len(spec.object_names)):
+            if np.any(graphs[mode].labels & (1 << bit)):
+                continue
+            donors = _valid_donors(sim, graphs, mode, bit)
+            if (mode, bit) in tried and (tried[(mode, bit)] or not donors):
+                continue  # sought before, with nothing new to start from
+            tried[(mode, bit)] = bool(donors)
+            wanted[bit] = donors
+        if wanted:
+            jobs.append((mode, pool.submit(_graft_task, mode, graphs[mode], wanted, settings, round_)))
+    added = []
+    for mode, job in jobs:
+        graphs[mode], records = pool.result(job)
+        added += records
+    return added
+
+
+def _graft_task(context: tuple, mode: tuple[str, ...], graph, wanted: dict, settings: ExploreSettings, round_: int):
+    """Graft onto one mode's graph a path into each zone of ``wanted`` ({bit: donors}) that OMPL finds.
+
+    Goals are configurations that touched the zone in another mode and are
+    valid in this one (a door elsewhere changed state), then, failing those,
+    configurations found by damped least squares on MuJoCo's Jacobian
+    (``ik.zone_goals``). Each goal is tried with an RRTConnect query from the
+    nearest vertex of the mode's graph; the first path found is grafted on.
+    """
+    from cpmp_cli.motion import ik
+    from cpmp_cli.motion import rrt
+    from cpmp_cli.motion.mode_graph import graft
+    from cpmp_cli.motion.rrt import LabelConnector
+
+    spec, sim = context
+    sim.set_mode(mode)
+    seed = task_seed(settings.seed, "graft", mode, round_)
+    rrt.reseed(seed)
+    rng = np.random.default_rng(seed)
+    connector = LabelConnector(sim, settings.step, settings.connect_checks, settings.deadline)
+    records = []
+    for bit, donors in sorted(wanted.items()):
+        if settings.out_of_time():
+            break
+        goals = donors[:1] + ik.zone_goals(sim, bit, rng, settings.probe_tries, wanted=settings.probe_goals)
+        for goal, source in zip(goals, ["donor"] * len(donors[:1]) + ["ik"] * len(goals)):
+            start = int(np.argmin(np.linalg.norm(graph.vertices - goal, axis=1)))
+            waypoints = connector.connect(graph.vertices[start], goal, None)
+            grown = graft(sim, graph, start, waypoints, settings) if waypoints is not None else None
+            if grown is not None and np.any(grown.labels & (1 << bit)):
+                records.append({"mode": _mode_tag(spec, mode) or "initial", "object": spec.object_names[bit],
+                                "goal": source, "vertices": int(len(grown.vertices) - len(graph.vertices))})
+                graph = grown
+                break
+    return graph, records
+
+
+def _valid_donors(sim: Simulator, graphs: dict, mode, bit: int, tries: int = 5000) -> list[np.ndarray]:
+    """Configurations touching zone ``bit`` in other modes' graphs that are collision-free here (at most one)."""
+    for other, graph in graphs.items():
+        if other == mode:
+            continue
+        for v in np.flatnonzero(graph.labels & (1 << bit))[:tries]:
+            q = graph.vertices[v]
+            if not sim.collides(q) and sim.label_mask() & (1 << bit):
+                return [q]
+    return []
+
+
+def _mode_tag(spec: SceneSpec, mode: tuple[str, ...]) -> str:
+    """``door1_open_door3_open``: the objects not in their initial state ('' for the initial mode)."""
+    return "_".join(f"{o.name}_{s}" for o, s in zip(spec.articulated, mode) if s != o.initial)
+
+
+def _mode_name(spec: SceneSpec, mode: tuple[str, ...]) -> str:
+    """The mode's name in explore.json and kb_m.json: its tag, or ``initial``."""
+    return _mode_tag(spec, mode) or "initial"
+
+
+def _mode_record(spec: SceneSpec, mode: tuple[str, ...]) -> dict:
+    return {"name": _mode_name(spec, mode), "objects": dict(zip((o.name for o in spec.articulated), mode))}
+
+
+def _operable_modes(spec: SceneSpec, mode: tuple[str, ...], graph) -> list[tuple[str, ...]]:
+    """Modes one operation away: an articulated object whose zone the graph touches, set to another state."""
+    touched = {k for k, obj in enumerate(spec.articulated)
+               if np.any(graph.labels & (1 << spec.object_names.index(obj.name)))}
+    return _neighbour_modes(spec, mode, touched)
+
+
+def _sweep_is_clear(sim: Simulator, spec: SceneSpec, q: np.ndarray, mode, k: int, state: str, step: float) -> bool:
+    """True when the robot at ``q`` collides with nothing while object k swings to ``state``."""
+    obj = spec.articulated[k]
+    sim.set_mode(mode)
+    sim.set_configuration(q)
+    for value in sweep_values(obj.value(mode[k]), obj.value(state), step):
+        sim.set_object_value(obj.name, value)
+        if sim.collides(q):
+            return False
+    return True
+
+
+def _assemble(sim: Simulator, spec: SceneSpec, graphs: dict, settings: ExploreSettings, connector) -> dict:
+    """One graph over all modes: the mode graphs side by side, joined by switch edges.
+
+    Each way of operating an object (mode, object, new state) is sought by
+    ``_find_switch``; every attempt is recorded. A switch's join adds vertices
+    to the new mode's graph, so the labels it passed through are closed again
+    afterwards (closure holds for the final graph).
+    """
+    from cpmp_cli.motion.mode_graph import close_again
+
+    order = list(graphs)
+    graphs = dict(graphs)
+    switches, attempts, changed = [], [], {}
+    for mode in order:
+        for k, obj in enumerate(spec.articulated):
+            for state in obj.state_names:
+                target = mode[:k] + (state,) + mode[k + 1 :]
+                if state == mode[k] or target not in graphs:
+                    continue
+                if settings.out_of_time():
+                    attempts.append({"object": obj.name, "from": _mode_name(spec, mode), "to": _mode_name(spec, target),
+                                     "candidates": 0, "sweep_blocked": 0, "blocked_in_new_mode": 0,
+                                     "label_joins_tried": 0, "free_joins_tried": 0, "result": "time limit"})
+                    continue
+                for found, attempt in _find_switches(sim, spec, graphs, mode, target, k, settings, connector):
+                    attempts.append(attempt)
+                    if found is None:
+                        continue
+                    graphs[target], source_local, target_local, labels = found
+                    changed.setdefault(target, set()).update(labels)
+                    switches.append({"object": obj.name, "from": _mode_name(spec, mode),
+                                     "to": _mode_name(spec, target), "vertex": (mode, source_local),
+                                     "target_vertex": (target, target_local), "join": attempt["result"]})
+    for target in order:
+        if target in changed:
+            sim.set_mode(target)
+            graphs[target] = close_again(sim, graphs[target], settings, changed[target])
+    merged = _concatenate(graphs, order, switches)
+    merged["tree_states"] = int(sum(g.tree_states for g in graphs.values()))
+    merged["first_touch"] = _first_touch_over_modes(spec, graphs)
+    merged["modes_explored"] = [_mode_summary(spec, m, graphs[m], settings) for m in order]
+    merged["switches"] = switches
+    merged["switch_attempts"] = attempts
+    merged["graphs"] = graphs
+    return merged
+
+
+def _concatenate(graphs: dict, order: list, switches: list[dict]) -> dict:
+    """The mode graphs' arrays end to end (vertex ids offset per mode) and the switch edges between them.
+
+    Each switch record's (mode, local id) vertices become global ids here.
+    """
+    offsets = dict(zip(order, np.cumsum([0] + [len(graphs[m].vertices) for m in order]).tolist()))
+    switch_edges = np.array([[offsets[s["vertex"][0]] + s["vertex"][1],
+                              offsets[s["target_vertex"][0]] + s["target_vertex"][1]] for s in switches],
+                            dtype=np.int64).reshape(-1, 2)
+    for record, (a, _) in zip(switches, switch_edges):
+        del record["target_vertex"]
+        record["vertex"] = int(a)
+    merged = {
+        "vertices": np.concatenate([graphs[m].vertices for m in order]),
+        "edges": np.concatenate([graphs[m].edges + offsets[m] for m in order] + [switch_edges]).astype(np.int64),
+        "edge_kind": np.concatenate([graphs[m].edge_kind for m in order]
+                                    + [np.full(len(switch_edges), EDGE_SWITCH, dtype=np.uint8)]),
+        "labels": np.concatenate([graphs[m].labels for m in order]),
+        "modes": np.concatenate([np.full(len(graphs[m].vertices), i, dtype=np.int64) for i, m in enumerate(order)]),
+        "growth": np.concatenate([graphs[m].growth for m in order]),
+    }
+    return merged
+
+
+def _find_switches(sim, spec: SceneSpec, graphs: dict, mode, target, k: int, settings: ExploreSettings, connector):
+    """Per piece of the object's zone in ``mode``'s graph, the first way to operate it into ``target``.
+
+    Yields (found, record) per piece, ``found`` being (new target graph,
+    source local id, target local id, labels the join added) or None. Every
+    piece gets its own switch when one exists, so pieces of a handle reached
+    in different postures offer the same action and KB_M's quotient makes
+    them one region. A candidate needs a collision-free sweep of the object
+    and a join into the new mode's graph (``_join_into_mode``).
+    """
+    obj = spec.articulated[k]
+    for piece_candidates in _switch_candidates(spec, graphs[mode], obj.name, settings.switch_tries):
+        record = {"object": obj.name, "from": _mode_name(spec, mode), "to": _mode_name(spec, target),
+                  "piece_vertex": int(piece_candidates[0]), "candidates": 0, "sweep_blocked": 0,
+                  "blocked_in_new_mode": 0, "label_joins_tried": 0, "free_joins_tried": 0, "result": "none"}
+        found = None
+        for q_local in piece_candidates:
+            record["candidates"] += 1
+            q = graphs[mode].vertices[q_local]
+            if not _sweep_is_clear(sim, spec, q, mode, k, target[k], settings.step):
+                record["sweep_blocked"] += 1
+                continue
+            sim.set_mode(target)
+            if sim.collides(q):
+                record["blocked_in_new_mode"] += 1
+                continue
+            joined = _join_into_mode(sim, connector, graphs[target], q, settings, record)
+            if joined is not None:
+                grown, target_local = joined
+                labels = set(np.unique(grown.labels[len(graphs[target].vertices):]).tolist())
+                found = (grown, int(q_local), target_local, labels)
+                break
+        yield found, record
+
+
+def _switch_candidates(spec: SceneSpec, graph, obj_name: str, per_piece: int) -> list[list[int]]:
+    """Per piece of the graph touching the object's zone, up to ``per_piece`` of its vertices, spread over it.
+
+    Vertices of one piece are taken in id order, at evenly spaced positions
+    (first, middle, last...), so a piece that winds through several postures
+    offers several of them; pieces come in order of their first vertex.
+    """
+    bit = spec.object_names.index(obj_name)
+    touching = np.flatnonzero(graph.labels & (1 << bit))
+    if not len(touching):
+        return []
+    piece = key_pieces(graph.labels, graph.edges)[touching]  # one mode: labels are the keys
+    chosen = []
+    for p in sorted(set(piece.tolist()), key=lambda p: int(touching[piece == p][0])):
+        members = touching[piece == p]
+        picks = np.unique(np.linspace(0, len(members) - 1, min(per_piece, len(members))).round().astype(int))
+        chosen.append([int(members[i]) for i in picks])
+    return chosen
+
+
+def _join_into_mode(sim, connector, graph, q: np.ndarray, settings: ExploreSettings, record: dict):
+    """Join ``q`` into another mode's graph (``sim`` in that mode): (new graph, q's local id) or None.
+
+    First by label-keeping RRTConnect queries to the nearest vertex of each
+    piece that carries q's labels (nearest pieces first, up to
+    ``switch_tries``): the switch then lands in an existing region. Failing
+    those, by queries that may cross labels, to the nearest vertices of the
+    graph's pieces of any label: the join's chain is split into region
+    pieces like any edge, so the switch still lands in a region the planner
+    can leave. Every query is bounded by ``connect_checks`` validity checks.
+    """
+    from cpmp_cli.motion.mode_graph import attach
+
+    label = sim.labels_at(q)
+    pieces = key_pieces(graph.labels, graph.edges)
+    for keep_label in (True, False):
+        candidates = np.flatnonzero(graph.labels == label) if keep_label else np.arange(len(graph.vertices))
+        for target in _nearest_per_piece(graph.vertices, candidates, pieces, q, settings.switch_tries):
+            record["label_joins_tried" if keep_label else "free_joins_tried"] += 1
+            waypoints = connector.connect(q, graph.vertices[target], label if keep_label else None)
+            attached = attach(sim, graph, waypoints, int(target), settings.step) if waypoints is not None else None
+            if attached is not None:
+                record["result"] = "label-keeping join" if keep_label else "join across labels"
+                return attached
+    return None
+
+
+def _nearest_per_piece(vertices: np.ndarray, candidates: np.ndarray, pieces: np.ndarray, q: np.ndarray,
+                       count: int) -> list[int]:
+    """Of ``candidates``, the nearest to ``q`` in each piece, for the ``count`` nearest pieces."""
+    if not len(candidates):
+        return []
+    order = candidates[np.argsort(np.linalg.norm(vertices[candidates] - q, axis=1), kind="stable")]
+    _, first = np.unique(pieces[order], return_index=True)  # each piece's nearest candidate, by rank
+    return [int(v) for v in order[np.sort(first)[:count]]]
+
+
+def _first_touch_over_modes(spec: SceneSpec, graphs: dict) -> dict[str, dict]:
+    """Per object, the mode whose growth touched it after the fewest of its own tree states, and that count.
+
+    Counts are per mode (each mode's tree counts from its own home), so the
+    mode is named with the count; zone searches' paths do not count.
+    """
+    first: dict[str, dict] = {}
+    for mode, graph in graphs.items():
+        for name, at in sorted(graph.first_touch.items()):
+            if name not in first or at < first[name]["states"]:
+                first[name] = {"mode": _mode_name(spec, mode), "states": int(at)}
+    return dict(sorted(first.items()))
+
+
+def _audit(spec: SceneSpec, graphs: dict, assembled: dict, left: list, blocked: list, settings) -> dict:
+    """explore.json's ``audit`` (``cpmp_cli.motion.audit``) over the final graphs."""
+    names = {mode: _mode_name(spec, mode) for mode in graphs}
+    findings = audit.unjoined_pieces(assembled["labels"], assembled["modes"], assembled["edges"],
+                                     [names[m] for m in graphs], spec.object_names)
+    for mode, graph in graphs.items():
+        findings += audit.graft_only(names[mode], graph.grafted)
+        touched = {o for bit, o in enumerate(spec.object_names) if np.any(graph.labels & (1 << bit))}
+        findings += audit.zones_given_up(names[mode], graph.stats.get("zones_given_up_names", []), touched)
+    articulated = [(k, obj.name, spec.object_names.index(obj.name)) for k, obj in enumerate(spec.articulated)]
+    findings += audit.missing_switches(graphs, names, articulated, assembled["switches"])
+    findings += [audit.mode_not_reached(_mode_name(spec, m), "its home configuration collides and no operation "
+                                        "of an object into it has a clear sweep") for m in blocked]
+    why = "the time limit stopped the search first" if settings.out_of_time() else "--max-modes stopped the search first"
+    findings += [audit.mode_not_reached(_mode_name(spec, m), why) for m in left]
+    return audit.record(findings)
+
+
+def _mode_summary(spec: SceneSpec, mode, graph, settings: ExploreSettings) -> dict:
+    """Fig. 6's reachable set: the objects touched by the mode's graph around home."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = len(graph.vertices)
+    matrix = coo_matrix((np.ones(len(graph.edges)), (graph.edges[:, 0], graph.edges[:, 1])), shape=(n, n))
+    around_home = breadth_first_order(matrix, 0, directed=False, return_predecessors=False)
+    reached = np.bitwise_or.reduce(graph.labels[around_home]) if len(around_home) else 0
+    return {
+        **_mode_record(spec, mode),
+        "states": int(graph.tree_states),
+        "reachable": [o for bit, o in enumerate(spec.object_names) if reached & (1 << bit)],
+        "first_touch_state": dict(sorted(graph.first_touch.items())),
+        "grafted": list(graph.grafted),
+        "saturated": bool(graph.saturated),
+        "stopped_by": "time" if graph.stats.get("out_of_time") else "saturation" if graph.saturated else "budget",
+        "explorer": graph.stats,
+    }

@@ -1,0 +1,141 @@
+"""Configurations that put the end-effector in a zone: damped least squares on MuJoCo's site Jacobian.
+
+Used to give OMPL a goal inside a zone that uniform growth has not reached yet
+(``explore``'s zone probes): each try starts from a uniformly random
+configuration and follows ``dq = J^T (J J^T + lambda^2 I)^-1 (target - ee)``;
+what lands in the zone collision-free is a candidate goal.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from cpmp_cli.motion.scene import Simulator
+
+DAMPING = 0.05
+ITERATIONS = 60
+TARGET_TOLERANCE = 0.2  # of the zone's radius: close enough to the target point inside the zone
+
+
+def _site_jacobian(sim: Simulator) -> np.ndarray:
+    """d(end-effector position)/d(robot joints), shape (3, joints), at the configuration last set."""
+    jacp = np.zeros((3, sim.model.nv))
+    mujoco.mj_comPos(sim.model, sim.data)  # mj_jacSite reads the joint frames mj_comPos computes
+    mujoco.mj_jacSite(sim.model, sim.data, jacp, None, sim.ee_site)
+    dof = sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]
+    return jacp[:, dof]
+
+
+def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -> np.ndarray:
+    """Move ``q`` so the end-effector approaches ``target``; joints stay within their ranges."""
+    q = q.copy()
+    for _ in range(ITERATIONS):
+        sim.set_configuration(q)
+        error = target - sim.data.site_xpos[sim.ee_site]
+        if error @ error <= tolerance * tolerance:
+            break
+        jac = _site_jacobian(sim)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + DAMPING**2 * np.eye(3), error)
+        q = np.clip(q + step, sim.lower, sim.upper)
+    return q
+
+
+def zone_goal(sim: Simulator, bit: int, rng: np.random.Generator, tries: int) -> tuple[np.ndarray | None, int]:
+    """One collision-free configuration with the end-effector in zone ``bit`` (mode as set), and the tries it took.
+
+    None (after ``tries`` tries) when no start led into the zone.
+    """
+    center, radius = sim.zone_center(bit), sim.zone_radius(bit)
+    for used in range(1, tries + 1):
+        # A random point of the zone, not its centre: where the centre lies inside a
+        # button's geometry, only the zone's free side gives collision-free goals.
+        offset = rng.normal(size=3)
+        offset *= radius * rng.random() ** (1 / 3) / np.linalg.norm(offset)
+        q = solve(sim, rng.uniform(sim.lower, sim.upper), center + offset, TARGET_TOLERANCE * radius)
+        if not sim.collides(q) and sim.label_mask() & (1 << bit):
+            return q, used
+    return None, tries
+
+
+def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, wanted: int | None = None) -> list[np.ndarray]:
+    """Collision-free configurations with the end-effector in zone ``bit`` (mode as set), from ``tries`` starts.
+
+    Stops early once ``wanted`` are found.
+    """
+    found = []
+    while tries > 0 and (wanted is None or len(found) < wanted):
+        q, used = zone_goal(sim, bit, rng, tries)
+        tries -= used
+        if q is not None:
+            found.append(q)
+    return found
+
+
+class NearSolver:
+    """Damped least squares in short steps, bound to one simulator (index arrays made once: ~50k calls a mode)."""
+
+    def __init__(self, sim: Simulator):
+        self.sim = sim
+        self.dof = sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]
+        self.jacp = np.zeros((3, sim.model.nv))
+
+    def solve(self, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
+              iterations: int) -> np.ndarray:
+        """A configuration near ``q`` whose end-effector approaches ``target``.
+
+        Unlike :func:`solve` (which starts anywhere and may jump), each step is at
+        most ``max_step`` radians (its norm), so the result stays on the posture
+        branch of ``q``: the EF-Space explorer reaches a neighbouring cell with a
+        small joint motion, which is what the paper's neighbourhood condition asks.
+        DLS gives the least-norm joint motion for a redundant arm. Stops within
+        ``tolerance`` of the target, when a step stalls (the target is out of
+        reach, the closest reachable point found), or after ``iterations`` steps.
+        On return the simulator holds the returned configuration.
+        """
+        sim, jacp, dof = self.sim, self.jacp, self.dof
+        model, data, site = sim.model, sim.data, sim.ee_site
+        lower, upper = sim.lower, sim.upper
+        damping = DAMPING**2
+        q = np.array(q, dtype=np.float64)
+        sim.set_configuration(q)
+        for _ in range(iterations):
+            error = target - data.site_xpos[site]
+            if error @ error <= tolerance * tolerance:
+                break
+            mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
+            mujoco.mj_jacSite(model, data, jacp, None, site)
+            jac = jacp[:, dof]
+            gram = jac @ jac.T
+            gram[0, 0] += damping
+            gram[1, 1] += damping
+            gram[2, 2] += damping
+            step = jac.T @ _solve3(gram, error)
+            norm = float(np.sqrt(step @ step))
+            if norm > max_step:
+                step *= max_step / norm
+            moved = np.minimum(np.maximum(q + step, lower), upper)
+            if np.max(np.abs(moved - q)) < 1e-7:
+                break  # no progress: a joint limit or the edge of the reachable workspace
+            q = moved
+            sim.set_configuration(q)
+        return q
+
+
+def _solve3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x = b`` for a symmetric positive definite 3 x 3 ``a`` (damped, so never singular), by cofactors.
+
+    np.linalg.solve costs ~20 us a call at this size, mostly overhead; this ~3 us.
+    """
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    b0, b1, b2 = b.tolist()
+    return np.array([c00 * b0 + c01 * b1 + c02 * b2,
+                     c01 * b0 + c11 * b1 + c12 * b2,
+                     c02 * b0 + c12 * b1 + c22 * b2]) / det

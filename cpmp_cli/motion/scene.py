@@ -1,0 +1,635 @@
+"""The scene: what ``scene.yaml`` says about an MJCF model, checked against MuJoCo.
+
+``load_scene`` validates the YAML and resolves every MuJoCo name it mentions;
+``Simulator`` keeps one MjModel/MjData pair behind the three questions the
+pipeline asks of a robot configuration: does it collide, where is the
+end-effector, and which labels hold (the paper's mapping function).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from cpmp_cli.errors import InputError
+from cpmp_cli.artifacts.yaml_input import read_yaml
+
+SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
+# Optional: body pairs whose contacts never count (docs/collision.md); `cpmp init` writes the robot's own.
+IGNORE_KEY = "ignore_contacts"
+ROBOT_KEYS = {"joints", "end_effector", "home"}
+# Optional robot keys: the limits decode times the path with (cpmp_cli.replay.trajectory has the defaults).
+ROBOT_LIMIT_KEYS = {
+    "max_velocity": "rad/s, or m/s for a slide joint",
+    "max_acceleration": "rad/s^2, or m/s^2 for a slide joint",
+}
+ROBOT_SPEED_KEY = "operate_speed"  # rad/s (m/s) of an articulated object's joint while the robot operates it
+OBJECT_KINDS = {"switch", "articulated"}
+OBJECT_KEYS = {  # allowed keys -> required?
+    "switch": {"kind": True, "zone": True},
+    "articulated": {"kind": True, "zone": True, "joint": True, "states": True, "initial": False, "verbs": False},
+}
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """An object the robot interacts with through its zone (a site).
+
+    ``touching(name)`` holds while the end-effector is in ``zone``. A *switch*
+    (button, key) changes no geometry. An *articulated* object (door, drawer)
+    has a joint and discrete states, each with a canonical joint value; the
+    robot switches it between states from its zone (the handle), and its state
+    is part of the mode.
+    """
+
+    name: str
+    zone: str
+    kind: str = "switch"
+    joint: str | None = None
+    states: tuple[tuple[str, float], ...] = ()  # (state, joint value), in file order
+    initial: str | None = None
+    verbs: tuple[tuple[str, str], ...] = ()  # (state, verb): the word for putting it in that state
+
+    @property
+    def articulated(self) -> bool:
+        return self.kind == "articulated"
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.states)
+
+    def value(self, state: str) -> float:
+        return dict(self.states)[state]
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A validated ``scene.yaml`` with the paths it refers to."""
+
+    name: str
+    yaml_path: Path
+    mjcf_path: Path
+    joints: tuple[str, ...]
+    end_effector: str
+    home: tuple[float, ...]
+    objects: tuple[SceneObject, ...]  # sorted by name: the bit order of label masks
+    max_velocity: tuple[float, ...] | None = None  # per robot joint, as declared (None: the default)
+    max_acceleration: tuple[float, ...] | None = None
+    operate_speed: float | None = None
+    ignored_pairs: tuple[tuple[str, str], ...] = ()  # body pairs whose contacts never count, each sorted
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.objects)
+
+    @property
+    def articulated(self) -> tuple[SceneObject, ...]:
+        """The articulated objects, sorted by name: their states make the mode."""
+        return tuple(o for o in self.objects if o.articulated)
+
+    @property
+    def initial_mode(self) -> tuple[str, ...]:
+        return tuple(o.initial for o in self.articulated)
+
+    @property
+    def input_files(self) -> dict[str, Path]:
+        """The files the scene is made of, by name: scene.yaml, scene.xml and the mesh files it loads."""
+        return {"scene.yaml": self.yaml_path, "scene.xml": self.mjcf_path, **mesh_files(self.mjcf_path)}
+
+
+def mesh_files(mjcf_path: Path) -> dict[str, Path]:
+    """The mesh files an MJCF loads (its meshdir applied), by their path relative to it.
+
+    Their hashes join the artifacts' ``inputs``: a changed mesh changes every
+    collision certificate, as a changed scene.xml does. MuJoCo's own parser
+    reads the file (includes and all), without compiling it.
+    """
+    try:
+        mj_spec = mujoco.MjSpec.from_file(str(mjcf_path))
+    except ValueError:
+        return {}  # load_scene has refused such a file already
+    folder = Path(mj_spec.meshdir or "")
+    found = {(folder / m.file).as_posix(): mjcf_path.parent / folder / m.file
+             for m in mj_spec.meshes if m.file and not Path(m.file).is_absolute()}
+    return dict(sorted(found.items()))
+
+
+def _closest(name: str, valid: list[str]) -> str:
+    near = difflib.get_close_matches(name, valid, n=1)
+    hint = f" (did you mean '{near[0]}'?)" if near else ""
+    return f"{hint} Valid names: {sorted(valid)}"
+
+
+def _require_mapping(value, where: Path, item: str) -> dict:
+    if not isinstance(value, dict):
+        raise InputError(where, f"'{item}' must be a mapping, found {type(value).__name__}")
+    return value
+
+
+def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, item: str) -> None:
+    unknown = sorted(set(data) - allowed, key=str)
+    if unknown:
+        raise InputError(where, f"unknown key '{unknown[0]}' in {item}; allowed keys: {sorted(allowed)}")
+    missing = sorted(required - set(data))
+    if missing:
+        raise InputError(where, f"missing key '{missing[0]}' in {item}")
+
+
+def _read_yaml(path: Path) -> dict:
+    return _require_mapping(read_yaml(path, "a YAML scene file"), path, "the document")
+
+
+def resolve_scene_path(path: Path) -> Path:
+    """Accept a scene folder (holding scene.yaml) or the YAML file itself."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "scene.yaml"
+    if not path.is_file():
+        raise InputError(path, "no such scene file (expected a folder with scene.yaml, or a scene .yaml)")
+    return path
+
+
+def load_model(mjcf_path: Path) -> mujoco.MjModel:
+    """The compiled MJCF; a model with a non-finite number is refused, naming the element."""
+    warnings: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    # MuJoCo prints its warnings (e.g. "XML contains a 'NaN'") on stderr and into MUJOCO_LOG.TXT in
+    # the working folder; caught here, a NaN becomes one line naming the element instead.
+    mujoco.set_mju_user_warning(warnings.append)
+    try:
+        model = mujoco.MjModel.from_xml_path(str(mjcf_path))
+    except ValueError as exc:  # MuJoCo's own message names the element and line
+        message = " ".join(str(exc).split())
+        raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    _check_finite(model, mjcf_path)
+    for text in warnings:
+        if "nan" in text.lower():
+            raise InputError(mjcf_path, f"MuJoCo warns: {' '.join(text.split())}; expected finite numbers")
+        sys.stderr.write(f"WARNING: {text}\n")
+    return model
+
+
+# Numbers of the compiled model that must be finite: (array, kind of element, what the array is).
+_FINITE_ARRAYS = (
+    ("body_pos", mujoco.mjtObj.mjOBJ_BODY, "pos"), ("body_quat", mujoco.mjtObj.mjOBJ_BODY, "orientation"),
+    ("jnt_pos", mujoco.mjtObj.mjOBJ_JOINT, "pos"), ("jnt_axis", mujoco.mjtObj.mjOBJ_JOINT, "axis"),
+    ("geom_pos", mujoco.mjtObj.mjOBJ_GEOM, "pos"), ("geom_quat", mujoco.mjtObj.mjOBJ_GEOM, "orientation"),
+    ("geom_size", mujoco.mjtObj.mjOBJ_GEOM, "size"),
+    ("site_pos", mujoco.mjtObj.mjOBJ_SITE, "pos"), ("site_quat", mujoco.mjtObj.mjOBJ_SITE, "orientation"),
+    ("site_size", mujoco.mjtObj.mjOBJ_SITE, "size"),
+)
+_KIND_WORD = {mujoco.mjtObj.mjOBJ_BODY: "body", mujoco.mjtObj.mjOBJ_JOINT: "joint",
+              mujoco.mjtObj.mjOBJ_GEOM: "geom", mujoco.mjtObj.mjOBJ_SITE: "site"}
+
+
+def _check_finite(model: mujoco.MjModel, mjcf_path: Path) -> None:
+    """Refuse NaN or infinite positions, sizes, axes and joint limits (MuJoCo compiles them silently)."""
+    for array, kind, what in _FINITE_ARRAYS:
+        values = getattr(model, array)
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if len(bad):
+            name = mujoco.mj_id2name(model, kind, int(bad[0])) or f"#{int(bad[0])}"
+            raise InputError(mjcf_path, f"{_KIND_WORD[kind]} '{name}' has {what} {values[bad[0]].tolist()}; "
+                             "expected finite numbers")
+    for j in range(model.njnt):
+        lo, hi = model.jnt_range[j]
+        if model.jnt_limited[j] and not (np.isfinite(lo) and np.isfinite(hi)):
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
+            raise InputError(mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected finite limits "
+                             "(a hinge without limits: limited=\"false\")")
+
+
+def _compile_spec(mjcf_path: Path, ignored_pairs) -> mujoco.MjModel:
+    """The MJCF compiled with one ``<exclude>`` per ignored body pair (MuJoCo then never generates their contacts)."""
+    try:
+        mj_spec = mujoco.MjSpec.from_file(str(mjcf_path))
+        for a, b in ignored_pairs:
+            mj_spec.add_exclude(bodyname1=a, bodyname2=b)
+        return mj_spec.compile()
+    except ValueError as exc:
+        message = " ".join(str(exc).split())
+        raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+
+
+def robot_bodies(model: mujoco.MjModel, joints) -> np.ndarray:
+    """Per body, True when a robot joint moves it: the body of a robot joint and every body below it."""
+    moved = np.zeros(model.nbody, dtype=bool)
+    moved[[int(model.jnt_bodyid[model.joint(j).id]) for j in joints]] = True
+    for body in range(1, model.nbody):  # parents come before their children in MuJoCo's body order
+        moved[body] |= moved[model.body_parentid[body]]
+    return moved
+
+
+def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> mujoco.MjModel:
+    """The scene's model with cpmp's collision rule built in (docs/collision.md), so ``ncon > 0`` is the rule.
+
+    A geom with contype = conaffinity = 0 is visual and never collides. Every
+    other geom is a collision geom and gets new bitmasks: robot geoms (moved by
+    a robot joint) ``1/1``, the others ``1/0``. MuJoCo then generates a contact
+    for robot-robot and robot-other pairs and never for two non-robot geoms
+    (world, fixed bodies, articulated objects), whatever bitmasks the file had.
+    The ignored body pairs become ``<exclude>`` elements; MuJoCo already drops
+    geoms of one rigid body and of a body and its (non-world) parent.
+    The rule thus costs nothing per check: explore's checker, smoothing and
+    replay all test ``data.ncon`` on this model.
+    """
+    if spec.ignored_pairs or model is None:
+        model = _compile_spec(spec.mjcf_path, spec.ignored_pairs)
+    moved = robot_bodies(model, spec.joints)[model.geom_bodyid]
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    model.geom_contype[:] = np.where(collides, 1, 0)
+    model.geom_conaffinity[:] = np.where(collides & moved, 1, 0)
+    # MuJoCo's broadphase first pairs bodies by the union of their geoms' bitmasks, computed when compiling
+    model.body_contype[:] = 0
+    model.body_conaffinity[:] = 0
+    np.bitwise_or.at(model.body_contype, model.geom_bodyid, model.geom_contype)
+    np.bitwise_or.at(model.body_conaffinity, model.geom_bodyid, model.geom_conaffinity)
+    return model
+
+
+def geom_label(model: mujoco.MjModel, geom: int) -> str:
+    """A geom's name, or for an unnamed one ``body/geomK`` (its K-th geom; an unnamed body is ``bodyN``)."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    if name:
+        return name
+    body = int(model.geom_bodyid[geom])
+    body_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body) or f"body{body}"
+    return f"{body_name}/geom{geom - int(model.body_geomadr[body])}"
+
+
+def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
+    return [mujoco.mj_id2name(model, kind, i) or "" for i in range(count)]
+
+
+def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, ...], str, tuple[float, ...]]:
+    _check_keys(robot, ROBOT_KEYS | set(ROBOT_LIMIT_KEYS) | {ROBOT_SPEED_KEY}, ROBOT_KEYS, where, "'robot'")
+    joints = robot["joints"]
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
+        raise InputError(where, "robot.joints must be a non-empty list of MuJoCo joint names")
+    joint_names = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    for j in joints:
+        if j not in joint_names:
+            raise InputError(where, f"robot.joints: no joint '{j}' in the MJCF.{_closest(j, joint_names)}")
+        jtype = int(model.jnt_type[model.joint(j).id])
+        if jtype not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            raise InputError(where, f"robot.joints: '{j}' is not a hinge or slide joint")
+    if len(set(joints)) != len(joints):
+        raise InputError(where, "robot.joints lists a joint twice")
+    site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+    ee = robot["end_effector"]
+    if ee not in site_names:
+        raise InputError(where, f"robot.end_effector: no site '{ee}' in the MJCF.{_closest(str(ee), site_names)}")
+    home = robot["home"]
+    if not isinstance(home, list) or len(home) != len(joints) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in home
+    ):
+        raise InputError(where, f"robot.home must be a list of {len(joints)} numbers, one per joint")
+    for k, v in enumerate(home):
+        if not math.isfinite(v):
+            raise InputError(where, f"robot.home[{k}] is {v}; expected a finite joint value")
+    return tuple(joints), ee, tuple(float(v) for v in home)
+
+
+def _positive(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < float("inf")
+
+
+def _parse_limits(robot: dict, joints: int, where: Path) -> dict:
+    """The optional limits under ``robot:``: a positive number per joint, and one positive operate speed."""
+    out = {}
+    for key, unit in ROBOT_LIMIT_KEYS.items():
+        if key not in robot:
+            continue
+        value = robot[key]
+        if not isinstance(value, list) or len(value) != joints or not all(_positive(v) for v in value):
+            raise InputError(
+                where, f"robot.{key} must be a list of {joints} positive numbers ({unit}), one per joint of "
+                f"robot.joints; found {value!r}"
+            )
+        out[key] = tuple(float(v) for v in value)
+    if ROBOT_SPEED_KEY in robot:
+        value = robot[ROBOT_SPEED_KEY]
+        if not _positive(value):
+            raise InputError(where, f"robot.{ROBOT_SPEED_KEY} must be a positive number (rad/s, or m/s for a slide "
+                             f"joint, of an object's joint while the robot operates it); found {value!r}")
+        out[ROBOT_SPEED_KEY] = float(value)
+    return out
+
+
+def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_joints) -> tuple[SceneObject, ...]:
+    site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+    parsed = []
+    for name, spec in sorted(objects.items(), key=lambda item: str(item[0])):
+        item = f"objects.{name}"
+        if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name[0].isalpha():
+            raise InputError(where, f"{item}: object names must be letters, digits and '_' starting with a letter")
+        spec = _require_mapping(spec, where, item)
+        kind = spec.get("kind")
+        if not isinstance(kind, str) or kind not in OBJECT_KINDS:
+            raise InputError(where, f"{item}.kind is {kind!r}; expected one of {sorted(OBJECT_KINDS)}")
+        keys = OBJECT_KEYS[kind]
+        _check_keys(spec, set(keys), {k for k, required in keys.items() if required}, where, item)
+        zone = spec["zone"]
+        if zone not in site_names:
+            raise InputError(where, f"{item}.zone: no site '{zone}' in the MJCF.{_closest(str(zone), site_names)}")
+        site_type = int(model.site_type[model.site(zone).id])
+        if site_type not in (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_BOX):
+            raise InputError(where, f"{item}.zone: site '{zone}' must be a sphere or a box")
+        if kind == "switch":
+            parsed.append(SceneObject(name=name, zone=zone))
+        else:
+            parsed.append(_parse_articulated(name, zone, spec, model, where, robot_joints))
+    return tuple(parsed)
+
+
+def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, robot_joints) -> SceneObject:
+    item = f"objects.{name}"
+    joint_names = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    joint = spec["joint"]
+    if joint not in joint_names:
+        raise InputError(where, f"{item}.joint: no joint '{joint}' in the MJCF.{_closest(str(joint), joint_names)}")
+    if joint in robot_joints:
+        raise InputError(where, f"{item}.joint: '{joint}' is one of the robot's joints")
+    states = spec["states"]
+    if not isinstance(states, dict) or len(states) < 2:
+        raise InputError(where, f"{item}.states must map at least two state names to joint values")
+    for state, value in states.items():
+        if not isinstance(state, str) or not state.isidentifier() or not state.islower():
+            raise InputError(where, f"{item}.states: state names must be lowercase identifiers, found {state!r}")
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise InputError(where, f"{item}.states.{state} must be a joint value (a number)")
+    _check_state_values(item, states, model, joint, where)
+    initial = spec.get("initial", next(iter(states)))
+    if initial not in states:
+        raise InputError(where, f"{item}.initial is {initial!r}; expected one of {list(states)}")
+    verbs = spec.get("verbs", {})
+    if not isinstance(verbs, dict) or any(k not in states for k in verbs) or not all(
+        isinstance(v, str) and v.isidentifier() and v.islower() for v in verbs.values()
+    ):
+        raise InputError(where, f"{item}.verbs must map states {list(states)} to lowercase words, e.g. {{closed: close}}")
+    return SceneObject(
+        name=name, zone=zone, kind="articulated", joint=joint,
+        states=tuple((str(k), float(v)) for k, v in states.items()), initial=initial,
+        verbs=tuple(sorted(verbs.items())),
+    )
+
+
+def _parse_ignored_pairs(pairs, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, str], ...]:
+    """``ignore_contacts: [[body, body], ...]``: MuJoCo body (URDF link) names, sorted pairs, no duplicates."""
+    if not isinstance(pairs, list):
+        raise InputError(where, f"{IGNORE_KEY} must be a list of [body, body] pairs, found {type(pairs).__name__}")
+    body_names = [n for n in _names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody) if n]
+    parsed = set()
+    for k, pair in enumerate(pairs):
+        item = f"{IGNORE_KEY}[{k}]"
+        if not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(b, str) for b in pair):
+            raise InputError(where, f"{item} must be a pair of body names [a, b], found {pair!r}")
+        for body in pair:
+            if body not in body_names:
+                raise InputError(where, f"{item}: no body '{body}' in the MJCF.{_closest(body, body_names)}")
+        if pair[0] == pair[1]:
+            raise InputError(where, f"{item} names body '{pair[0]}' twice (a body never collides with itself)")
+        parsed.add(tuple(sorted(pair)))
+    return tuple(sorted(parsed))
+
+
+def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: str, where: Path) -> None:
+    """Each state's joint value is finite, inside the joint's range (if limited), and no two are equal."""
+    jid = model.joint(joint).id
+    lo, hi = (float(v) for v in model.jnt_range[jid])
+    seen: dict[float, str] = {}
+    for state, value in states.items():
+        if not math.isfinite(value):
+            raise InputError(where, f"{item}.states.{state} is {value}; expected a finite joint value")
+        if model.jnt_limited[jid] and not lo <= value <= hi:
+            raise InputError(where, f"{item}.states.{state} is {value}, outside the range of joint '{joint}' "
+                             f"[{lo:g}, {hi:g}] in the MJCF")
+        if float(value) in seen:
+            raise InputError(where, f"{item}.states.{state} has the value {value} of state '{seen[float(value)]}'; "
+                             "expected a different joint value per state")
+        seen[float(value)] = state
+
+
+def load_scene(path: Path) -> SceneSpec:
+    """Read and validate ``scene.yaml`` (or a folder holding it) and its MJCF."""
+    yaml_path = resolve_scene_path(path)
+    data = _read_yaml(yaml_path)
+    _check_keys(data, SCENE_KEYS | {IGNORE_KEY}, SCENE_KEYS, yaml_path, "the scene")
+    mjcf_path = (yaml_path.parent / str(data["mjcf"])).resolve()
+    if not mjcf_path.is_file():
+        raise InputError(yaml_path, f"mjcf: no such file '{data['mjcf']}' beside the scene file")
+    model = load_model(mjcf_path)
+    robot = _require_mapping(data["robot"], yaml_path, "robot")
+    joints, ee, home = _parse_robot(robot, model, yaml_path)
+    limits = _parse_limits(robot, len(joints), yaml_path)
+    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path, joints)
+    spec = SceneSpec(
+        name=str(data["name"]),
+        yaml_path=yaml_path,
+        mjcf_path=mjcf_path,
+        joints=joints,
+        end_effector=ee,
+        home=home,
+        objects=objects,
+        **limits,
+        ignored_pairs=_parse_ignored_pairs(data.get(IGNORE_KEY, []), model, yaml_path),
+    )
+    _check_home(spec, Simulator(spec, model))
+    return spec
+
+
+def _check_home(spec: SceneSpec, sim: "Simulator") -> None:
+    home = np.array(spec.home)
+    outside = [j for j, v, lo, hi in zip(spec.joints, home, sim.lower, sim.upper) if not lo <= v <= hi]
+    if outside:
+        raise InputError(spec.yaml_path, f"robot.home: joint '{outside[0]}' is outside its range")
+    touching = sim.contact_pairs(home)
+    if touching:
+        pairs = ", ".join(f"{a}-{b}" for a, b in touching)
+        raise InputError(spec.yaml_path, f"robot.home is in collision: geoms {pairs} touch")
+
+
+class Simulator:
+    """One MuJoCo model and data, queried at robot configurations ``q`` (shape ``(n_joints,)``)."""
+
+    def __init__(self, spec: SceneSpec, model: mujoco.MjModel | None = None):
+        self.spec = spec
+        self.model = collision_model(spec, model)  # the collision rule lives in this model's bitmasks and excludes
+        self.data = mujoco.MjData(self.model)
+        joint_ids = [self.model.joint(j).id for j in spec.joints]
+        self.qpos_index = np.array([self.model.jnt_qposadr[j] for j in joint_ids], dtype=np.intp)
+        first = int(self.qpos_index[0]) if len(self.qpos_index) else 0
+        contiguous = np.array_equal(self.qpos_index, np.arange(first, first + len(self.qpos_index)))
+        # a slice assignment costs ~0.5 us, fancy indexing ~1.9 us: this runs for every labelled state
+        self._qpos_at = slice(first, first + len(self.qpos_index)) if contiguous else self.qpos_index
+        self.lower, self.upper = self._bounds(joint_ids)
+        self.ee_site = self.model.site(spec.end_effector).id
+        self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
+        self.object_qpos = {o.name: int(self.model.jnt_qposadr[self.model.joint(o.joint).id]) for o in spec.articulated}
+        self.mode = spec.initial_mode
+        self.set_mode(self.mode)
+
+    def set_mode(self, mode: tuple[str, ...]) -> None:
+        """Put every articulated object at its state's canonical joint value (sorted by name)."""
+        for obj, state in zip(self.spec.articulated, mode):
+            self.data.qpos[self.object_qpos[obj.name]] = obj.value(state)
+        self.mode = tuple(mode)
+        self.refresh_zones()
+
+    def set_object_value(self, name: str, value: float) -> None:
+        """Move one articulated object's joint (e.g. along a door's swing); zones follow."""
+        self.data.qpos[self.object_qpos[name]] = value
+        self.refresh_zones()
+
+    def _bounds(self, joint_ids: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        lower, upper = [], []
+        for j in joint_ids:
+            lo, hi = self.model.jnt_range[j]
+            if lo > hi:  # MuJoCo quietly drops an inverted range's limit; we refuse it
+                name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                raise InputError(self.spec.mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected lower < upper")
+            if not self.model.jnt_limited[j]:  # an unlimited hinge turns freely; one turn covers its C-space
+                lo, hi = -np.pi, np.pi
+            if not lo < hi:
+                name = mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                raise InputError(self.spec.mjcf_path, f"joint '{name}' has range [{lo}, {hi}]; expected lower < upper")
+            lower.append(lo)
+            upper.append(hi)
+        return np.array(lower), np.array(upper)
+
+    def set_configuration(self, q) -> None:
+        """Place the robot at ``q`` and compute positions (no dynamics)."""
+        self.data.qpos[self._qpos_at] = q
+        mujoco.mj_kinematics(self.model, self.data)
+
+    def collides(self, q) -> bool:
+        """True when a contact counts at ``q`` (docs/collision.md; ``collision_model`` builds the rule in)."""
+        self.set_configuration(q)
+        mujoco.mj_collision(self.model, self.data)
+        return self.data.ncon > 0
+
+    def contact_pairs(self, q) -> list[tuple[str, str]]:
+        """Sorted labels (``geom_label``) of the geom pairs whose contact counts at ``q``."""
+        self.collides(q)
+        pairs = set()
+        for contact in self.data.contact[: self.data.ncon]:
+            names = sorted(geom_label(self.model, g) for g in (contact.geom1, contact.geom2))
+            pairs.add((names[0], names[1]))
+        return sorted(pairs)
+
+    def end_effector(self) -> np.ndarray:
+        """End-effector position (3,) for the configuration last set."""
+        return self.data.site_xpos[self.ee_site].copy()
+
+    def refresh_zones(self) -> None:
+        """Cache the zones' frames: they do not move with the robot, only with objects."""
+        mujoco.mj_kinematics(self.model, self.data)
+        sites = self.zone_sites
+        self._zone_centers = self.data.site_xpos[sites].copy()
+        self._zone_rotations = self.data.site_xmat[sites].reshape(-1, 3, 3).copy()
+        self._zone_sizes = self.model.site_size[sites].copy()
+        self._zone_spheres = self.model.site_type[sites] == mujoco.mjtGeom.mjGEOM_SPHERE
+        self._zone_radii2 = self._zone_sizes[:, 0] ** 2
+        self._zone_bits = np.int64(1) << np.arange(len(sites), dtype=np.int64)
+        self._sphere_zones = None
+        if np.all(self._zone_spheres):
+            self._sphere_zones = [
+                (*center.tolist(), float(r2), 1 << bit)
+                for bit, (center, r2) in enumerate(zip(self._zone_centers, self._zone_radii2))
+            ]
+
+    def label_mask(self) -> int:
+        """Bit i set when the end-effector is inside object i's zone (configuration last set)."""
+        if self._sphere_zones is None:
+            return int(self.masks_of_points(self.data.site_xpos[self.ee_site][None, :])[0])
+        # Plain floats: this runs inside OMPL's validity checker, where numpy's
+        # per-call overhead on 8 tiny zones cost 8 us against MuJoCo's 3 us.
+        x, y, z = self.data.site_xpos[self.ee_site].tolist()
+        mask = 0
+        for cx, cy, cz, r2, bit in self._sphere_zones:
+            dx, dy, dz = x - cx, y - cy, z - cz
+            if dx * dx + dy * dy + dz * dz <= r2:
+                mask |= bit
+        return mask
+
+    def labels_at(self, q) -> int:
+        self.set_configuration(q)
+        return self.label_mask()
+
+    def end_effectors(self, configurations: np.ndarray) -> np.ndarray:
+        """End-effector positions (k, 3) of configurations (k, joints)."""
+        model, data, index, site = self.model, self.data, self.qpos_index, self.ee_site
+        out = np.empty((len(configurations), 3))
+        for i, q in enumerate(configurations):
+            data.qpos[index] = q
+            mujoco.mj_kinematics(model, data)
+            out[i] = data.site_xpos[site]
+        return out
+
+    def label_masks(self, configurations: np.ndarray) -> np.ndarray:
+        """Label bitmasks (k,) of configurations (k, joints)."""
+        return self.masks_of_points(self.end_effectors(configurations))
+
+    def masks_of_points(self, points: np.ndarray) -> np.ndarray:
+        """Label bitmasks (k,) of end-effector positions (k, 3)."""
+        masks = np.zeros(len(points), dtype=np.int64)
+        for bit in range(len(self.zone_sites)):
+            gap = points - self._zone_centers[bit]
+            if self._zone_spheres[bit]:
+                # the same operations in the same order as label_mask: equal bits at the boundary
+                x, y, z = gap[:, 0], gap[:, 1], gap[:, 2]
+                inside = x * x + y * y + z * z <= self._zone_radii2[bit]
+            else:
+                local = gap @ self._zone_rotations[bit]  # world -> zone frame
+                inside = np.all(np.abs(local) <= self._zone_sizes[bit][None, :], axis=1)
+            masks[inside] |= self._zone_bits[bit]
+        return masks
+
+    def lever_arms(self) -> np.ndarray:
+        """Per robot joint, a bound on how far the end-effector moves per unit of that joint.
+
+        For a hinge it bounds the distance from the joint's axis to the
+        end-effector (the chain's offsets added up); for a slide it is 1. So an
+        end-effector moves at most ``|dq| @ lever_arms()`` along a joint motion dq.
+        """
+        model = self.model
+        arms = np.zeros(len(self.spec.joints))
+        site_body = model.site_bodyid[self.ee_site]
+        for k, name in enumerate(self.spec.joints):
+            j = model.joint(name).id
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_SLIDE:
+                arms[k] = 1.0
+                continue
+            body = site_body
+            length = float(np.linalg.norm(model.site_pos[self.ee_site]))
+            while body != model.jnt_bodyid[j] and body != 0:
+                length += float(np.linalg.norm(model.body_pos[body]))
+                body = model.body_parentid[body]
+            if body == model.jnt_bodyid[j]:  # the joint moves the end-effector
+                arms[k] = length + float(np.linalg.norm(model.jnt_pos[j]))
+        return arms
+
+    def zone_center(self, bit: int) -> np.ndarray:
+        return self._zone_centers[bit].copy()
+
+    def zone_radius(self, bit: int) -> float:
+        """The radius of the zone's bounding sphere."""
+        size = self._zone_sizes[bit]
+        return float(size[0] if self._zone_spheres[bit] else np.linalg.norm(size))
+
+    def zone_distances(self, points: np.ndarray) -> np.ndarray:
+        """Distance (n,) from each point (n, 3) to the nearest zone's bounding sphere (negative inside)."""
+        if not len(self.zone_sites):
+            return np.full(len(points), np.inf)
+        radii = np.where(self._zone_spheres, self._zone_sizes[:, 0], np.linalg.norm(self._zone_sizes, axis=1))
+        nearest = np.full(len(points), np.inf)
+        for center, radius in zip(self._zone_centers, radii):  # one zone at a time: (n,) temporaries, not (n, zones, 3)
+            np.minimum(nearest, np.linalg.norm(points - center, axis=1) - radius, out=nearest)
+        return nearest

@@ -1,0 +1,1 @@
+"""Grounded STRIPS/ADL tasks: formulas, the writer, the reader, Fast Downward's SAS output."""

@@ -1,0 +1,360 @@
+"""What the pictures and the video show, before any drawing: the path's poses, the plane, the camera.
+
+``render`` (MuJoCo's frames) and ``figures`` (matplotlib's panels) both read a
+path.json through ``check_path`` and ``path_poses`` and look at the scene
+through ``scene_plane`` and ``box_corners``, so the two agree on what the path
+and the scene are.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from cpmp_cli.errors import InputError
+from cpmp_cli.motion.segments import interpolate, interpolate_edge
+from cpmp_cli.motion.scene import SceneSpec, Simulator
+
+
+# --------------------------------------------------------------------------- poses along the path
+
+
+@dataclass(frozen=True)
+class Poses:
+    """Every pose the path passes through, in order (k poses).
+
+    ``q`` (k, joints) robot configurations; ``objects`` (k, articulated) the
+    articulated objects' joint values; ``mode`` (k,) the mode index in
+    path.json's ``mode_states``; ``step`` (k,) the 1-based plan step the pose
+    belongs to (0: the start); ``arc`` (k,) the joint-space distance walked so
+    far (rad, object joints included); ``t`` (k,) the trajectory's times (s), or
+    None for a path without a timed trajectory; ``step_ends`` (steps,) the
+    index of each step's last pose.
+    """
+
+    q: np.ndarray
+    objects: np.ndarray
+    mode: np.ndarray
+    step: np.ndarray
+    arc: np.ndarray
+    t: np.ndarray | None
+    step_ends: tuple[int, ...]
+
+    def clock(self, speed: float, rate: float) -> np.ndarray:
+        """(k,) the video time of each pose: the trajectory's time / ``rate``, or the arc / ``speed`` rad/s."""
+        return self.t / rate if self.t is not None else self.arc / speed
+
+
+def _mode_values(spec: SceneSpec, states: list[str]) -> list[float]:
+    return [obj.value(state) for obj, state in zip(spec.articulated, states)]
+
+
+def check_path(path: dict, where: Path, spec: SceneSpec) -> None:
+    """Refuse a path.json whose shape or joints do not fit the scene (InputError naming the item)."""
+    if list(path.get("joints", [])) != list(spec.joints):
+        raise InputError(where, f"joints {path.get('joints')} differ from the scene's {list(spec.joints)}")
+    if list(path.get("articulated", [])) != [o.name for o in spec.articulated]:
+        raise InputError(where, f"articulated objects {path.get('articulated')} differ from the scene's")
+    modes = path.get("mode_states")
+    if not isinstance(modes, list) or not modes:
+        raise InputError(where, "'mode_states' must be a non-empty list")
+    for i, states in enumerate(modes):
+        if not isinstance(states, list) or len(states) != len(spec.articulated):
+            raise InputError(where, f"mode_states[{i}] must list one state per articulated object")
+        for obj, state in zip(spec.articulated, states):
+            if state not in obj.state_names:
+                raise InputError(where, f"mode_states[{i}]: {obj.name} has no state {state!r}")
+    if not isinstance(path.get("step_length"), (int, float)) or path["step_length"] <= 0:
+        raise InputError(where, "'step_length' must be a positive number")
+    steps = path.get("steps")
+    if not isinstance(steps, list):
+        raise InputError(where, "'steps' must be a list")
+    for i, step in enumerate(steps):
+        item = f"steps[{i}]"
+        if not isinstance(step, dict) or not all(k in step for k in ("step", "action", "configurations", "modes", "vertices")):
+            raise InputError(where, f"{item} needs step, action, configurations, modes and vertices")
+        if step["step"] != i + 1:
+            raise InputError(where, f"{item}.step is {step['step']!r}; expected {i + 1} (steps in order)")
+        q = step["configurations"]
+        if not isinstance(q, list) or not q or not all(_numbers(c, len(spec.joints)) for c in q):
+            raise InputError(where, f"{item}.configurations must be a non-empty list of {len(spec.joints)}-joint configurations")
+        if not (len(step["modes"]) == len(step["vertices"]) == len(q)):
+            raise InputError(where, f"{item}: configurations, modes and vertices differ in length")
+        if any(not isinstance(m, int) or not 0 <= m < len(modes) for m in step["modes"]):
+            raise InputError(where, f"{item}.modes must be indices into mode_states")
+    if "trajectory" in path:
+        _check_trajectory(path, where, spec)
+
+
+def _numbers(value, count: int) -> bool:
+    return isinstance(value, list) and len(value) == count and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
+    )
+
+
+def _check_trajectory(path: dict, where: Path, spec: SceneSpec) -> None:
+    """decode's timed trajectory: samples {t, q, objects, mode, step}, times non-decreasing."""
+    samples = path["trajectory"].get("samples") if isinstance(path["trajectory"], dict) else None
+    if not isinstance(samples, list) or not samples:
+        raise InputError(where, "trajectory.samples must be a non-empty list")
+    last = -math.inf
+    for i, sample in enumerate(samples):
+        item = f"trajectory.samples[{i}]"
+        ok = (
+            isinstance(sample, dict) and _numbers([sample.get("t")], 1) and _numbers(sample.get("q"), len(spec.joints))
+            and _numbers(sample.get("objects"), len(spec.articulated))
+            and isinstance(sample.get("mode"), int) and 0 <= sample["mode"] < len(path["mode_states"])
+            and isinstance(sample.get("step"), int) and 0 <= sample["step"] <= len(path["steps"])
+        )
+        if not ok:
+            raise InputError(where, f"{item} needs t, q ({len(spec.joints)} joints), objects, mode and step")
+        if sample["t"] < last:
+            raise InputError(where, f"{item}.t goes back in time ({sample['t']} after {last})")
+        last = sample["t"]
+
+
+def path_poses(path: dict, spec: SceneSpec) -> Poses:
+    """The poses of a checked path.json (``check_path``): its timed trajectory's samples when it has one,
+    else the sample points of its edges and door sweeps (as explore certified them)."""
+    if "trajectory" in path:
+        return _trajectory_poses(path, spec)
+    step_length = float(path["step_length"])
+    modes = path["mode_states"]
+    joints = len(spec.joints)
+    q_list, obj_list, mode_list, step_list, ends = [], [], [], [], []
+    steps = path["steps"]
+    if steps:
+        first = steps[0]
+        start_mode = first["modes"][0]
+        q_list.append(np.asarray(first["configurations"][0], dtype=np.float64))
+    else:
+        start_mode = 0
+        q_list.append(np.asarray(spec.home, dtype=np.float64))
+    values = np.asarray(_mode_values(spec, modes[start_mode]), dtype=np.float64)
+    obj_list.append(values.copy())
+    mode_list.append(start_mode)
+    step_list.append(0)
+    for step in steps:
+        number = int(step["step"])
+        q = np.asarray(step["configurations"], dtype=np.float64).reshape(-1, joints)
+        ids, step_modes = step["vertices"], step["modes"]
+        for k in range(len(ids) - 1):
+            if step_modes[k] == step_modes[k + 1]:
+                for point in interpolate_edge(q[k], q[k + 1], ids[k], ids[k + 1], step_length)[1:]:
+                    q_list.append(point)
+                    obj_list.append(values.copy())
+                    mode_list.append(step_modes[k])
+                    step_list.append(number)
+                continue
+            after = np.asarray(_mode_values(spec, modes[step_modes[k + 1]]), dtype=np.float64)
+            for j in np.flatnonzero(after != values):
+                for value in interpolate(values[j : j + 1], after[j : j + 1], step_length)[1:, 0]:
+                    values[j] = value
+                    q_list.append(q[k].copy())
+                    obj_list.append(values.copy())
+                    mode_list.append(step_modes[k])
+                    step_list.append(number)
+            values = after.copy()
+            mode_list[-1] = step_modes[k + 1]
+        ends.append(len(q_list) - 1)
+    return _poses(np.array(q_list), np.array(obj_list), mode_list, step_list, None, ends, spec)
+
+
+def _trajectory_poses(path: dict, spec: SceneSpec) -> Poses:
+    samples = path["trajectory"]["samples"]
+    steps = np.array([s["step"] for s in samples])
+    ends, last = [], 0
+    for number in range(1, len(path["steps"]) + 1):
+        mine = np.flatnonzero(steps == number)
+        last = int(mine[-1]) if len(mine) else last  # a step without motion ends where the previous did
+        ends.append(last)
+    return _poses(
+        np.array([s["q"] for s in samples], dtype=np.float64), np.array([s["objects"] for s in samples], dtype=np.float64),
+        [s["mode"] for s in samples], steps, np.array([s["t"] for s in samples], dtype=np.float64), ends, spec,
+    )
+
+
+def _poses(q, objects, modes, steps, times, ends, spec: SceneSpec) -> Poses:
+    q = q.reshape(-1, len(spec.joints))
+    objects = objects.reshape(len(q), len(spec.articulated))
+    gaps = np.linalg.norm(np.diff(np.hstack([q, objects]), axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(gaps)])
+    return Poses(q, objects, np.asarray(modes, dtype=np.int64), np.asarray(steps, dtype=np.int64), arc, times, tuple(ends))
+
+
+# --------------------------------------------------------------------------- the scene's plane and a camera
+
+
+@dataclass(frozen=True)
+class Plane:
+    """The scene's main plane, as seen from the robot's side.
+
+    ``normal`` is the world axis (0 x, 1 y, 2 z) the interaction zones spread
+    least along; the picture's horizontal axis is world axis ``across`` (pointing
+    right when ``across_sign`` is 1), its vertical axis world axis ``up``;
+    ``facing`` is +1 when the robot looks along +normal at the zones.
+    """
+
+    normal: int
+    across: int
+    across_sign: int
+    up: int
+    facing: int
+
+    @property
+    def name(self) -> str:
+        return "xyz"[self.across] + "xyz"[self.up]
+
+
+PLANES = ("xy", "yz", "xz")
+
+
+def robot_base(sim: Simulator) -> np.ndarray:
+    """World position (3,) of the robot's first joint (the body it turns)."""
+    model, data = sim.model, sim.data
+    mujoco.mj_kinematics(model, data)
+    return data.xanchor[model.joint(sim.spec.joints[0]).id].copy()
+
+
+def zone_centres(sim: Simulator) -> np.ndarray:
+    """(objects, 3) centres of the interaction zones in the current mode."""
+    return np.array([sim.zone_center(bit) for bit in range(len(sim.spec.objects))]).reshape(-1, 3)
+
+
+FLAT_SHARE = 0.25  # a workspace thinner than this share of its width, along a near-vertical axis, is flat
+VERTICAL_COS = math.cos(math.radians(30))  # "near-vertical": within 30 degrees of the z axis
+
+
+def heights_matter(points: np.ndarray) -> bool:
+    """False only for a flat horizontal workspace: its thinnest principal axis near vertical and thin.
+
+    ``points`` (k, 3) are where the robot works: zone centres and the
+    end-effector's positions. Their principal axes (the covariance's
+    eigenvectors) say how the workspace spreads; a top-down view hides
+    nothing only when it barely spreads in height.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(points) < 3:
+        return False
+    centred = points - points.mean(axis=0)
+    values, vectors = np.linalg.eigh(centred.T @ centred / len(points))  # ascending eigenvalues
+    thin, wide = math.sqrt(max(float(values[0]), 0.0)), math.sqrt(max(float(values[-1]), 0.0))
+    flat_and_level = abs(float(vectors[2, 0])) >= VERTICAL_COS and thin <= FLAT_SHARE * wide
+    return not flat_and_level
+
+
+def scene_plane(sim: Simulator, name: str | None = None, reach: np.ndarray | None = None) -> Plane:
+    """The plane pictures project onto: given by ``name`` ('xy', 'yz', 'xz') or chosen from the workspace.
+
+    The zones' least spread axis is the normal; a top-down plane (normal z)
+    when the zones are as spread in height as across, or fewer than three. But
+    when the end-effector's positions ``reach`` (k, 3) with the zones make a
+    workspace whose heights matter (``heights_matter``), a top-down plane
+    would hide them: the plane is then vertical, its normal the horizontal
+    axis the zones (or, without two zones, the workspace) spread least along.
+    """
+    centres = zone_centres(sim)
+    if name is not None:
+        normal = {"xy": 2, "yz": 0, "xz": 1}[name]
+    elif len(centres) < 3:
+        normal = 2
+    else:
+        spread = np.ptp(centres, axis=0)
+        normal = 2 if spread[2] <= spread.min() + 1e-9 else int(np.argmin(spread))
+    if name is None and normal == 2 and reach is not None:
+        workspace = np.vstack([centres.reshape(-1, 3), np.asarray(reach, dtype=float).reshape(-1, 3)])
+        if heights_matter(workspace):  # look across the zones (so none hides another), else across the workspace
+            across = centres if len(centres) >= 2 else workspace
+            normal = int(np.argmin(np.ptp(across[:, :2], axis=0)))
+    side = (centres.mean(axis=0) - robot_base(sim))[normal] if len(centres) else 1.0
+    facing = 1 if side >= 0 else -1
+    if normal == 2:
+        return Plane(2, 0, 1, 1, facing)
+    # Seen from the robot's side looking along facing * normal, with z up: right = forward x z.
+    forward = np.zeros(3)
+    forward[normal] = facing
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    across = int(np.argmax(np.abs(right)))
+    return Plane(normal, across, int(np.sign(right[across])), 2, facing)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A MuJoCo free camera: it looks at ``lookat`` from ``distance`` m, at ``azimuth``/``elevation`` degrees."""
+
+    lookat: tuple[float, float, float]
+    distance: float
+    azimuth: float
+    elevation: float
+
+    def mjv(self) -> mujoco.MjvCamera:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = self.lookat
+        cam.distance = self.distance
+        cam.azimuth = self.azimuth
+        cam.elevation = self.elevation
+        return cam
+
+
+def box_corners(sim: Simulator, geom: int) -> np.ndarray:
+    """(8, 3) world corners of a box geom."""
+    data, size = sim.data, sim.model.geom_size[geom]
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
+    return data.geom_xpos[geom] + (signs * size) @ data.geom_xmat[geom].reshape(3, 3).T
+
+
+def scene_points(sim: Simulator) -> np.ndarray:
+    """Points (k, 3) that bound the scene's solid geoms (planes left out): box corners, others' bounding spheres."""
+    model, data = sim.model, sim.data
+    mujoco.mj_kinematics(model, data)
+    points = []
+    for g in range(model.ngeom):
+        kind = model.geom_type[g]
+        if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        if kind == mujoco.mjtGeom.mjGEOM_BOX:
+            points.append(box_corners(sim, g))
+        else:
+            r = float(model.geom_rbound[g])
+            points.append(data.geom_xpos[g] + r * np.vstack([np.eye(3), -np.eye(3)]))
+    return np.vstack(points) if points else np.zeros((1, 3))
+
+
+def auto_camera(sim: Simulator, reach: np.ndarray, aspect: float, plane: Plane) -> Camera:
+    """A camera that frames the scene's geoms and the points ``reach`` (k, 3) the robot passes.
+
+    Top-down-ish (75 degrees down) for a plane with normal z, x to the right;
+    otherwise an oblique view from the robot's side, 30 degrees off the normal.
+    """
+    points = np.vstack([scene_points(sim), reach.reshape(-1, 3)])
+    if plane.normal == 2:
+        azimuth, elevation = 90.0, -75.0
+    else:
+        toward = np.zeros(3)
+        toward[plane.normal] = plane.facing
+        azimuth, elevation = math.degrees(math.atan2(toward[1], toward[0])) - 30.0, -20.0
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    fovy = math.radians(float(sim.model.vis.global_.fovy))
+    tan = math.tan(fovy / 2)
+    az, el = math.radians(azimuth), math.radians(elevation)
+    forward = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    for _ in range(3):  # fit the distance, then centre the points' image, twice over
+        rel = points - centre
+        depth = rel @ forward
+        # the distance at which every point is inside the view frustum (a point at depth d needs room d nearer)
+        need = max(float(np.max(np.abs(rel @ up) / tan - depth)), float(np.max(np.abs(rel @ right) / (tan * aspect) - depth)))
+        seen = rel + need * forward  # from the camera
+        x, y = (seen @ right) / (seen @ forward), (seen @ up) / (seen @ forward)
+        centre = centre + need * (right * (x.max() + x.min()) / 2 + up * (y.max() + y.min()) / 2)
+    return Camera(tuple(float(v) for v in centre), float(need * 1.05), azimuth, elevation)
+
+
+# --------------------------------------------------------------------------- drawing frames

@@ -1,0 +1,1 @@
+"""Solving the PDDL: planners and validators, the partition and factored planner, why-not."""

@@ -1,0 +1,611 @@
+"""Stage 5, decode: the paper's LocalPlan, smoothed and timed, then a replay in MuJoCo that checks it.
+
+Each plan step names a merged action, which names a KB_M action (a move from
+one region to another). The robot walks the shortest graph path inside its
+current region to one of the action's transition edges and crosses it; paths
+inside a region stay inside it, so they cause no label event of their own.
+
+Each walk inside a region is then shortened with OMPL's PathSimplifier under a
+checker that keeps the region's labels and mode (``smooth``), and certified
+again at the replay's sample points; a walk that fails keeps its graph edges.
+The transition edges stay exactly as extracted. The whole path is then timed
+under the scene's joint velocity and acceleration limits (``trajectory``).
+
+The replay simulates the timed trajectory sample by sample (the motions'
+sample points, at most one step apart, and the sweeps' object joint values)
+and asks MuJoCo, independently of the graph's bookkeeping, whether each sample
+collides and which labels hold; an object's state changes when its joint
+reaches the state's value. It is ``ok`` when nothing collides, the samples are
+dense and within the limits, the label events seen equal those the plan
+implies, no invariant breaks, and the knowledge base, driven by the events seen
+(all rules whose precondition holds fire), ends in a state that satisfies the
+goal.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from cpmp_cli.artifacts import files
+from cpmp_cli.pddl import formula as fm
+from cpmp_cli.symbolic import kb as kbo
+from cpmp_cli.replay import trajectory as tj
+from cpmp_cli.errors import InputError, ReplayFailedError
+from cpmp_cli.symbolic.extract import events_between, find_regions
+from cpmp_cli.artifacts.graph import Tree, read_tree
+from cpmp_cli.artifacts.plan_file import read_plan
+from cpmp_cli.motion.scene import SceneSpec, Simulator, load_scene
+from cpmp_cli.replay.smooth import Walk, certify, motion_points, simplify_walks
+
+
+@dataclass(frozen=True)
+class Step:
+    """One decoded plan step: the vertices the robot passes through, in order."""
+
+    index: int
+    action: str  # the merged (PDDL) action
+    kb_m_action: str | None  # None for actions without motion (e.g. reach_goal)
+    source: str | None
+    target: str | None
+    events: tuple[str, ...]
+    vertices: tuple[int, ...]  # starts at the vertex the previous step ended on
+
+
+class _RegionWalker:
+    """Shortest paths inside regions: a graph of the same-region edges, weighted by length."""
+
+    def __init__(self, tree: Tree, region_of: np.ndarray):
+        self.tree = tree
+        self.region_of = region_of
+        e = tree.edges
+        inside = region_of[e[:, 0]] == region_of[e[:, 1]]
+        a, b = e[inside, 0], e[inside, 1]
+        lengths = np.linalg.norm(tree.vertices[a] - tree.vertices[b], axis=1)
+        n = len(tree.vertices)
+        # A tiny floor keeps zero-length edges (a split point on a vertex) in the sparse graph.
+        weights = np.maximum(lengths, 1e-12)
+        self.graph = csr_matrix((np.concatenate([weights, weights]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(n, n))
+
+    def to_transition(self, start: int, crossings: list[tuple[int, int]]) -> list[int]:
+        """Vertices from ``start`` to the nearest crossing's source, then its target."""
+        dist, pred = dijkstra(self.graph, directed=False, indices=start, return_predecessors=True)
+        best = None
+        for u, w in crossings:
+            if not np.isfinite(dist[u]):
+                continue
+            cost = dist[u] + float(np.linalg.norm(self.tree.vertices[u] - self.tree.vertices[w]))
+            if best is None or cost < best[0]:
+                best = (cost, u, w)
+        if best is None:
+            return []
+        _, u, w = best
+        walk = [u]
+        while walk[-1] != start:
+            walk.append(int(pred[walk[-1]]))
+        return walk[::-1] + [w]
+
+
+def _crossings(action: dict, tree: Tree, where: Path) -> list[tuple[int, int]]:
+    """(source vertex, target vertex) of each edge the KB_M action was extracted from."""
+    out = []
+    for edge_id, forward in action["edges"]:
+        if not 0 <= int(edge_id) < len(tree.edges):
+            raise InputError(where, f"action '{action['name']}' names edge {edge_id}; the tree has {len(tree.edges)}")
+        a, b = (int(v) for v in tree.edges[edge_id])
+        out.append((a, b) if forward else (b, a))
+    return sorted(out)
+
+
+def decode_plan(plan: tuple[str, ...], merge: dict, kb_m: dict, tree: Tree, inputs: "DecodeInputs") -> list[Step]:
+    """Map every plan step to a walk on the graph, starting at home (vertex 0)."""
+    regions, region_of = find_regions(tree)
+    names = [r.name for r in regions]
+    if sorted(names) != sorted(r["name"] for r in kb_m["regions"]):
+        raise InputError(inputs.kb_m, "its regions differ from the tree's: extract it again")
+    kb_m_actions = {a["name"]: a for a in kb_m["actions"]}
+    walker = _RegionWalker(tree, region_of)
+    plan_path = inputs.plan
+    current, steps = 0, []
+    for index, name in enumerate(plan):
+        if name not in merge["actions"]:
+            raise InputError(plan_path, f"step {index + 1}: unknown action '{name}' (not in merge.json)")
+        kb_m_name = merge["actions"][name]["kb_m_action"]
+        if kb_m_name is None:
+            steps.append(Step(index, name, None, None, None, (), (current,)))
+            continue
+        if kb_m_name not in kb_m_actions:
+            raise InputError(inputs.merge, f"action '{name}' refers to '{kb_m_name}', which {inputs.kb_m} does not have")
+        action = kb_m_actions[kb_m_name]
+        here = names[region_of[current]]
+        if here != action["from"]:
+            raise InputError(plan_path, f"step {index + 1}: '{name}' starts in {action['from']} but the robot is in {here}")
+        walk = walker.to_transition(current, _crossings(action, tree, inputs.kb_m))
+        if not walk:
+            raise InputError(plan_path, f"step {index + 1}: no graph path inside {here} reaches '{kb_m_name}'")
+        steps.append(Step(index, name, kb_m_name, action["from"], action["to"], tuple(action["events"]), tuple(walk)))
+        current = walk[-1]
+    return steps
+
+
+def path_record(steps: list[Step], tree: Tree) -> dict:
+    """The body of path.json: per step the action and the joint configurations."""
+    length = 0.0
+    out = []
+    for s in steps:
+        q = tree.vertices[list(s.vertices)]
+        length += float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+        out.append({
+            "step": s.index + 1,
+            "action": s.action,
+            "kb_m_action": s.kb_m_action,
+            "from": s.source,
+            "to": s.target,
+            "events": list(s.events),
+            "vertices": list(s.vertices),
+            "modes": [int(m) for m in tree.modes[list(s.vertices)]],
+            "configurations": q.tolist(),
+        })
+    return {
+        "joints": list(tree.joints),
+        "step_length": tree.step,
+        "articulated": list(tree.articulated),
+        "mode_states": [list(m) for m in tree.mode_states],
+        "steps": out,
+        "length": round(length, 6),
+    }
+
+
+# ---------------------------------------------------------------- smoothing
+
+SMOOTHING_METHOD = (
+    "OMPL PathSimplifier (reduceVertices, collapseCloseVertices, partialShortcutPath) on each walk inside a "
+    "region, valid only where collision-free with the region's labels and mode; certified at the replay's "
+    "sample points; transition edges as extracted"
+)
+
+
+def _length(q: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+
+
+def smooth_path(path: dict, tree: Tree, spec: SceneSpec, sim: Simulator, seed: int) -> dict:
+    """path.json's body with each step's ``waypoints``: its walk inside the region shortened, its crossing as extracted.
+
+    Each step gains ``waypoints`` (configurations), ``waypoint_vertices`` (the
+    graph vertex of each, or None for a configuration the simplifier made) and
+    ``waypoint_modes``; ``smoothing_attempts`` (simplifications tried) and
+    ``smoothing``, what happened to its walk inside the region: ``smoothed``
+    (shorter, and certified at the replay's sample points), ``unchanged``
+    (nothing shorter found), ``rejected`` (no attempt passed certification: the
+    graph walk is kept) or ``none`` (fewer than three waypoints, nothing to
+    shorten).
+    """
+    joints, step_length = len(path["joints"]), path["step_length"]
+    walks, owners = [], []
+    for index, step in enumerate(path["steps"]):
+        inside = step["vertices"][:-1]
+        if len(inside) >= 3:
+            mode = tuple(path["mode_states"][step["modes"][0]])
+            walks.append(Walk(tree.vertices[inside], tuple(inside), mode, int(tree.labels[inside[0]])))
+            owners.append(index)
+    outcome, attempts = {}, {}
+    for index, walk, (short, tries) in zip(owners, walks, simplify_walks(spec.yaml_path, walks, step_length, seed)):
+        attempts[index] = tries
+        if short is None or not certify(sim, short, walk, step_length):  # certified again here, independently
+            outcome[index] = ("rejected", None)
+        elif _length(short) >= _length(walk.waypoints):
+            outcome[index] = ("unchanged", None)
+        else:
+            outcome[index] = ("smoothed", (short, walk.vertex_ids(short)))
+    steps = []
+    for index, step in enumerate(path["steps"]):
+        q = np.array(step["configurations"], dtype=np.float64).reshape(-1, joints)
+        ids, modes = list(step["vertices"]), list(step["modes"])
+        status, replacement = outcome.get(index, ("none", None))
+        if replacement is not None:
+            short, short_ids = replacement
+            q = np.vstack([short, q[-1:]])
+            ids, modes = short_ids + [ids[-1]], [modes[0]] * len(short) + [modes[-1]]
+        steps.append({**step, "waypoints": q.tolist(), "waypoint_vertices": ids, "waypoint_modes": modes,
+                      "smoothing": status, "smoothing_attempts": attempts.get(index, 0)})
+    counts = {s: sum(1 for o, _ in outcome.values() if o == s) for s in ("smoothed", "unchanged", "rejected")}
+    retried = sum(1 for tries in attempts.values() if tries > 1)
+    smoothing = {"method": SMOOTHING_METHOD, "seed": seed, "walks": len(walks), **counts, "retried": retried}
+    return {**path, "steps": steps, "smoothing": smoothing}
+
+
+# ---------------------------------------------------------------- timing
+
+
+def motion_pieces(path: dict, spec: SceneSpec, graph: bool = False) -> list:
+    """The path as straight moves and object sweeps: its ``waypoints`` or, with ``graph``, its graph walk."""
+    from cpmp_cli.motion.segments import sweep_values
+
+    joints, step_length = len(path["joints"]), path["step_length"]
+    objects = [_scene_object(spec, name) for name in path["articulated"]]
+    pieces = []
+    for step in path["steps"]:
+        keys = ("configurations", "vertices", "modes") if graph else ("waypoints", "waypoint_vertices", "waypoint_modes")
+        q = np.array(step[keys[0]], dtype=np.float64).reshape(-1, joints)
+        ids, modes = step[keys[1]], step[keys[2]]
+        for k in range(len(q) - 1):
+            if modes[k] == modes[k + 1]:
+                points = motion_points(q[k], q[k + 1], ids[k], ids[k + 1], step_length)
+                pieces.append(tj.Move(step["step"], points, modes[k]))
+                continue
+            before, after = path["mode_states"][modes[k]], path["mode_states"][modes[k + 1]]
+            for i, (obj, old, new) in enumerate(zip(objects, before, after)):
+                if old != new:
+                    values = sweep_values(obj.value(old), obj.value(new), step_length)
+                    pieces.append(tj.Sweep(step["step"], q[k], i, values, modes[k], modes[k + 1]))
+    return pieces
+
+
+def _scene_object(spec: SceneSpec, name: str):
+    return next(o for o in spec.articulated if o.name == name)
+
+
+def timed_path(path: dict, spec: SceneSpec, limits: tj.Limits, graph: bool = False) -> tj.Timed:
+    """The path's waypoints (or, with ``graph``, its graph walk) timed from rest at home, at time 0.
+
+    An empty plan is one sample: the robot at home in the initial mode (mode 0), in no step (0).
+    """
+    if path["steps"]:
+        first = path["steps"][0]
+        mode, q0, step = first["modes"][0], np.array(first["configurations"][0], dtype=np.float64), first["step"]
+    else:
+        mode, q0, step = 0, np.array(spec.home, dtype=np.float64), 0
+    states = path["mode_states"][mode]
+    values = [_scene_object(spec, name).value(state) for name, state in zip(path["articulated"], states)]
+    return tj.time_parametrize(motion_pieces(path, spec, graph), limits, q0, np.array(values), mode, step)
+
+
+def add_trajectory(path: dict, spec: SceneSpec, limits: tj.Limits) -> dict:
+    """path.json's body with ``limits``, ``trajectory`` (timed samples), step times and before/after figures."""
+    timed = timed_path(path, spec, limits)
+    before = timed_path(path, spec, limits, graph=True).duration
+    samples = [
+        {"t": float(t), "q": q.tolist(), "objects": o.tolist(), "mode": int(m), "step": int(s)}
+        for t, q, o, m, s in zip(timed.t, timed.q, timed.objects, timed.mode, timed.step)
+    ]
+    sweeps = []
+    for sweep in timed.sweeps:
+        obj = path["articulated"][sweep["object"]]
+        sweeps.append({**sweep, "object": obj})
+    ends, clock = {}, 0.0
+    for t, s in zip(timed.t, timed.step):
+        ends[int(s)] = float(t)
+    steps = []
+    for step in path["steps"]:
+        start = clock
+        clock = ends.get(step["step"], clock)
+        steps.append({**step, "t_start": start, "t_end": clock})
+    length_after = sum((_length(np.array(s["waypoints"]).reshape(-1, len(path["joints"]))) for s in path["steps"]), 0.0)
+    smoothing = {
+        **path["smoothing"],
+        "before": {"length": path["length"], "duration": round(before, 6)},
+        "after": {"length": round(length_after, 6), "duration": round(timed.duration, 6)},
+    }
+    trajectory = {
+        "profile": tj.PROFILE, "note": tj.PROFILE_NOTE, "duration": timed.duration, "runs": timed.runs,
+        "samples": samples, "sweeps": sweeps,
+    }
+    return {**path, "steps": steps, "smoothing": smoothing, "limits": limits.record(), "trajectory": trajectory,
+            "duration": round(timed.duration, 6)}
+
+
+# ---------------------------------------------------------------- replay
+
+# An object is in a state when its joint is this close to the state's value.
+STATE_TOLERANCE = 1e-9
+# Consecutive samples may be this much farther apart than the step (rounding of the sample count).
+GAP_SLACK = 1e-6
+
+
+def _object_state_values(kb: kbo.KnowledgeBase, objects: list[str], states) -> dict[str, bool]:
+    """KB propositions that name an articulated object's state (``door1_open``), as the objects have them."""
+    out = {}
+    for obj, state in zip(objects, states):
+        for name in kb.proposition_names:
+            if name.startswith(f"{obj}_"):
+                out[name] = name == f"{obj}_{state}"
+    return out
+
+
+class _Replay:
+    """Walks the timed samples in MuJoCo: collisions, gaps, label events and object state changes."""
+
+    def __init__(self, sim: Simulator, path: dict):
+        self.sim, self.path = sim, path
+        self.objects = [_scene_object(sim.spec, name) for name in path["articulated"]]
+        self.collisions, self.checked, self.first_collision = 0, 0, None
+        self.gaps, self.first_gap = 0, None
+        self.operated = []
+        self.states: list[str] = []
+        self.states_after: dict[int, tuple[str, ...]] = {}  # per step number, the objects' states at its end
+
+    def run(self, samples: list[dict]) -> dict[int, list[str]]:
+        """The events each step's samples cause, by step number."""
+        events: dict[int, list[str]] = {}
+        if not samples:
+            return events
+        self.states = list(self.path["mode_states"][samples[0]["mode"]])
+        self.sim.set_mode(tuple(self.states))
+        values = [o.value(s) for o, s in zip(self.objects, self.states)]
+        since = [(0, v, samples[0]["t"]) for v in values]  # per object: (sample, value, time) last at its state
+        previous, previous_mask = None, None
+        names = self.sim.spec.object_names
+        for index, sample in enumerate(samples):
+            here = events.setdefault(sample["step"], [])
+            for i, (obj, value) in enumerate(zip(self.objects, sample["objects"])):
+                if value != values[i]:
+                    self.sim.set_object_value(obj.name, value)
+                    values[i] = value
+            if previous is not None:
+                self._check_gap(index, previous, sample)
+            mask = self._check(np.array(sample["q"], dtype=np.float64), sample)
+            if previous_mask is not None and mask != previous_mask:
+                here += events_between(previous_mask, mask, names)
+            previous, previous_mask = sample, mask
+            for i, obj in enumerate(self.objects):
+                state = next((s for s, v in obj.states if abs(v - values[i]) <= STATE_TOLERANCE), None)
+                if state == self.states[i]:
+                    since[i] = (index, values[i], sample["t"])
+                elif state is not None:
+                    start, joint_from, t_start = since[i]
+                    self.operated.append({
+                        "step": sample["step"], "object": obj.name, "from": self.states[i], "to": state,
+                        "joint_from": float(joint_from), "joint_to": float(values[i]), "samples": index - start + 1,
+                        "t_start": t_start, "t_end": sample["t"],
+                    })
+                    here.append(f"{state}({obj.name})")
+                    self.states[i] = state
+                    since[i] = (index, values[i], sample["t"])
+            self.states_after[sample["step"]] = tuple(self.states)
+        return events
+
+    def _check(self, q: np.ndarray, sample: dict) -> int:
+        self.checked += 1
+        if self.sim.collides(q):
+            self.collisions += 1
+            if self.first_collision is None:
+                self.first_collision = {"step": sample["step"], "t": sample["t"],
+                                        "contacts": [list(p) for p in self.sim.contact_pairs(q)]}
+        return self.sim.label_mask()
+
+    def _check_gap(self, index: int, before: dict, after: dict) -> None:
+        """Samples must be at most a step apart (robot and objects) and in time order."""
+        bound = self.path["step_length"] * (1.0 + GAP_SLACK)
+        robot = float(np.linalg.norm(np.subtract(after["q"], before["q"])))
+        objects = float(np.max(np.abs(np.subtract(after["objects"], before["objects"])), initial=0.0))
+        if robot > bound or objects > bound or after["t"] < before["t"]:
+            self.gaps += 1
+            if self.first_gap is None:
+                self.first_gap = {"sample": index, "step": after["step"], "t": after["t"], "robot": robot,
+                                  "objects": objects, "time_order": after["t"] >= before["t"]}
+
+
+def replay(path: dict, sim: Simulator, kb: kbo.KnowledgeBase, task: kbo.Task) -> dict:
+    """Simulate the timed trajectory sample by sample in MuJoCo; compare events; drive the KB; check limits."""
+    seen, expected, fired_log, broken = [], [], [], []
+    state = task.initial_state(kb)
+    samples = path["trajectory"]["samples"]
+    run = _Replay(sim, path)
+    if samples:
+        state.update(_object_state_values(kb, path["articulated"], path["mode_states"][samples[0]["mode"]]))
+    events_by_step = run.run(samples)
+    objects_now = tuple(path["mode_states"][samples[0]["mode"]]) if samples else ()
+    for step in path["steps"]:
+        step_events = events_by_step.get(step["step"], [])
+        seen.extend(step_events)
+        expected.extend(step["events"])
+        state, fired = kbo.apply_events(kb, state, step_events)
+        objects_now = run.states_after.get(step["step"], objects_now)
+        state.update(_object_state_values(kb, path["articulated"], objects_now))
+        fired_log.append({"step": step["step"], "events": step_events, "fired": list(fired)})
+        broken += [{"step": step["step"], "invariant": fm.to_text(kb.invariants[i])} for i in kbo.broken_invariants(kb, state)]
+    goal_reached = kb.holds(task.goal, state)
+    events_match = seen_in_steps(fired_log, path)
+    limits = tj.scene_limits(sim.spec, sim.lower, sim.upper)
+    ratios = tj.limit_ratios(
+        np.array([s["t"] for s in samples], dtype=np.float64),
+        np.array([s["q"] for s in samples], dtype=np.float64).reshape(len(samples), len(path["joints"])),
+        np.array([s["objects"] for s in samples], dtype=np.float64).reshape(len(samples), len(path["articulated"])),
+        limits,
+    )
+    within = tj.respected(ratios)
+    return {
+        "ok": bool(run.collisions == 0 and run.gaps == 0 and within and events_match and goal_reached and not broken),
+        "collisions": run.collisions,
+        "first_collision": run.first_collision,
+        "states_checked": run.checked,
+        "gaps": run.gaps,
+        "first_gap": run.first_gap,
+        "duration": float(samples[-1]["t"]) if samples else 0.0,
+        "limits": {**{k: round(v, 9) if isinstance(v, float) else v for k, v in ratios.items()}, "respected": within},
+        "events": seen,
+        "expected_events": expected,
+        "events_match": events_match,
+        "goal_reached": bool(goal_reached),
+        "invariants_broken": broken,
+        "final_state": sorted(p for p, v in state.items() if v),
+        "rules_fired": fired_log,
+        "operated": run.operated,
+        "steps": len(path["steps"]),
+    }
+
+
+def seen_in_steps(fired_log: list[dict], path: dict) -> bool:
+    """Each step saw exactly the events it implies (events of one step in any order)."""
+    return all(sorted(log["events"]) == sorted(step["events"]) for log, step in zip(fired_log, path["steps"]))
+
+
+@dataclass(frozen=True)
+class DecodeInputs:
+    plan: Path
+    merge: Path
+    kb_m: Path
+    tree: Path
+    scene: Path
+
+
+@dataclass(frozen=True)
+class DecodeResult:
+    """What decode wrote: the replay record and the smoothing figures (length and duration before and after)."""
+
+    replay: dict
+    smoothing: dict
+
+
+def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
+    """Decode plan.txt into path.json (smoothed and timed) and replay it into replay.json.
+
+    Raises ReplayFailedError (after writing both files) when the replay is not ok.
+    """
+    out_dir = Path(out_dir)
+    plan = read_plan(inputs.plan)
+    merge = files.read_json(inputs.merge, "merge")
+    kb_m = files.read_json(inputs.kb_m, "kb_m")
+    tree, meta = read_tree(inputs.tree)
+    _check_merge_shape(merge, inputs.merge)
+    _check_provenance(inputs, kb_m, merge)
+    unchecked = _check_plan_provenance(inputs, merge)
+    spec = load_scene(inputs.scene)
+    if spec.joints != tree.joints or spec.object_names != tree.objects:
+        raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
+    _check_scene(spec, meta, inputs.tree)
+    kb, task = _kb_and_task(merge, str(inputs.merge))
+
+    if merge.get("encoding") == "naive":
+        plan, merge = _refine_naive(plan, merge, kb_m, inputs)
+    steps = decode_plan(plan, merge, kb_m, tree, inputs)
+    sim = Simulator(spec)
+    # The simplifier's generator is seeded with the exploration's seed: same inputs, same path.
+    seed = int(meta.get("settings", {}).get("seed", 1))
+    path = smooth_path(path_record(steps, tree), tree, spec, sim, seed)
+    path = add_trajectory(path, spec, tj.scene_limits(spec, sim.lower, sim.upper))
+    read = {"plan.txt": inputs.plan, "merge.json": inputs.merge, "kb_m.json": inputs.kb_m, "tree.npz": inputs.tree}
+    read = {**read, **spec.input_files}
+    with files.OutputSet(out_dir, "decode"):  # path.json and its replay together or not at all
+        files.write_json(out_dir / "path.json", {**files.artifact_header("path", read), **path})
+        result = replay(path, Simulator(spec), kb, task)
+        files.write_json(out_dir / "replay.json", {**files.artifact_header("replay", read), **result})
+    if unchecked:  # once the work is done, so that an error (always last) still ends stderr
+        print(f"cpmp decode: warning: {unchecked}", file=sys.stderr)
+    if not result["ok"]:
+        raise ReplayFailedError(_failure_line(result, out_dir / "replay.json"))
+    return DecodeResult(result, path["smoothing"])
+
+
+def _refine_naive(plan: tuple[str, ...], merge: dict, kb_m: dict, inputs: DecodeInputs) -> tuple[tuple[str, ...], dict]:
+    """A naive plan as KB_M actions, or ReplayFailedError naming its first step without motion."""
+    from cpmp_cli.symbolic.naive import refine
+
+    moves, names = [], []
+    for number, name in enumerate(plan, start=1):
+        if name not in merge["actions"]:
+            raise InputError(inputs.plan, f"step {number}: unknown action '{name}' (not in merge.json)")
+        if merge["actions"][name]["kb_m_action"] is not None:
+            moves.append(merge["actions"][name]["kb_m_action"])
+            names.append(name)
+    rule_events = {r["on"] for r in merge["rules"] if r["status"] == "kept"}
+    realised, failure = refine(moves, merge["naive_moves"], kb_m, rule_events)
+    if failure is not None:
+        number, move, region = failure
+        mode = next(r for r in kb_m["regions"] if r["name"] == region)["state"]
+        where = ", ".join(f"{o} {s}" for o, s in sorted(mode.items())) or "the initial mode"
+        raise ReplayFailedError(
+            f"{inputs.plan}: step {number} ({names[number - 1]}) has no motion: from region {region} ({where}) "
+            f"no KB_M path causes {merge['naive_moves'][move]} without other effects, so the naive plan has "
+            "no downward refinement"
+        )
+    as_kb_m = {"actions": {a: {"kb_m_action": a, "rules": []} for a in realised}}
+    return tuple(realised), as_kb_m
+
+
+def _kb_and_task(merge: dict, where: str) -> tuple[kbo.KnowledgeBase, kbo.Task]:
+    """The knowledge base and task merge used, as merge.json records them."""
+    kb = kbo.kb_from_json(merge["kb"], where)
+    task_def = merge["task_def"]
+    goal = fm.parse(task_def["goal"], f"{where}: task_def.goal")
+    known = set(kb.proposition_names) | set(kb.derived_names)
+    unknown = sorted(fm.props(goal) - known) + sorted(set(task_def["init"]) - set(kb.proposition_names))
+    if unknown:
+        raise InputError(f"{where}: task_def", f"names {unknown[0]!r}, which the recorded kb does not have; merge again")
+    return kb, kbo.Task(merge["task"], task_def.get("description", ""), tuple(sorted(task_def["init"])), goal)
+
+
+def _check_merge_shape(merge: dict, where: Path) -> None:
+    """The parts of merge.json decode reads, each of the type it expects."""
+    for key, kind in (("inputs", dict), ("kb", dict), ("actions", dict), ("rules", list), ("task_def", dict), ("task", str)):
+        if not isinstance(merge.get(key), kind):
+            found = type(merge[key]).__name__ if key in merge else "nothing"
+            raise InputError(where, f"'{key}' must be a {kind.__name__}, found {found}; merge again")
+
+
+def _check_scene(spec, meta: dict, tree_path: Path) -> None:
+    """Refuse an MJCF (or a mesh it loads) changed since exploration: the graph's collision certificates would not hold.
+
+    scene.yaml may change (e.g. its velocity limits); what decode needs of it,
+    the joints and objects, is compared with the tree's separately.
+    """
+    recorded = meta.get("inputs", {})
+    for name, path in spec.input_files.items():
+        geometry = name != "scene.yaml"  # scene.xml and the meshes it loads
+        if geometry and name in recorded and recorded[name] != files.sha256_file(path):
+            raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
+
+
+def _check_plan_provenance(inputs: DecodeInputs, merge: dict) -> str | None:
+    """A plan cpmp wrote names the PDDL files it solves; they must be the ones this merge.json made.
+
+    Returns a warning for a plan without that line (nothing to check), else None.
+    """
+    from cpmp_cli.artifacts.plan_file import read_provenance
+
+    planned = read_provenance(inputs.plan)
+    made = merge.get("outputs")
+    if planned is None:  # another planner's plan, or a line deleted: decoded, but the user is told
+        return (f"{inputs.plan}: no '; cpmp: planned for ...' line, so nothing shows it was planned for the "
+                f"domain.pddl and problem.pddl that {inputs.merge} made; decoding it as it is")
+    if not isinstance(made, dict):
+        return None  # an older merge.json: nothing to compare
+    for name in ("domain.pddl", "problem.pddl"):
+        if planned[name] != made.get(name):
+            raise InputError(inputs.plan, f"was planned for another {name} than the one {inputs.merge} made; plan again")
+    return None
+
+
+def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:
+    """Refuse artifacts that were made from other inputs than the ones given."""
+    pairs = [(kb_m, "tree.npz", inputs.tree, inputs.kb_m), (merge, "kb_m.json", inputs.kb_m, inputs.merge)]
+    for record, name, path, holder in pairs:
+        if record["inputs"].get(name) != files.sha256_file(path):
+            raise InputError(holder, f"was made from another {name} than {path}; rerun the stages after it")
+
+
+def _failure_line(result: dict, where: Path) -> str:
+    if result["collisions"]:
+        c = result["first_collision"]
+        return (f"replay collides at {result['collisions']} states (first in step {c['step']} at t={c['t']:.3f} s: "
+                f"{c['contacts']}); see {where}")
+    if result["gaps"]:
+        g = result["first_gap"]
+        return (f"replay finds {result['gaps']} gaps between trajectory samples (first in step {g['step']} at "
+                f"t={g['t']:.3f} s: robot {g['robot']:.4f} rad, objects {g['objects']:.4f}); see {where}")
+    if not result["limits"]["respected"]:
+        r = result["limits"]
+        return (f"replay exceeds the limits: velocity x{r['velocity']:.3f}, acceleration x{r['acceleration']:.3f}, "
+                f"operate speed x{r['operate_speed']:.3f} of scene.yaml's; see {where}")
+    if not result["events_match"]:
+        return f"replay saw events {result['events']} but the plan implies {result['expected_events']}; see {where}"
+    if result["invariants_broken"]:
+        first = result["invariants_broken"][0]
+        return f"replay breaks invariant {first['invariant']!r} at step {first['step']}; see {where}"
+    return f"replay ends in {result['final_state']}, which does not satisfy the goal; see {where}"

@@ -1,0 +1,1 @@
+"""From motion to symbols: extracting KB_M, the knowledge base, merging them into PDDL."""

@@ -235,6 +235,15 @@ def test_the_decomposition_is_drawn_without_graphviz_too(tmp_path):
     assert Image.open(tmp_path / "auto.png").size[0] > 100
 
 
+@pytest.mark.skipif(shutil.which("dot") is None, reason="graphviz's dot is not installed")
+def test_picture_with_dot_draws_the_same_png_as_the_partition_stage(tmp_path):
+    from cpmp_cli.planning.partition import run_partition
+
+    run_partition(ROOT / "tests" / "fixtures" / "pddl" / "corridor" / "domain.pddl", tmp_path)
+    assert figures.partition_picture(tmp_path / "partition.json", tmp_path / "decomposition.png", "dot") == "graphviz dot"
+    assert (tmp_path / "decomposition.png").read_bytes() == (tmp_path / "partition.png").read_bytes()
+
+
 def test_the_phone_partition_is_drawn(phone_run, tmp_path):
     run_cpmp("partition", phone_run / "call_all" / "domain.pddl", "--out", tmp_path)
     run_cpmp("picture", tmp_path / "partition.json", "--drawer", "matplotlib")

@@ -22,8 +22,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import shutil
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -482,29 +480,16 @@ def _dot_text(tree: PartitionTree) -> str:
     return partition_dot(Partition(nodes, tree.edges, tree.heuristic))
 
 
-def _draw_partition_dot(tree: PartitionTree, target: Path) -> str:
-    """'' when graphviz drew the picture, else why not."""
-    exe = shutil.which("dot")
-    if exe is None:
-        return "graphviz's dot is not installed"
-    try:
-        done = subprocess.run([exe, "-Tpng"], input=_dot_text(tree).encode(), capture_output=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return f"dot failed: {exc}"
-    if done.returncode != 0:
-        return f"dot failed: {done.stderr.decode(errors='replace').strip()[:200]}"
-    files.write_bytes_atomic(Path(target), done.stdout)
-    return ""
-
-
 def partition_picture(path: Path, target: Path, drawer: str = "auto") -> str:
     """Draw partition.json into ``target``; returns how ('graphviz dot' or 'matplotlib (reason)')."""
+    from cpmp_cli.planning.partition import draw_dot_png
+
     tree = read_partition_tree(path)
     if drawer not in DRAWERS:
         raise ValueError(f"unknown drawer {drawer!r}")
     reason = ""
     if drawer == "dot" or (drawer == "auto" and len(tree.nodes) <= DOT_MAX_NODES):
-        reason = _draw_partition_dot(tree, target)
+        reason = draw_dot_png(_dot_text(tree), target)
         if not reason:
             return "graphviz dot"
         if drawer == "dot":

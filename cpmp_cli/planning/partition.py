@@ -611,8 +611,12 @@ class PartitionResult:
         )
 
 
-def _render_png(dot_text: str, target: Path) -> str:
-    """Draw the tree with graphviz; returns why not when it cannot."""
+def draw_dot_png(dot_text: str, target: Path) -> str:
+    """Draw graphviz text as a PNG at ``target``; '' when drawn, else why not (nothing is written then).
+
+    The one place cpmp runs graphviz: ``cpmp partition`` draws partition.png with
+    it, ``cpmp picture`` decomposition.png (pictures/figures.py).
+    """
     exe = shutil.which("dot")
     if exe is None:
         return "graphviz's dot is not installed"
@@ -622,7 +626,7 @@ def _render_png(dot_text: str, target: Path) -> str:
         return f"dot failed: {exc}"
     if done.returncode != 0:
         return f"dot failed: {done.stderr.decode(errors='replace').strip()[:200]}"
-    write_bytes_atomic(target, done.stdout)
+    write_bytes_atomic(Path(target), done.stdout)
     return ""
 
 
@@ -663,7 +667,7 @@ def run_partition(
     with OutputSet(out_dir, "partition"):  # one set: an old partition.png goes when no new one is drawn
         write_json(out_dir / PARTITION_FILE, record)
         write_text_atomic(out_dir / DOT_FILE, dot_text)
-        skipped = _render_png(dot_text, out_dir / PNG_FILE) if picture else "not asked for"
+        skipped = draw_dot_png(dot_text, out_dir / PNG_FILE) if picture else "not asked for"
     paths = [out_dir / PARTITION_FILE, out_dir / DOT_FILE]
     if not skipped:
         paths.append(out_dir / PNG_FILE)

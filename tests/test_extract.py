@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from cpmp_cli.symbolic.extract import events_between, extract_actions, find_regions
-from cpmp_cli.artifacts.graph import EDGE_TREE, Tree
+from cpmp_cli.artifacts.graph import EDGE_TREE, Tree, mode_name, mode_tag
 
 OBJECTS = ("a", "b")
 
@@ -138,3 +138,10 @@ def test_properties_of_extraction_on_random_trees(tree):
     # every label-changing edge is in exactly one action each way, and no other edge is
     assert set(seen) == changing
     assert all(sorted(v) == [False, True] for v in seen.values())
+
+
+def test_a_mode_is_named_by_the_objects_not_in_their_initial_state():
+    articulated, initial = ("door1", "door2", "door3"), ("closed", "closed", "closed")
+    assert mode_tag(articulated, initial, initial) == "" and mode_name(articulated, initial, initial) == "initial"
+    opened = ("open", "closed", "open")
+    assert mode_tag(articulated, opened, initial) == mode_name(articulated, opened, initial) == "door1_open_door3_open"

@@ -54,8 +54,25 @@ class Tree:
 
 
 def label_names(mask: int, objects: tuple[str, ...]) -> list[str]:
-    """The labels a bitmask stands for, e.g. ``['touching(key1)']``, sorted."""
+    """The labels a bitmask stands for, as kb_m.json and the audit write them, e.g. ``['touching(key1)']``, sorted."""
     return sorted(f"touching({name})" for bit, name in enumerate(objects) if mask & (1 << bit))
+
+
+def changed_states(articulated: tuple[str, ...], states: tuple[str, ...], initial: tuple[str, ...]) -> list[tuple[str, str]]:
+    """(object, state) for each articulated object of a mode that is not in its initial state, in object order."""
+    return [(obj, state) for obj, state, first in zip(articulated, states, initial) if state != first]
+
+
+def mode_tag(articulated: tuple[str, ...], states: tuple[str, ...], initial: tuple[str, ...]) -> str:
+    """``door1_open_door3_open``: the objects not in their initial state ('' for the initial mode).
+
+    Region names of kb_m.json start with it (``door1_open__free``)."""
+    return "_".join(f"{obj}_{state}" for obj, state in changed_states(articulated, states, initial))
+
+
+def mode_name(articulated: tuple[str, ...], states: tuple[str, ...], initial: tuple[str, ...]) -> str:
+    """The mode's name in explore.json and kb_m.json: its tag, or ``initial``."""
+    return mode_tag(articulated, states, initial) or "initial"
 
 
 def touched_objects(mask: int, objects: tuple[str, ...]) -> list[str]:

@@ -24,12 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-KINDS = ("graft_only", "missing_switch", "mode_not_reached", "unjoined_pieces", "zone_given_up")
-
-
-def label_strings(mask: int, objects: tuple[str, ...]) -> list[str]:
-    """``['touching(c)']``: the labels of a bitmask as kb_m.json writes them, sorted."""
-    return sorted(f"touching({name})" for bit, name in enumerate(objects) if mask & (1 << bit))
+from cpmp_cli.artifacts.graph import label_names
 
 
 def unjoined_pieces(labels: np.ndarray, modes: np.ndarray, edges: np.ndarray, mode_names: list[str],
@@ -63,7 +58,7 @@ def unjoined_pieces(labels: np.ndarray, modes: np.ndarray, edges: np.ndarray, mo
         if len(undominated) < 2:
             continue
         v = int(first[of_key[0]])
-        mode, names = mode_names[int(modes[v])], label_strings(int(labels[v]), objects)
+        mode, names = mode_names[int(modes[v])], label_names(int(labels[v]), objects)
         findings.append({
             "kind": "unjoined_pieces", "mode": mode, "labels": names, "pieces": len(undominated),
             "regions_in_all": len(blocks), "raw_pieces": len(of_key),

@@ -34,7 +34,7 @@ from cpmp_cli.artifacts import files
 from cpmp_cli.motion import audit
 from cpmp_cli import processes
 from cpmp_cli.errors import InputError
-from cpmp_cli.artifacts.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, key_pieces, write_tree
+from cpmp_cli.artifacts.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, key_pieces, mode_name, write_tree
 from cpmp_cli.motion.explorers import EXPLORERS
 from cpmp_cli.motion.segments import sweep_values
 
@@ -389,7 +389,7 @@ def _explore_queued(sim, spec: SceneSpec, settings: ExploreSettings, graphs: dic
         if settings.progress and sys.stderr.isatty():
             from cpmp_cli.motion import progress
 
-            progress.mode_started(_mode_tag(spec, mode) or "initial", len(queue))
+            progress.mode_started(_mode_name(spec, mode), len(queue))
         graph = tasks.graph(mode)
         if graph is None:
             start = _switch_start(sim, spec, graphs, mode, settings.step)
@@ -480,7 +480,7 @@ def _graft_task(context: tuple, mode: tuple[str, ...], graph, wanted: dict, sett
             waypoints = connector.connect(graph.vertices[start], goal, None)
             grown = graft(sim, graph, start, waypoints, settings) if waypoints is not None else None
             if grown is not None and np.any(grown.labels & (1 << bit)):
-                records.append({"mode": _mode_tag(spec, mode) or "initial", "object": spec.object_names[bit],
+                records.append({"mode": _mode_name(spec, mode), "object": spec.object_names[bit],
                                 "goal": source, "vertices": int(len(grown.vertices) - len(graph.vertices))})
                 graph = grown
                 break
@@ -499,14 +499,9 @@ def _valid_donors(sim: Simulator, graphs: dict, mode, bit: int, tries: int = 500
     return []
 
 
-def _mode_tag(spec: SceneSpec, mode: tuple[str, ...]) -> str:
-    """``door1_open_door3_open``: the objects not in their initial state ('' for the initial mode)."""
-    return "_".join(f"{o.name}_{s}" for o, s in zip(spec.articulated, mode) if s != o.initial)
-
-
 def _mode_name(spec: SceneSpec, mode: tuple[str, ...]) -> str:
-    """The mode's name in explore.json and kb_m.json: its tag, or ``initial``."""
-    return _mode_tag(spec, mode) or "initial"
+    """The mode's name in explore.json and kb_m.json (graph.mode_name)."""
+    return mode_name(tuple(o.name for o in spec.articulated), mode, spec.initial_mode)
 
 
 def _mode_record(spec: SceneSpec, mode: tuple[str, ...]) -> dict:

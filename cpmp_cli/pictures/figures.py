@@ -30,6 +30,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cpmp_cli.artifacts import files
+from cpmp_cli.artifacts.graph import changed_states
 from cpmp_cli.errors import InputError
 
 DPI = 100
@@ -178,9 +179,8 @@ def _scene_boxes(sim, plane, robot: set[int]) -> list[tuple[np.ndarray, tuple]]:
 def mode_title(states: tuple[str, ...], initial: tuple[str, ...], articulated: tuple[str, ...]) -> str:
     """'door1, door2 open' (objects not in their initial state, by state), or 'initial'."""
     changed: dict[str, list[str]] = {}
-    for obj, state, first in zip(articulated, states, initial):
-        if state != first:
-            changed.setdefault(state, []).append(obj)
+    for obj, state in changed_states(articulated, states, initial):
+        changed.setdefault(state, []).append(obj)
     return "; ".join(f"{', '.join(objs)} {state}" for state, objs in sorted(changed.items())) or "initial"
 
 

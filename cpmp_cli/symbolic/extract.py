@@ -18,7 +18,9 @@ import numpy as np
 from cpmp_cli.artifacts import files
 from cpmp_cli.pddl import task as strips
 from cpmp_cli.errors import InputError
-from cpmp_cli.artifacts.graph import Tree, interchangeable_pieces, key_pieces, read_tree, touched_objects
+from cpmp_cli.artifacts.graph import (
+    Tree, interchangeable_pieces, key_pieces, label_names, mode_name, mode_tag, read_tree, touched_objects,
+)
 
 
 @dataclass(frozen=True)
@@ -50,18 +52,14 @@ class Extraction:
     home_region: str
 
 
-def mode_tag(tree: Tree, mode: int) -> str:
-    """``door1_open``: the objects not in their initial state in that mode ('' for the initial states)."""
-    states = tree.mode_states[mode]
-    return "_".join(
-        f"{obj}_{state}" for obj, state, first in zip(tree.articulated, states, tree.initial_mode) if state != first
-    )
+def _mode_name(tree: Tree, mode: int) -> str:
+    return mode_name(tree.articulated, tree.mode_states[mode], tree.initial_mode)
 
 
 def region_base_name(tree: Tree, mode: int, mask: int) -> str:
     touched = touched_objects(mask, tree.objects)
     label = "touch_" + "_".join(touched) if touched else "free"
-    tag = mode_tag(tree, mode)
+    tag = mode_tag(tree.articulated, tree.mode_states[mode], tree.initial_mode)
     return f"{tag}__{label}" if tag else label
 
 
@@ -163,14 +161,14 @@ def kb_m_record(tree: Tree, extraction: Extraction) -> dict:
             for k, obj in enumerate(tree.articulated)
         },
         "modes": [
-            {"name": mode_tag(tree, m) or "initial", "objects": dict(zip(tree.articulated, tree.mode_states[m]))}
+            {"name": _mode_name(tree, m), "objects": dict(zip(tree.articulated, tree.mode_states[m]))}
             for m in range(len(tree.mode_states))
         ],
         "regions": [
             {
                 "name": r.name,
-                "labels": [f"touching({o})" for o in touched_objects(r.mask, tree.objects)],
-                "mode": mode_tag(tree, r.mode) or "initial",
+                "labels": label_names(r.mask, tree.objects),
+                "mode": _mode_name(tree, r.mode),
                 "state": dict(zip(tree.articulated, tree.mode_states[r.mode])),
                 "vertices": r.vertices,
                 "pieces": r.pieces,

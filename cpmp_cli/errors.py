@@ -6,7 +6,9 @@ Nothing below the CLI calls ``sys.exit``: stages raise one of these, and
 
 from __future__ import annotations
 
+import difflib
 from enum import IntEnum
+from typing import Iterable
 
 
 class ExitCode(IntEnum):
@@ -98,3 +100,12 @@ class TimeLimitReached(BaseException):
     """
 
     exit_code = ExitCode.NO_PLAN_WITHIN_LIMITS
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """`` (did you mean 'key1'?)`` naming the known name closest to a misspelt ``name``, or '' if none is close.
+
+    Every "unknown name" message of cpmp ends with this hint, worded the same way.
+    """
+    near = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {near[0]!r}?)" if near else ""

@@ -301,7 +301,7 @@ def test_a_rule_on_a_misspelt_object_suggests_the_scene_s(tmp_path):
     kb.write_text(PHONE.read_text().replace("on: touching(key1)", "on: touching(key11)", 1))
     _, _, record = merge(tmp_path, kb_m, "call_b", kb=kb)
     reasons = {r["name"]: r["reason"] for r in record["rules"]}
-    assert "object key11 is not in the scene (did you mean key1?)" in reasons.values()
+    assert "object key11 is not in the scene (did you mean 'key1'?)" in reasons.values()
 
 
 # --------------------------------------------------------------------------- invariants, goals, flavours

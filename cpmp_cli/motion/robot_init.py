@@ -18,7 +18,6 @@ random configurations are ignored (``ignore_contacts``, docs/collision.md).
 
 from __future__ import annotations
 
-import difflib
 import os
 import re
 import shutil
@@ -31,7 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cpmp_cli.errors import InputError
+from cpmp_cli.errors import InputError, did_you_mean
 
 MESH_SUFFIXES = {".stl", ".obj", ".msh"}  # what MuJoCo loads (not .dae, the usual visual format)
 DEFAULT_SAMPLES = 10000  # random configurations of the self-collision matrix (the Setup Assistant's default)
@@ -473,9 +472,7 @@ def _ee_body(model: mujoco.MjModel, ee_link: str | None, where: Path) -> str:
     if ee_link is None:
         return _default_ee_body(model)
     if ee_link not in names:
-        near = difflib.get_close_matches(ee_link, names, n=1)
-        hint = f" (did you mean '{near[0]}'?)" if near else ""
-        raise InputError(where, f"--ee-link: no link '{ee_link}'{hint}. Links: {names}")
+        raise InputError(where, f"--ee-link: no link '{ee_link}'{did_you_mean(ee_link, names)}. Links: {names}")
     return ee_link
 
 

@@ -8,7 +8,6 @@ end-effector, and which labels hold (the paper's mapping function).
 
 from __future__ import annotations
 
-import difflib
 import math
 import sys
 from dataclasses import dataclass
@@ -16,7 +15,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-from cpmp_cli.errors import InputError
+from cpmp_cli.errors import InputError, did_you_mean
 from cpmp_cli.artifacts.yaml_input import read_yaml
 
 SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
@@ -120,9 +119,7 @@ def mesh_files(mjcf_path: Path) -> dict[str, Path]:
 
 
 def _closest(name: str, valid: list[str]) -> str:
-    near = difflib.get_close_matches(name, valid, n=1)
-    hint = f" (did you mean '{near[0]}'?)" if near else ""
-    return f"{hint} Valid names: {sorted(valid)}"
+    return f"{did_you_mean(name, valid)} Valid names: {sorted(valid)}"
 
 
 def _require_mapping(value, where: Path, item: str) -> dict:

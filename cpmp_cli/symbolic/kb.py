@@ -13,14 +13,13 @@ at once.
 
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
 from cpmp_cli.pddl import formula as fm
-from cpmp_cli.errors import InputError
+from cpmp_cli.errors import InputError, did_you_mean
 from cpmp_cli.pddl.formula import Formula
 from cpmp_cli.artifacts.yaml_input import read_yaml
 
@@ -187,9 +186,8 @@ def _kind(value: Any) -> str:
 
 def _unknown(name: str, known: Iterable[str], what: str) -> str:
     known = sorted(known)
-    close = difflib.get_close_matches(name, known, n=1)
-    hint = f"did you mean {close[0]!r}?" if close else f"known: {', '.join(known) or 'none'}"
-    return f"unknown {what} {name!r} ({hint})"
+    hint = did_you_mean(name, known) or f" (known: {', '.join(known) or 'none'})"
+    return f"unknown {what} {name!r}{hint}"
 
 
 # --------------------------------------------------------------------------- item parsers
@@ -469,7 +467,5 @@ def _load_tasks(path: Path, kb: KnowledgeBase) -> dict[str, Task]:
 def select_task(tasks: Mapping[str, Task], name: str, where: str) -> Task:
     """The task called ``name``; an unknown name lists the known ones."""
     if name not in tasks:
-        close = difflib.get_close_matches(name, list(tasks), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise InputError(where, f"no task {name!r}{hint}; known tasks: {', '.join(sorted(tasks))}")
+        raise InputError(where, f"no task {name!r}{did_you_mean(name, tasks)}; known tasks: {', '.join(sorted(tasks))}")
     return tasks[name]

@@ -12,7 +12,6 @@ them; negative literals get complement propositions ``not_<p>``.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import re
@@ -22,7 +21,7 @@ from typing import Any, Iterable, Mapping
 
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.artifacts.files import OutputSet, artifact_header, write_json, write_text_atomic
-from cpmp_cli.errors import InputError
+from cpmp_cli.errors import InputError, did_you_mean
 from cpmp_cli.pddl.formula import Formula
 from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
 from cpmp_cli.symbolic.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
@@ -62,14 +61,10 @@ def _drop_reason(rule: Rule, kb_m: KbM, produced: set[str]) -> str:
         return ""
     obj = rule.on.obj
     if obj not in kb_m.objects:
-        near = difflib.get_close_matches(obj, list(kb_m.objects), n=1)
-        hint = f" (did you mean {near[0]}?)" if near else ""
-        return f"object {obj} is not in the scene{hint}"
+        return f"object {obj} is not in the scene{did_you_mean(obj, kb_m.objects)}"
     if obj in kb_m.unreachable:
         return f"{obj} was never touched during exploration"
-    near = difflib.get_close_matches(rule.on.text, sorted(produced), n=1)
-    hint = f" (did you mean {near[0]}?)" if near else ""
-    return f"no action in kb_m.json causes {rule.on.text}{hint}"
+    return f"no action in kb_m.json causes {rule.on.text}{did_you_mean(rule.on.text, sorted(produced))}"
 
 
 # --------------------------------------------------------------------------- compiling

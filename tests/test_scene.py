@@ -98,7 +98,7 @@ HOME = "home: [0.0, 0.0, 0.0, 0.0, 0.0]"
 # (case id, old text in scene.yaml, new text, fragments the message must hold)
 YAML_CASES = [
     ("unknown_top_level_key", "name: phone\n", "name: phone\ncolour: red\n",
-     ["unknown key 'colour'", "the scene", "'robot'"]),
+     ["unknown key 'colour' in the scene", "allowed keys: name, mjcf, robot, objects, ignore_contacts"]),
     ("missing_robot",
      "robot:\n  joints: [j1, j2, j3, j4, j5]\n  end_effector: ee\n  " + HOME + "\n", "",
      ["missing key 'robot'"]),

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 import yaml
 
@@ -73,6 +73,29 @@ def read_yaml(path: Path, expected: str) -> Any:
         raise InputError(path, " ".join(f"YAML syntax error: {exc}".split())) from None
     except RecursionError:
         raise InputError(path, f"nested too deeply (thousands of levels) to be {expected}") from None
+
+
+def check_keys(data: Any, allowed: Mapping[str, bool], where: str | Path, item: str) -> dict:
+    """``data`` itself once it is a mapping with only ``allowed`` keys and every required one (``allowed[key]``).
+
+    ``item`` names the mapping in the messages ("the scene", "the rule"); the
+    keys are listed in ``allowed``'s order. The one check of keys for every YAML input.
+    """
+    if not isinstance(data, dict):
+        raise InputError(where, f"expected {item} to be a mapping with keys {', '.join(allowed)}, found {kind_of(data)}")
+    unknown = sorted(str(k) for k in data if k not in allowed)
+    if unknown:
+        raise InputError(where, f"unknown key {unknown[0]!r} in {item}; allowed keys: {', '.join(allowed)}")
+    missing = [k for k, required in allowed.items() if required and k not in data]
+    if missing:
+        required = ", ".join(k for k, needed in allowed.items() if needed)
+        raise InputError(where, f"missing key {missing[0]!r} in {item} (required keys: {required})")
+    return data
+
+
+def kind_of(value: Any) -> str:
+    """What a wrong value is, for a message: ``nothing`` or ``a list ([1, 2])``."""
+    return "nothing" if value is None else f"a {type(value).__name__} ({value!r})"
 
 
 def _describe(exc: yaml.MarkedYAMLError, text: str) -> str:

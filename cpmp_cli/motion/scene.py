@@ -16,18 +16,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from cpmp_cli.errors import InputError, did_you_mean
-from cpmp_cli.artifacts.yaml_input import read_yaml
+from cpmp_cli.artifacts.yaml_input import check_keys, read_yaml
 
-SCENE_KEYS = {"name", "mjcf", "robot", "objects"}
 # Optional: body pairs whose contacts never count (docs/collision.md); `cpmp init` writes the robot's own.
 IGNORE_KEY = "ignore_contacts"
-ROBOT_KEYS = {"joints", "end_effector", "home"}
+SCENE_KEYS = {"name": True, "mjcf": True, "robot": True, "objects": True, IGNORE_KEY: False}  # key -> required?
 # Optional robot keys: the limits decode times the path with (cpmp_cli.replay.trajectory has the defaults).
 ROBOT_LIMIT_KEYS = {
     "max_velocity": "rad/s, or m/s for a slide joint",
     "max_acceleration": "rad/s^2, or m/s^2 for a slide joint",
 }
 ROBOT_SPEED_KEY = "operate_speed"  # rad/s (m/s) of an articulated object's joint while the robot operates it
+ROBOT_KEYS = {"joints": True, "end_effector": True, "home": True, **dict.fromkeys(ROBOT_LIMIT_KEYS, False),
+              ROBOT_SPEED_KEY: False}
 OBJECT_KINDS = {"switch", "articulated"}
 OBJECT_KEYS = {  # allowed keys -> required?
     "switch": {"kind": True, "zone": True},
@@ -126,15 +127,6 @@ def _require_mapping(value, where: Path, item: str) -> dict:
     if not isinstance(value, dict):
         raise InputError(where, f"'{item}' must be a mapping, found {type(value).__name__}")
     return value
-
-
-def _check_keys(data: dict, allowed: set[str], required: set[str], where: Path, item: str) -> None:
-    unknown = sorted(set(data) - allowed, key=str)
-    if unknown:
-        raise InputError(where, f"unknown key '{unknown[0]}' in {item}; allowed keys: {sorted(allowed)}")
-    missing = sorted(required - set(data))
-    if missing:
-        raise InputError(where, f"missing key '{missing[0]}' in {item}")
 
 
 def _read_yaml(path: Path) -> dict:
@@ -266,7 +258,7 @@ def _names(model: mujoco.MjModel, kind: mujoco.mjtObj, count: int) -> list[str]:
 
 
 def _parse_robot(robot: dict, model: mujoco.MjModel, where: Path) -> tuple[tuple[str, ...], str, tuple[float, ...]]:
-    _check_keys(robot, ROBOT_KEYS | set(ROBOT_LIMIT_KEYS) | {ROBOT_SPEED_KEY}, ROBOT_KEYS, where, "'robot'")
+    check_keys(robot, ROBOT_KEYS, where, "'robot'")
     joints = robot["joints"]
     if not isinstance(joints, list) or not joints or not all(isinstance(j, str) for j in joints):
         raise InputError(where, "robot.joints must be a non-empty list of MuJoCo joint names")
@@ -331,8 +323,7 @@ def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_join
         kind = spec.get("kind")
         if not isinstance(kind, str) or kind not in OBJECT_KINDS:
             raise InputError(where, f"{item}.kind is {kind!r}; expected one of {sorted(OBJECT_KINDS)}")
-        keys = OBJECT_KEYS[kind]
-        _check_keys(spec, set(keys), {k for k, required in keys.items() if required}, where, item)
+        check_keys(spec, OBJECT_KEYS[kind], where, item)
         zone = spec["zone"]
         if zone not in site_names:
             raise InputError(where, f"{item}.zone: no site '{zone}' in the MJCF.{_closest(str(zone), site_names)}")
@@ -418,7 +409,7 @@ def load_scene(path: Path) -> SceneSpec:
     """Read and validate ``scene.yaml`` (or a folder holding it) and its MJCF."""
     yaml_path = resolve_scene_path(path)
     data = _read_yaml(yaml_path)
-    _check_keys(data, SCENE_KEYS | {IGNORE_KEY}, SCENE_KEYS, yaml_path, "the scene")
+    check_keys(data, SCENE_KEYS, yaml_path, "the scene")
     mjcf_path = (yaml_path.parent / str(data["mjcf"])).resolve()
     if not mjcf_path.is_file():
         raise InputError(yaml_path, f"mjcf: no such file '{data['mjcf']}' beside the scene file")

@@ -21,7 +21,7 @@ from typing import Any, Iterable, Mapping
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError, did_you_mean
 from cpmp_cli.pddl.formula import Formula
-from cpmp_cli.artifacts.yaml_input import read_yaml
+from cpmp_cli.artifacts.yaml_input import check_keys, kind_of, read_yaml
 
 EVENT_KINDS = ("touching", "released")
 _EVENT_RE = re.compile(r"(?P<kind>[a-z]+)\((?P<obj>[a-z][a-z0-9_-]*)\)\Z")
@@ -159,31 +159,6 @@ def _read_yaml(path: Path) -> Any:
     return read_yaml(path, "a knowledge base or tasks file")
 
 
-def _check_keys(data: Any, where: str, allowed: Mapping[str, bool], what: str) -> dict:
-    """Check ``data`` is a mapping with the required keys and no others."""
-    if not isinstance(data, dict):
-        raise InputError(where, f"expected a mapping with keys {_key_list(allowed)}, found {_kind(data)}")
-    unknown = sorted(str(k) for k in data if k not in allowed)
-    if unknown:
-        raise InputError(where, f"unknown {what} key {unknown[0]!r}; allowed keys: {_key_list(allowed)}")
-    missing = [k for k, required in allowed.items() if required and k not in data]
-    if missing:
-        raise InputError(where, f"missing key {missing[0]!r} (required keys: {_required(allowed)})")
-    return data
-
-
-def _key_list(allowed: Mapping[str, bool]) -> str:
-    return ", ".join(allowed)
-
-
-def _required(allowed: Mapping[str, bool]) -> str:
-    return ", ".join(k for k, required in allowed.items() if required)
-
-
-def _kind(value: Any) -> str:
-    return "nothing" if value is None else f"a {type(value).__name__} ({value!r})"
-
-
 def _unknown(name: str, known: Iterable[str], what: str) -> str:
     known = sorted(known)
     hint = did_you_mean(name, known) or f" (known: {', '.join(known) or 'none'})"
@@ -211,7 +186,7 @@ def _formula_text(value: Any, where: str) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if not isinstance(value, str):
-        raise InputError(where, f"expected a formula (a string), found {_kind(value)}")
+        raise InputError(where, f"expected a formula (a string), found {kind_of(value)}")
     return value
 
 
@@ -268,7 +243,7 @@ def _check_proposition_name(name: Any, where: str) -> str:
 
 def _propositions(data: Any, where: str) -> tuple[tuple[str, str], ...]:
     if not isinstance(data, dict):
-        raise InputError(where, f"expected a mapping proposition name -> meaning, found {_kind(data)}")
+        raise InputError(where, f"expected a mapping proposition name -> meaning, found {kind_of(data)}")
     result = []
     for name, meaning in data.items():
         _check_proposition_name(name, f"{where}.{name}")
@@ -304,7 +279,7 @@ def _derived(data: Any, where: str, base: set[str]) -> tuple[tuple[str, Formula]
     if data is None:
         return ()
     if not isinstance(data, dict):
-        raise InputError(where, f"expected a mapping derived name -> formula, found {_kind(data)}")
+        raise InputError(where, f"expected a mapping derived name -> formula, found {kind_of(data)}")
     for name in data:
         _check_proposition_name(name, f"{where}.{name}")
         if name in base:
@@ -320,12 +295,12 @@ def _invariants(data: Any, where: str, known: set[str]) -> tuple[Formula, ...]:
     if data is None:
         return ()
     if not isinstance(data, list):
-        raise InputError(where, f"expected a list of formulas, found {_kind(data)}")
+        raise InputError(where, f"expected a list of formulas, found {kind_of(data)}")
     return tuple(_formula(item, f"{where}[{i}]", known) for i, item in enumerate(data))
 
 
 def _rule(data: Any, where: str, base: set[str], derived: set[str]) -> Rule:
-    _check_keys(data, where, RULE_KEYS, "rule")
+    check_keys(data, RULE_KEYS, where, "the rule")
     name = _check_name(data["name"], f"{where}.name", "rule")
     on = parse_event(data["on"], f"{where}.on")
     pre = _formula(data.get("pre", "true"), f"{where}.pre", base | derived)
@@ -335,7 +310,7 @@ def _rule(data: Any, where: str, base: set[str], derived: set[str]) -> Rule:
 
 def _rules(data: Any, where: str, base: set[str], derived: set[str]) -> tuple[Rule, ...]:
     if not isinstance(data, list):
-        raise InputError(where, f"expected a list of rules, found {_kind(data)}")
+        raise InputError(where, f"expected a list of rules, found {kind_of(data)}")
     rules: list[Rule] = []
     first_index: dict[str, int] = {}
     for i, item in enumerate(data):
@@ -363,14 +338,14 @@ def load_kb(path: Path) -> KnowledgeBase:
 
 def _load_kb(path: Path) -> KnowledgeBase:
     path = Path(path)
-    data = _check_keys(_read_yaml(path), str(path), KB_KEYS, "top-level")
+    data = check_keys(_read_yaml(path), KB_KEYS, str(path), "the knowledge base")
     where = str(path)
     name = data["name"]
     if not isinstance(name, str) or not name.strip():
-        raise InputError(f"{where}: name", f"expected a non-empty string, found {_kind(name)}")
+        raise InputError(f"{where}: name", f"expected a non-empty string, found {kind_of(name)}")
     propositions = _propositions(data["propositions"], f"{where}: propositions")
     base = {p for p, _ in propositions}
-    axioms = _check_keys(data.get("axioms") or {}, f"{where}: axioms", AXIOM_KEYS, "axioms")
+    axioms = check_keys(data.get("axioms") or {}, AXIOM_KEYS, f"{where}: axioms", "axioms")
     derived = _derived(axioms.get("derived"), f"{where}: axioms.derived", base)
     derived_names = {d for d, _ in derived}
     invariants = _invariants(axioms.get("invariants"), f"{where}: axioms.invariants", base | derived_names)
@@ -408,19 +383,19 @@ def kb_from_json(data: Mapping[str, Any], where: str) -> KnowledgeBase:
 
 
 def _task(name: str, data: Any, where: str, kb: KnowledgeBase) -> Task:
-    _check_keys(data, where, TASK_KEYS, "task")
+    check_keys(data, TASK_KEYS, where, "the task")
     description = data.get("description", "")
     if not isinstance(description, str):
-        raise InputError(f"{where}.description", f"expected a string, found {_kind(description)}")
+        raise InputError(f"{where}.description", f"expected a string, found {kind_of(description)}")
     init_data = data["init"] if data["init"] is not None else []
     if not isinstance(init_data, list):
         raise InputError(
-            f"{where}.init", f"expected a list of the propositions true initially, found {_kind(init_data)}"
+            f"{where}.init", f"expected a list of the propositions true initially, found {kind_of(init_data)}"
         )
     base, derived = set(kb.proposition_names), set(kb.derived_names)
     for i, item in enumerate(init_data):
         if not isinstance(item, str):
-            raise InputError(f"{where}.init[{i}]", f"expected a proposition name, found {_kind(item)}")
+            raise InputError(f"{where}.init[{i}]", f"expected a proposition name, found {kind_of(item)}")
         _settable(item, f"{where}.init[{i}]", base, derived)
         if init_data.index(item) != i:
             raise InputError(f"{where}.init[{i}]", f"{item!r} is listed twice")
@@ -452,7 +427,7 @@ def _load_tasks(path: Path, kb: KnowledgeBase) -> dict[str, Task]:
     data = _read_yaml(path)
     if not isinstance(data, dict) or not data:
         raise InputError(
-            path, f"expected a mapping task name -> {{description, init, goal}}, found {_kind(data)}"
+            path, f"expected a mapping task name -> {{description, init, goal}}, found {kind_of(data)}"
         )
     tasks: dict[str, Task] = {}
     for name, body in data.items():

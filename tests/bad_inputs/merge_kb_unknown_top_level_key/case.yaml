@@ -13,5 +13,5 @@ args: ['{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, call_all, --out, 
 exit: 3
 message:
 - '{tmp}/kb/phone.yaml'
-- "unknown top-level key 'rule'"
+- "unknown key 'rule' in the knowledge base"
 absent: ['{out}']

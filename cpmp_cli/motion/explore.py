@@ -92,8 +92,6 @@ class ExploreSettings:
 
     def check(self) -> None:
         """Refuse settings the explorer cannot use, naming the option (NaN fails every comparison)."""
-        import math
-
         from cpmp_cli.cores import WORKERS_PER_CORE, max_workers, usable_cores
 
         if self.budget < 2:

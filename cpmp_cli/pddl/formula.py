@@ -256,10 +256,6 @@ def from_term(term: Mapping[str, bool]) -> Formula:
     return conj(literal(name, term[name]) for name in sorted(term))
 
 
-def from_dnf(terms: Iterable[Mapping[str, bool]]) -> Formula:
-    return disj(from_term(t) for t in terms)
-
-
 # --------------------------------------------------------------------------- rewriting
 
 

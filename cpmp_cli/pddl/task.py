@@ -17,11 +17,9 @@ from __future__ import annotations
 import re
 from collections import defaultdict, deque
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Iterable, Mapping
 
 from cpmp_cli.pddl import formula as fm
-from cpmp_cli.artifacts.files import write_text_atomic
 from cpmp_cli.pddl.formula import Formula
 
 PDDL_NAME_RE = re.compile(r"[a-z][a-z0-9_-]*\Z")
@@ -225,13 +223,6 @@ def problem_text(task: StripsTask) -> str:
         ")",
     ]
     return "\n".join(lines) + "\n"
-
-
-def write_task(task: StripsTask, domain_path: Path, problem_path: Path) -> None:
-    """Write both files; each is written atomically."""
-    domain, problem = domain_text(task), problem_text(task)
-    write_text_atomic(domain_path, domain)
-    write_text_atomic(problem_path, problem)
 
 
 # --------------------------------------------------------------------------- plan checker

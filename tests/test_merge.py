@@ -23,6 +23,7 @@ from cpmp_cli.errors import InputError
 from cpmp_cli.symbolic.kb import load_kb, load_tasks
 from cpmp_cli.symbolic.merge import compile_merge, run_merge
 from cpmp_cli.symbolic.kb_m import load_kb_m
+from cpmp_cli.pddl.task import UniqueNames
 from cpmp_cli.symbolic.naive import naive_kb_m
 from cpmp_cli.pddl.task import at_region, simulate
 
@@ -672,3 +673,8 @@ def test_a_malformed_kb_m_names_the_item(tmp_path, change, where, message):
         load_kb_m(path)
     assert info.value.where.startswith(str(path)) and info.value.where.endswith(where), info.value.where
     assert message in str(info.value)
+
+
+def test_names_that_clash_are_numbered_from_2_in_the_order_taken():
+    names = UniqueNames()
+    assert [names.take(b) for b in ("go", "go", "press", "go")] == ["go", "go_2", "press", "go_3"]

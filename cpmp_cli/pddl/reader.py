@@ -27,7 +27,7 @@ from typing import Union
 
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
-from cpmp_cli.pddl.task import StripsAction, StripsTask
+from cpmp_cli.pddl.task import StripsAction, StripsTask, UniqueNames
 
 _REQUIREMENTS = frozenset(
     {":strips", ":negative-preconditions", ":derived-predicates", ":disjunctive-preconditions"}
@@ -414,28 +414,12 @@ def _pddl_name(text: str) -> str:
     return name if re.match(r"[a-z]", name) else f"x-{name}"
 
 
-class _Namer:
-    """Unique cpmp names for grounded atoms and actions (``on_a_b``; ``_2``... on a clash)."""
-
-    def __init__(self) -> None:
-        self.used: set[str] = set()
-
-    def take(self, text: str) -> str:
-        base = _pddl_name(text)
-        name, k = base, 1
-        while name in self.used:
-            k += 1
-            name = f"{base}_{k}"
-        self.used.add(name)
-        return name
-
-
 def _as_strips(fd_task, fdpddl, atoms, actions, goal, groups, where: str) -> Grounded:
     def text(atom) -> str:
         return " ".join((atom.predicate, *atom.args))
 
-    namer = _Namer()
-    atom_name = {a: namer.take(text(a)) for a in sorted(atoms, key=text)}
+    namer = UniqueNames()  # cpmp names for grounded atoms and actions (on_a_b; _2... on a clash)
+    atom_name = {a: namer.take(_pddl_name(text(a))) for a in sorted(atoms, key=text)}
     plan_names: dict[str, str] = {}
     converted = []
     for action in sorted(actions, key=lambda a: (a.name, str(a.precondition))):
@@ -461,11 +445,11 @@ def _as_strips(fd_task, fdpddl, atoms, actions, goal, groups, where: str) -> Gro
     return Grounded(task, plan_names, tuple(sorted(set(g for g in candidate if len(g) > 1))), "fast-downward")
 
 
-def _fd_action(action, atom_name: dict, namer: _Namer, plan_names: dict[str, str], where: str) -> StripsAction:
+def _fd_action(action, atom_name: dict, namer: UniqueNames, plan_names: dict[str, str], where: str) -> StripsAction:
     step = action.name.strip("()").strip()
     if any(cond for cond, _ in action.add_effects + action.del_effects):
         raise InputError(where, f"action ({step}) has conditional effects; expected STRIPS")
-    name = namer.take(step)
+    name = namer.take(_pddl_name(step))
     plan_names[name] = step
     pre = [atom_name[p] for p in action.precondition if not p.negated and p in atom_name]
     pre_neg = [atom_name[p.negate()] for p in action.precondition if p.negated and p.negate() in atom_name]

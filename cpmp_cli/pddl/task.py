@@ -52,6 +52,21 @@ def at_region(region: str) -> str:
     return f"at {region}"
 
 
+class UniqueNames:
+    """Hands out unique names: ``base``, then ``base_2``, ``base_3``, ... (merge's actions, grounded atoms)."""
+
+    def __init__(self) -> None:
+        self.used: set[str] = set()
+
+    def take(self, base: str) -> str:
+        name, k = base, 1
+        while name in self.used:
+            k += 1
+            name = f"{base}_{k}"
+        self.used.add(name)
+        return name
+
+
 def _check_sorted_unique(items: tuple[str, ...], what: str) -> None:
     if list(items) != sorted(set(items)):
         raise ValueError(f"{what} must be a sorted tuple without repeats, got {items!r}")

@@ -26,7 +26,7 @@ from cpmp_cli.pddl.formula import Formula
 from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
 from cpmp_cli.symbolic.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
 from cpmp_cli.pddl.task import (
-    FLAVOURS, StripsAction, StripsTask, at_region, domain_text, problem_text, reachable_states,
+    FLAVOURS, StripsAction, StripsTask, UniqueNames, at_region, domain_text, problem_text, reachable_states,
     relaxed_reachability,
 )
 
@@ -79,21 +79,6 @@ class Ground:
     eff: tuple[tuple[str, bool], ...]
     kb_m_action: str | None
     rules: tuple[str, ...]
-
-
-class _Names:
-    """Hands out unique action names: ``base``, then ``base_2``, ``base_3``, ..."""
-
-    def __init__(self) -> None:
-        self.used: set[str] = set()
-
-    def take(self, base: str) -> str:
-        name, k = base, 1
-        while name in self.used:
-            k += 1
-            name = f"{base}_{k}"
-        self.used.add(name)
-        return name
 
 
 @dataclass(frozen=True)
@@ -167,7 +152,7 @@ def _move_effects(move: Move) -> dict[str, bool]:
 
 
 def _subset_actions(
-    move: Move, fired: tuple[Rule, ...], silent: tuple[Rule, ...], ctx: _Context, names: _Names
+    move: Move, fired: tuple[Rule, ...], silent: tuple[Rule, ...], ctx: _Context, names: UniqueNames
 ) -> list[Ground]:
     """The actions of ``move`` in which exactly the rules ``fired`` fire."""
     condition = fm.conj(
@@ -192,7 +177,7 @@ def _subset_actions(
     ]
 
 
-def _move_actions(move: Move, rules: tuple[Rule, ...], ctx: _Context, names: _Names) -> list[Ground]:
+def _move_actions(move: Move, rules: tuple[Rule, ...], ctx: _Context, names: UniqueNames) -> list[Ground]:
     triggered = tuple(r for r in rules if r.on.text in move.events)
     if not triggered and not (move.sets and ctx.invariants):
         pre = ((at(move.source), True),)
@@ -212,7 +197,7 @@ def _move_actions(move: Move, rules: tuple[Rule, ...], ctx: _Context, names: _Na
     return actions
 
 
-def _goal_actions(goal_terms: list[dict[str, bool]], names: _Names) -> list[Ground]:
+def _goal_actions(goal_terms: list[dict[str, bool]], names: UniqueNames) -> list[Ground]:
     return [
         Ground(names.take(f"reach_goal_{k}"), tuple(sorted(t.items())), ((GOAL_REACHED, True),), None, ())
         for k, t in enumerate(goal_terms, start=1)
@@ -314,7 +299,7 @@ def compile_merge(
     produced = {e for m in kb_m.moves for e in m.events}
     reasons = {r.name: _drop_reason(r, kb_m, produced) for r in kb.rules}
     kept = tuple(r for r in kb.rules if not reasons[r.name])
-    names = _Names()
+    names = UniqueNames()
     grounds = [g for m in kb_m.moves for g in _move_actions(m, kept, ctx, names)]
     # An action that changes nothing is never needed by a plan (the naive encoding's idle
     # pushes are such); ``:effect (and)`` also crashes LPG and is dropped by UP's writer.

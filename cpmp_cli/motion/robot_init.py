@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from cpmp_cli.errors import InputError, did_you_mean
+from cpmp_cli.motion.scene import refresh_body_masks
 
 MESH_SUFFIXES = {".stl", ".obj", ".msh"}  # what MuJoCo loads (not .dae, the usual visual format)
 DEFAULT_SAMPLES = 10000  # random configurations of the self-collision matrix (the Setup Assistant's default)
@@ -385,11 +386,7 @@ def _matrix_model(model: mujoco.MjModel) -> mujoco.MjModel:
     links = _robot_links(model)[model.geom_bodyid] & _collision_geoms(model)
     model.geom_contype[:] = links
     model.geom_conaffinity[:] = links
-    model.body_contype[:] = 0
-    model.body_conaffinity[:] = 0
-    np.bitwise_or.at(model.body_contype, model.geom_bodyid, model.geom_contype)
-    np.bitwise_or.at(model.body_conaffinity, model.geom_bodyid, model.geom_conaffinity)
-    return model
+    return refresh_body_masks(model)
 
 
 def _contact_codes(model, data, index, q) -> np.ndarray:

@@ -235,7 +235,15 @@ def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> m
     collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
     model.geom_contype[:] = np.where(collides, 1, 0)
     model.geom_conaffinity[:] = np.where(collides & moved, 1, 0)
-    # MuJoCo's broadphase first pairs bodies by the union of their geoms' bitmasks, computed when compiling
+    return refresh_body_masks(model)
+
+
+def refresh_body_masks(model: mujoco.MjModel) -> mujoco.MjModel:
+    """Recompute the bodies' contact bitmasks after the geoms' were changed in a compiled model.
+
+    MuJoCo's broadphase first pairs bodies by the union of their geoms' bitmasks,
+    computed when compiling: without this, geoms made to collide would be skipped.
+    """
     model.body_contype[:] = 0
     model.body_conaffinity[:] = 0
     np.bitwise_or.at(model.body_contype, model.geom_bodyid, model.geom_contype)

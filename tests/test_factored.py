@@ -20,7 +20,7 @@ from cpmp_cli.errors import InputError, LimitReachedError, UnsolvableError
 from cpmp_cli.planning.partition import HEURISTICS, build_partition, check_partition, load_places
 from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text, simulate
 from cpmp_cli.pddl.reader import read_task
-from cpmp_cli.planning.plan import load_task, plan_failure
+from cpmp_cli.planning.up_run import load_task, plan_failure
 from cpmp_cli.artifacts.plan_file import read_plan
 
 FIXTURES = Path(__file__).parent / "fixtures"

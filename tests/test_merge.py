@@ -622,7 +622,7 @@ def test_adl_files_with_negative_preconditions_alone_read_in_unified_planning_an
     from tarski.io import PDDLReader as TarskiReader
     from unified_planning.io import PDDLReader
 
-    from cpmp_cli.planning.plan import load_task, plan_failure
+    from cpmp_cli.planning.up_run import load_task, plan_failure
 
     _, out, _ = merge(tmp_path, phone_kb_m, "call_all_derived", flavour="adl")
     domain, problem = out / "domain.pddl", out / "problem.pddl"

@@ -312,20 +312,6 @@ def validate_plan(domain: Path, problem: Path, steps: tuple[str, ...], validator
         raise ToolFailedError(f"the plan does not solve {problem}: {failure}")
 
 
-def load_task(domain: Path, problem: Path):
-    """unified-planning's Problem for the two files (imports UP: for tests and tools, not the CLI)."""
-    from cpmp_cli.planning import up_run
-
-    return up_run.load_task(Path(domain), Path(problem))
-
-
-def plan_failure(task, steps: tuple[str, ...]) -> str | None:
-    """unified-planning's verdict on ``steps`` for a Problem from :func:`load_task`."""
-    from cpmp_cli.planning import up_run
-
-    return up_run.plan_failure(task, tuple(steps))
-
-
 # --------------------------------------------------------------------------- subprocesses
 
 LEASH = Path(__file__).with_name("leash.py")

@@ -199,3 +199,55 @@ def test_bad_ignored_pairs_are_one_line_naming_the_entry(tmp_path, entry, fragme
     with pytest.raises(InputError) as caught:
         load_scene(folder)
     assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+# --------------------------------------------------------------------------- a capsule through a thin panel
+
+PANEL_XML = """<mujoco model="thin_panel">
+  <worldbody>
+    <geom name="panel" type="box" pos="0.3 0.5 0" size="0.01 0.3 0.2"/>
+    <site name="spot" type="sphere" pos="-0.5 0 0" size="0.05"/>
+    <body name="link">
+      <joint name="j" type="hinge" axis="0 0 1" range="-3.14159 3.14159"/>
+      <geom name="link_g" type="capsule" fromto="0 0 0 0.6 0 0" size="0.03"/>
+      <site name="ee" pos="0.6 0 0" size="0.01"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+PANEL_YAML = """name: thin_panel
+mjcf: scene.xml
+robot: {joints: [j], end_effector: ee, home: [0.0]}
+objects:
+  spot: {kind: switch, zone: spot}
+"""
+
+
+def _segment_box_distance(a: np.ndarray, b: np.ndarray, centre: np.ndarray, half: np.ndarray) -> float:
+    """Distance from the segment a-b to an axis-aligned box, on 4001 points of the segment (the reference)."""
+    points = a + np.linspace(0.0, 1.0, 4001)[:, None] * (b - a)
+    outside = np.maximum(np.abs(points - centre) - half, 0.0)
+    return float(np.min(np.linalg.norm(outside, axis=1)))
+
+
+def test_a_capsule_link_through_a_thin_panel_collides_at_every_angle(tmp_path):
+    """MuJoCo's capsule-box collider misses a capsule whose axis passes through a box with both ends
+    outside it (docs/collision.md): the shadow cylinder must catch every such pose, and add no contact
+    where the capsule's true shape keeps clear of the panel."""
+    folder = tmp_path / "scene"
+    folder.mkdir()
+    (folder / "scene.xml").write_text(PANEL_XML)
+    (folder / "scene.yaml").write_text(PANEL_YAML)
+    sim = Simulator(load_scene(folder))
+    centre, half, radius = np.array([0.3, 0.5, 0.0]), np.array([0.01, 0.3, 0.2]), 0.03
+    through = 0
+    for angle in np.linspace(-np.pi, np.pi, 1441):
+        tip = 0.6 * np.array([np.cos(angle), np.sin(angle), 0.0])
+        gap = _segment_box_distance(np.zeros(3), tip, centre, half) - radius
+        if abs(gap) < 1e-3:
+            continue  # grazing: either answer is right to within the reference's resolution
+        assert sim.collides(np.array([angle])) == (gap < 0), (angle, gap)
+        ends_outside = min(_segment_box_distance(p, p, centre, half) for p in (np.zeros(3), tip)) > 0
+        through += gap < 0 and ends_outside
+    assert through > 20  # the poses MuJoCo's capsule-box collider alone calls free were tried
+    assert sim.contact_pairs(np.array([np.arctan2(0.5, 0.3)])) == [("link_g", "panel")]  # named after the capsule

@@ -206,16 +206,67 @@ def _check_finite(model: mujoco.MjModel, mjcf_path: Path) -> None:
                              "(a hinge without limits: limited=\"false\")")
 
 
+# The name of a capsule's shadow cylinder ends with this (see ``_add_capsule_shadows``).
+SHADOW_SUFFIX = "~cylinder"
+_SHADOW_GROUP = 5  # a geom group MuJoCo's renderer hides by default
+
+
 def _compile_spec(mjcf_path: Path, ignored_pairs) -> mujoco.MjModel:
-    """The MJCF compiled with one ``<exclude>`` per ignored body pair (MuJoCo then never generates their contacts)."""
+    """The MJCF compiled with one ``<exclude>`` per ignored body pair (MuJoCo then never generates their
+    contacts) and a shadow cylinder in every collision capsule (``_add_capsule_shadows``)."""
     try:
         mj_spec = mujoco.MjSpec.from_file(str(mjcf_path))
         for a, b in ignored_pairs:
             mj_spec.add_exclude(bodyname1=a, bodyname2=b)
+        _add_capsule_shadows(mj_spec)
         return mj_spec.compile()
     except ValueError as exc:
         message = " ".join(str(exc).split())
         raise InputError(mjcf_path, f"MuJoCo rejected the model: {message}") from None
+
+
+def _add_capsule_shadows(mj_spec: mujoco.MjSpec) -> None:
+    """Give every collision capsule a cylinder of its radius and length, in its frame, invisible.
+
+    MuJoCo's capsule-box collider (mjc_CapsuleBox, 3.3 and 4.0 alike) reports no
+    contact when the capsule's axis passes through a box with both ends outside
+    it: a link straight through a 10 cm wall is "free" in 30 of 63 poses tried,
+    through a 2 cm panel in 47 (docs/collision.md). Cylinder-box goes through
+    MuJoCo's convex collision (CCD), which finds those; the cylinder lies inside
+    the capsule, so it adds no contact the capsule's true shape would not have.
+    It inherits the capsule's body, so the collision rule and the excludes hold
+    for it as for the capsule; ``geom_label`` names its contacts after the capsule.
+    """
+    capsules = [g for g in mj_spec.geoms
+                if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE and (g.contype != 0 or g.conaffinity != 0)]
+    for k, geom in enumerate(capsules):
+        shadow = geom.parent.add_geom()
+        shadow.name = (geom.name or f"cpmp_capsule{k}") + SHADOW_SUFFIX  # unique, as geom names must be
+        shadow.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        # the same frame and size, and the same contact generation (bitmasks, margin, gap)
+        for attribute in ("size", "pos", "quat", "fromto", "contype", "conaffinity", "margin", "gap"):
+            setattr(shadow, attribute, getattr(geom, attribute))
+        shadow.density = 0.0  # no mass: the body's inertia stays the scene's own
+        shadow.rgba = [0.0, 0.0, 0.0, 0.0]
+        shadow.group = _SHADOW_GROUP
+
+
+def is_shadow(model: mujoco.MjModel, geom: int) -> bool:
+    """True for a capsule's shadow cylinder (``_add_capsule_shadows``): not a geom of the user's scene."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    return bool(name) and name.endswith(SHADOW_SUFFIX)
+
+
+def _shadowed_capsule(model: mujoco.MjModel, shadow: int) -> int | None:
+    """The capsule a shadow cylinder was made from: in its body, with its frame and size."""
+    body = int(model.geom_bodyid[shadow])
+    for g in range(int(model.body_geomadr[body]), int(model.body_geomadr[body] + model.body_geomnum[body])):
+        if (model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
+                and np.array_equal(model.geom_pos[g], model.geom_pos[shadow])
+                and np.array_equal(model.geom_quat[g], model.geom_quat[shadow])
+                and np.array_equal(model.geom_size[g][:2], model.geom_size[shadow][:2])):
+            return g
+    return None
 
 
 def robot_bodies(model: mujoco.MjModel, joints) -> np.ndarray:
@@ -227,12 +278,32 @@ def robot_bodies(model: mujoco.MjModel, joints) -> np.ndarray:
     return moved
 
 
+# Contact bits: every collision geom has _ANY; boxes also _BOX, robot boxes also _ROBOT_BOX.
+_ANY, _BOX, _ROBOT_BOX = 1, 2, 4
+
+
+def _pair_shadows_with_boxes(model: mujoco.MjModel, moved: np.ndarray, collides: np.ndarray) -> None:
+    """A shadow cylinder is only there for capsule-box pairs: it meets boxes and nothing else.
+
+    A robot capsule's shadow pairs with every box; a non-robot capsule's only with
+    the robot's boxes (two non-robot geoms never count). Its capsule still meets
+    everything, so the shadow only adds the contacts MuJoCo's capsule-box misses.
+    """
+    boxes = collides & (model.geom_type == mujoco.mjtGeom.mjGEOM_BOX)
+    model.geom_contype[boxes] |= _BOX
+    model.geom_contype[boxes & moved] |= _ROBOT_BOX
+    shadows = np.array([is_shadow(model, g) for g in range(model.ngeom)], dtype=bool)
+    model.geom_contype[shadows] = 0
+    model.geom_conaffinity[shadows] = np.where(moved[shadows], _BOX, _ROBOT_BOX)
+
+
 def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> mujoco.MjModel:
     """The scene's model with cpmp's collision rule built in (docs/collision.md), so ``ncon > 0`` is the rule.
 
     A geom with contype = conaffinity = 0 is visual and never collides. Every
     other geom is a collision geom and gets new bitmasks: robot geoms (moved by
-    a robot joint) ``1/1``, the others ``1/0``. MuJoCo then generates a contact
+    a robot joint) ``1/1``, the others ``1/0`` (plus the bits that pair the
+    capsules' shadow cylinders with boxes only: ``_pair_shadows_with_boxes``). MuJoCo then generates a contact
     for robot-robot and robot-other pairs and never for two non-robot geoms
     (world, fixed bodies, articulated objects), whatever bitmasks the file had.
     The ignored body pairs become ``<exclude>`` elements; MuJoCo already drops
@@ -240,12 +311,13 @@ def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> m
     The rule thus costs nothing per check: explore's checker, smoothing and
     replay all test ``data.ncon`` on this model.
     """
-    if spec.ignored_pairs or model is None:
+    if spec.ignored_pairs or model is None or _collision_capsules(model):
         model = _compile_spec(spec.mjcf_path, spec.ignored_pairs)
     moved = robot_bodies(model, spec.joints)[model.geom_bodyid]
     collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
-    model.geom_contype[:] = np.where(collides, 1, 0)
-    model.geom_conaffinity[:] = np.where(collides & moved, 1, 0)
+    model.geom_contype[:] = np.where(collides, _ANY, 0)
+    model.geom_conaffinity[:] = np.where(collides & moved, _ANY, 0)
+    _pair_shadows_with_boxes(model, moved, collides)
     # MuJoCo's broadphase first pairs bodies by the union of their geoms' bitmasks, computed when compiling
     model.body_contype[:] = 0
     model.body_conaffinity[:] = 0
@@ -254,9 +326,21 @@ def collision_model(spec: "SceneSpec", model: mujoco.MjModel | None = None) -> m
     return model
 
 
+def _collision_capsules(model: mujoco.MjModel) -> bool:
+    """True when the model has a capsule that collides (it then needs a shadow: ``_add_capsule_shadows``)."""
+    capsules = model.geom_type == mujoco.mjtGeom.mjGEOM_CAPSULE
+    return bool(np.any(capsules & ((model.geom_contype != 0) | (model.geom_conaffinity != 0))))
+
+
 def geom_label(model: mujoco.MjModel, geom: int) -> str:
-    """A geom's name, or for an unnamed one ``body/geomK`` (its K-th geom; an unnamed body is ``bodyN``)."""
+    """A geom's name, or for an unnamed one ``body/geomK`` (its K-th geom; an unnamed body is ``bodyN``).
+
+    A capsule's shadow cylinder is named after its capsule, so its contacts are too.
+    """
     name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom)
+    if name and name.endswith(SHADOW_SUFFIX):
+        capsule = _shadowed_capsule(model, geom)
+        return geom_label(model, capsule) if capsule is not None else name.removesuffix(SHADOW_SUFFIX)
     if name:
         return name
     body = int(model.geom_bodyid[geom])

@@ -17,7 +17,7 @@ import numpy as np
 
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.segments import interpolate, interpolate_edge
-from cpmp_cli.motion.scene import SceneSpec, Simulator
+from cpmp_cli.motion.scene import SceneSpec, Simulator, is_shadow
 
 
 # --------------------------------------------------------------------------- poses along the path
@@ -315,7 +315,7 @@ def scene_points(sim: Simulator) -> np.ndarray:
     points = []
     for g in range(model.ngeom):
         kind = model.geom_type[g]
-        if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+        if kind == mujoco.mjtGeom.mjGEOM_PLANE or is_shadow(model, g):  # a shadow lies inside its capsule
             continue
         if kind == mujoco.mjtGeom.mjGEOM_BOX:
             points.append(box_corners(sim, g))

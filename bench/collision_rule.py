@@ -2,7 +2,7 @@
 """What cpmp's collision rule (docs/collision.md) costs per validity check, against the model as the file has it.
 
 For each scene, the same random joint states (uniform in the joint box, a fixed
-seed) are checked by OMPL's generated checker (``rrt.CollisionChecker``) on two
+seed) are checked by OMPL's generated checker (``validity.ValidityChecker``) on two
 models, alternating, ``--repeats`` times:
 
 1. **rule**: the Simulator's model (``scene.collision_model``: new bitmasks,
@@ -35,15 +35,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cpmp_cli.motion import rrt  # noqa: E402
 from cpmp_cli.motion.scene import Simulator, load_model, load_scene  # noqa: E402
+from cpmp_cli.motion.validity import ValidityChecker  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
 SCENES = ("phone", "glasshouse", "ur5")
 
 
 class _FileModelSim:
-    """The attributes CollisionChecker reads, over the model compiled as the file has it."""
+    """The attributes ValidityChecker reads, over the model compiled as the file has it."""
 
     def __init__(self, sim: Simulator):
         import mujoco
@@ -66,7 +66,7 @@ def measure(name: str, scene: Path, count: int, repeats: int) -> dict:
     plain = _FileModelSim(sim)
     rng = np.random.default_rng(7)
     states = rng.uniform(sim.lower, sim.upper, size=(count, len(sim.lower))).tolist()
-    rule_checker, file_checker = rrt.CollisionChecker(sim), rrt.CollisionChecker(plain)
+    rule_checker, file_checker = ValidityChecker(sim), ValidityChecker(plain)
     rows = []
     for repeat in range(repeats):
         if repeat % 2:  # alternate which goes first: warm caches and CPU frequency favour neither

@@ -51,7 +51,7 @@ from cpmp_cli.motion.scene import Simulator, load_scene  # noqa: E402
 DEFAULT_OUT = ROOT / "bench" / "results"
 
 
-class _RecordingChecker(rrt.CollisionChecker):
+class _RecordingChecker(rrt.ValidityChecker):
     """The explorer's checker that also keeps a copy of every state it is asked about."""
 
     def __init__(self, sim):
@@ -70,7 +70,7 @@ def _grow(sim, home, settings, seed, recording: bool):
     """One growth from ``seed``; (seconds, seconds in IK, validity checks, tree size, checked states or None)."""
     from cpmp_cli.motion import ik
 
-    original, original_goal = rrt.CollisionChecker, ik.zone_goal
+    original, original_goal = rrt.ValidityChecker, ik.zone_goal
     made, in_ik = [], [0.0]
 
     def timed_goal(*args):
@@ -85,7 +85,7 @@ def _grow(sim, home, settings, seed, recording: bool):
         made.append(checker)
         return checker
 
-    rrt.CollisionChecker = factory
+    rrt.ValidityChecker = factory
     ik.zone_goal = timed_goal
     try:
         rrt.reseed(seed)
@@ -93,7 +93,7 @@ def _grow(sim, home, settings, seed, recording: bool):
         vertices, _, _, stats = rrt.grow_tree(sim, home, settings, settings.saturation_window)
         seconds = time.perf_counter() - started
     finally:
-        rrt.CollisionChecker, ik.zone_goal = original, original_goal
+        rrt.ValidityChecker, ik.zone_goal = original, original_goal
     states = np.array(made[0].checked) if recording else None
     return seconds, in_ik[0], stats["validity_checks"], len(vertices), states
 

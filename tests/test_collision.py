@@ -7,7 +7,7 @@ filter never pairs with a default 1/1 arm geom); a cabinet whose door panel
 always overlaps it (two non-robot geoms: never counts); and a link pair that
 folds onto itself, ignored in scene.yaml. The rule is checked against a
 reference written from its definition on the raw model's contacts, and OMPL's
-generated checker (rrt.CollisionChecker) against the Simulator, on random states.
+generated checker (validity.ValidityChecker) against the Simulator, on random states.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from cpmp_cli.motion import rrt
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.scene import Simulator, geom_label, load_scene, robot_bodies
+from cpmp_cli.motion.validity import ValidityChecker
 
 SCENE_XML = """<mujoco model="collision_rule">
   <compiler angle="radian"/>
@@ -125,7 +125,7 @@ def test_the_rule_matches_its_definition_and_omples_checker_matches_the_rule(sim
     door = raw.jnt_qposadr[raw.joint("door_hinge").id]
     moved = moved_bodies(raw, sim.spec.joints)
     assert np.array_equal(moved, robot_bodies(raw, sim.spec.joints))
-    checker = rrt.CollisionChecker(sim)
+    checker = ValidityChecker(sim)
     outcomes = []
     for mode in (("closed",), ("open",)):
         sim.set_mode(mode)
@@ -137,6 +137,29 @@ def test_the_rule_matches_its_definition_and_omples_checker_matches_the_rule(sim
             outcomes.append(expected)
     # both outcomes occur, so neither side can pass by answering always the same
     assert 0.05 < np.mean(outcomes) < 0.95
+
+
+def test_the_label_keeping_checker_is_collision_free_and_the_label(sim):
+    """The connector's and the simplifier's checker: valid = no contact counts and the label is the one asked."""
+    checker = ValidityChecker(sim, keep_label=True)
+    rng = np.random.default_rng(5)
+    # home has the end-effector in the spot zone: states around it carry either label
+    states = np.vstack([rng.normal(0.0, 0.15, size=(600, 3)), random_states(sim, 600)])
+    states = np.clip(states, sim.lower, sim.upper)
+    seen = set()
+    for mode in (("closed",), ("open",)):
+        sim.set_mode(mode)
+        for label in (None, 0, 1, 2):
+            checker.label, checker.checks = label, 0
+            for q in states:
+                valid = checker.is_valid(q.tolist())  # first: the Simulator's own answer must not prepare its data
+                free = not sim.collides(q)
+                mask = sim.label_mask()
+                seen.add((free, mask))
+                assert valid is (free and (label is None or mask == label)), (mode, label, q.tolist())
+            assert checker.checks == len(states)
+    # free and blocked states, in and out of the zone: neither test can pass by always answering the same
+    assert {(True, 0), (True, 2), (False, 0)} <= seen  # bit 1: spot (objects sorted by name)
 
 
 def test_door_touching_its_cabinet_never_counts_but_the_arm_touching_the_door_does(sim):

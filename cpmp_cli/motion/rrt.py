@@ -15,6 +15,8 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
+from cpmp_cli.motion.validity import ValidityChecker
+
 ou.setLogLevel(ou.LOG_WARN)
 
 
@@ -285,39 +287,6 @@ def joint_space_information(sim, step: float, is_valid):
     return space, si
 
 
-class CollisionChecker:
-    """MuJoCo's collision test of a robot configuration, counting its calls (OMPL's validity checker).
-
-    This runs for every state OMPL checks, so it is written for speed: the
-    function is generated with one assignment per joint (``qpos[7] = state[2]``),
-    which costs ~0.45 us for four joints where slicing the OMPL state into a
-    list and assigning that costs ~1.3 us; MuJoCo's own check is 3-8 us.
-
-    It tests ``data.ncon == 0`` on the Simulator's model, which has cpmp's
-    collision rule built in (``scene.collision_model``, docs/collision.md), so
-    it answers exactly ``not sim.collides(q)`` (tests/test_collision.py checks
-    that on random states) at no extra cost per check.
-    """
-
-    def __init__(self, sim):
-        import mujoco
-
-        self.checks = 0
-        lines = [f"    qpos[{int(at)}] = state[{i}]\n" for i, at in enumerate(sim.qpos_index)]
-        source = (
-            "def is_valid(state):\n"
-            "    counter.checks += 1\n"
-            + "".join(lines)
-            + "    kinematics(model, data)\n"
-            "    collision(model, data)\n"
-            "    return data.ncon == 0\n"  # a Python int compared: a Python bool, as OMPL needs
-        )
-        scope = {"counter": self, "qpos": sim.data.qpos, "model": sim.model, "data": sim.data,
-                 "kinematics": mujoco.mj_kinematics, "collision": mujoco.mj_collision}
-        exec(compile(source, "<cpmp collision checker>", "exec"), scope)
-        self.is_valid = scope["is_valid"]
-
-
 def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray, np.ndarray, bool, dict]:
     """Grow an RRT from ``home`` until no new label appeared for ``window`` states, or the budget is spent.
 
@@ -330,7 +299,7 @@ def grow_tree(sim, home: np.ndarray, settings, window: int) -> tuple[np.ndarray,
     the budget) stopped the growth, and counts of the work done.
     """
     dimension = len(home)
-    checker = CollisionChecker(sim)
+    checker = ValidityChecker(sim)
     space, si = joint_space_information(sim, settings.step, checker.is_valid)
     show = settings.progress and sys.stderr.isatty()
     growth = _Growth(sim, home, settings.budget, window, max(1, settings.budget // 50) if show else 0)
@@ -404,25 +373,11 @@ class LabelConnector:
     """
 
     def __init__(self, sim, step: float, max_checks: int, deadline: float | None = None):
-        import mujoco
-
         self.dimension = len(sim.lower)
         self.max_checks = max_checks
         self.deadline = deadline  # time.time() past which no query runs (explore --time-limit)
-        self.label = 0
-        self.checks = 0
-        model, data, index, d = sim.model, sim.data, sim.qpos_index, self.dimension
-
-        def is_valid(state) -> bool:
-            self.checks += 1
-            data.qpos[index] = state[0:d]
-            mujoco.mj_kinematics(model, data)
-            if self.label is not None and sim.label_mask() != self.label:
-                return False
-            mujoco.mj_collision(model, data)
-            return bool(data.ncon == 0)
-
-        self.space, self.si = joint_space_information(sim, step, is_valid)
+        self.checker = ValidityChecker(sim, keep_label=True)
+        self.space, self.si = joint_space_information(sim, step, self.checker.is_valid)
 
     def _state(self, q):
         s = self.si.allocState()
@@ -433,15 +388,16 @@ class LabelConnector:
         """Waypoints (k, d) from start to goal, every one carrying ``label`` (any, if None); None if not found."""
         if self.deadline is not None and time.time() >= self.deadline:
             return None
-        self.label = None if label is None else int(label)
-        self.checks = 0
+        checker = self.checker
+        checker.label = None if label is None else int(label)
+        checker.checks = 0
         pdef = ob.ProblemDefinition(self.si)
         pdef.setStartAndGoalStates(self._state(start), self._state(goal), 1e-9)
         planner = og.RRTConnect(self.si)
         planner.setProblemDefinition(pdef)
         planner.setup()
         deadline = self.deadline if self.deadline is not None else float("inf")
-        planner.solve(ob.PlannerTerminationCondition(lambda: self.checks >= self.max_checks or time.time() >= deadline))
+        planner.solve(ob.PlannerTerminationCondition(lambda: checker.checks >= self.max_checks or time.time() >= deadline))
         if not pdef.hasExactSolution():
             return None
         path = pdef.getSolutionPath()

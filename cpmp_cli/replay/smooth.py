@@ -4,9 +4,9 @@ A decoded step walks graph edges inside one region (one mode, one set of
 labels) and then crosses one transition edge. The walk inside the region is a
 chain of RRT edges, full of detours; OMPL's ``PathSimplifier`` shortens it
 under a validity checker that requires a collision-free configuration *and*
-the region's labels, in the region's mode (the checker of
-``rrt.LabelConnector``). So a shortcut can never touch or release a zone, and
-smoothing can add or drop no label event. The transition edges are not handed
+the region's labels, in the region's mode (``validity.ValidityChecker`` with
+``keep_label``, the label connector's checker). So a shortcut can never touch
+or release a zone, and smoothing can add or drop no label event. The transition edges are not handed
 to OMPL: they stay exactly as extracted.
 
 OMPL checks motions at its own resolution, and a shortcut starts from a point
@@ -89,26 +89,16 @@ class RegionSimplifier:
     """
 
     def __init__(self, sim: Simulator, step: float):
-        import mujoco
         from cpmp_cli.motion.rrt import joint_space_information
+        from cpmp_cli.motion.validity import ValidityChecker
         from ompl import geometric as og
 
         self.sim = sim
-        self.dimension = d = len(sim.lower)
-        # The checker reads the label from this box, not from self: a closure over
-        # self would make a cycle through OMPL's objects that outlives the process.
-        self._label = label = [0]
-        model, data, index = sim.model, sim.data, sim.qpos_index
-
-        def is_valid(state) -> bool:
-            data.qpos[index] = state[0:d]
-            mujoco.mj_kinematics(model, data)
-            if sim.label_mask() != label[0]:
-                return False
-            mujoco.mj_collision(model, data)
-            return bool(data.ncon == 0)  # OMPL needs a Python bool
-
-        self.space, self.si = joint_space_information(sim, step, is_valid)
+        self.dimension = len(sim.lower)
+        # The label connector's checker; it holds no OMPL object, so no reference
+        # cycle runs through OMPL's objects (one would outlive the process).
+        self.checker = ValidityChecker(sim, keep_label=True)
+        self.space, self.si = joint_space_information(sim, step, self.checker.is_valid)
         self.simplifier = og.PathSimplifier(self.si)
         self._og = og
 
@@ -120,7 +110,7 @@ class RegionSimplifier:
     def simplify(self, walk: Walk) -> np.ndarray:
         """The walk's waypoints after simplification (same first and last configuration, exactly)."""
         self.sim.set_mode(walk.mode)
-        self._label[0] = int(walk.label)
+        self.checker.label = int(walk.label)
         path = self._og.PathGeometric(self.si)
         for q in walk.waypoints:
             path.append(self._state(q))

@@ -1,0 +1,70 @@
+"""The one validity checker OMPL calls: a robot configuration is collision-free (and, optionally, keeps a label).
+
+Three users: explore's RRT (``rrt.grow_tree``: collision only), the label
+connector (``rrt.LabelConnector``: collision-free *and* carrying the region's
+label mask) and the path simplifier (``replay.smooth.RegionSimplifier``: the
+same label-keeping test). All of them ask ``ValidityChecker.is_valid``.
+
+Why the function is generated (``exec``): it runs for every state OMPL checks
+(millions in one explore), so it is written with one assignment per joint,
+``qpos[7] = state[2]``. The ways without generated code are slower, measured
+by bench/validity_checker.py on the same OMPL states in one process
+(bench/results/validity_checker.md): ``qpos[a:b] = itemgetter(0, .., d-1)(state)``
+(contiguous joints only), ``qpos[a:b] = state[0:d]``, ``qpos[index] = state[0:d]``
+and a Python loop over the joints all cost more per check than the unrolled
+assignments. The generated source is four fixed lines plus one line per joint
+(no user text enters it), so it is as easy to read as a hand-written one.
+
+The Simulator's model has cpmp's collision rule built in (``scene.collision_model``,
+docs/collision.md), so ``data.ncon == 0`` answers exactly ``not sim.collides(q)``
+(tests/test_collision.py checks that on random states).
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+
+class ValidityChecker:
+    """``is_valid(state)`` for OMPL over a Simulator's robot joints, counting its calls in ``checks``.
+
+    With ``keep_label`` a state is valid only when the end-effector's label
+    mask (``sim.label_mask``, the mode as set on the Simulator) equals
+    ``label``; ``label`` None accepts any. The label is tested first: it needs
+    only the kinematics, MuJoCo's collision test costs more.
+
+    It holds no OMPL object, so an OMPL SpaceInformation holding ``is_valid``
+    makes no reference cycle through OMPL (shared notes: such cycles crash or
+    leak at exit). ``sim`` needs only ``model``, ``data`` and ``qpos_index``
+    (and ``label_mask`` with ``keep_label``).
+    """
+
+    def __init__(self, sim, keep_label: bool = False):
+        self.checks = 0
+        self.label: int | None = None
+        self.keep_label = keep_label
+        self.is_valid = _generate(sim, self, keep_label)
+
+
+def _generate(sim, checker: ValidityChecker, keep_label: bool):
+    """The checker's function, one ``qpos[k] = state[i]`` line per robot joint."""
+    assignments = "".join(f"    qpos[{int(at)}] = state[{i}]\n" for i, at in enumerate(sim.qpos_index))
+    label_test = (
+        "    if checker.label is not None and label_mask() != checker.label:\n"
+        "        return False\n"
+    ) if keep_label else ""
+    source = (
+        "def is_valid(state):\n"
+        "    checker.checks += 1\n"
+        + assignments
+        + "    kinematics(model, data)\n"
+        + label_test
+        + "    collision(model, data)\n"
+        "    return data.ncon == 0\n"  # a Python int compared: a Python bool, as OMPL needs
+    )
+    scope = {"checker": checker, "qpos": sim.data.qpos, "model": sim.model, "data": sim.data,
+             "kinematics": mujoco.mj_kinematics, "collision": mujoco.mj_collision}
+    if keep_label:
+        scope["label_mask"] = sim.label_mask
+    exec(compile(source, "<cpmp validity checker>", "exec"), scope)  # noqa: S102 - fixed source, see the module doc
+    return scope["is_valid"]

@@ -222,6 +222,26 @@ def test_near_solver_moves_a_little_toward_a_near_target():
     assert np.all(q >= sim.lower) and np.all(q <= sim.upper)
 
 
+@pytest.mark.parametrize("scene", [PHONE_SCENE, GLASSHOUSE_SCENE])
+def test_the_end_effector_jacobian_is_the_derivative_of_its_position(scene):
+    """Simulator.end_effector_jacobian (IK's and the grid's) against central differences, joint by joint."""
+    sim = Simulator(load_scene(scene))
+    rng = np.random.default_rng(11)
+    h = 1e-6
+    for q in rng.uniform(sim.lower + 2 * h, sim.upper - 2 * h, size=(20, len(sim.lower))):
+        sim.set_configuration(q)
+        jac = sim.end_effector_jacobian()
+        assert jac.shape == (3, len(q))
+        for k in range(len(q)):
+            dq = np.zeros(len(q))
+            dq[k] = h
+            sim.set_configuration(q + dq)
+            ahead = sim.end_effector()
+            sim.set_configuration(q - dq)
+            column = (ahead - sim.end_effector()) / (2 * h)
+            assert np.allclose(jac[:, k], column, atol=1e-6), (k, jac[:, k], column)
+
+
 def test_solve3_agrees_with_numpy():
     rng = np.random.default_rng(3)
     for _ in range(200):

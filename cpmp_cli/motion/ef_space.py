@@ -38,7 +38,6 @@ import time
 from collections import deque
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from cpmp_cli.motion import ik
@@ -120,10 +119,7 @@ def make_grid(sim: Simulator, home: np.ndarray, resolution: float, seed: int) ->
 def _jacobian(sim: Simulator, q: np.ndarray) -> np.ndarray:
     """d(end-effector)/d(robot joints) (3, joints) at q."""
     sim.set_configuration(q)
-    jacp = np.zeros((3, sim.model.nv))
-    mujoco.mj_comPos(sim.model, sim.data)
-    mujoco.mj_jacSite(sim.model, sim.data, jacp, None, sim.ee_site)
-    return jacp[:, sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]]
+    return sim.end_effector_jacobian()
 
 
 class _Counts:

@@ -8,7 +8,6 @@ what lands in the zone collision-free is a candidate goal.
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from cpmp_cli.motion.scene import Simulator
@@ -16,15 +15,6 @@ from cpmp_cli.motion.scene import Simulator
 DAMPING = 0.05
 ITERATIONS = 60
 TARGET_TOLERANCE = 0.2  # of the zone's radius: close enough to the target point inside the zone
-
-
-def _site_jacobian(sim: Simulator) -> np.ndarray:
-    """d(end-effector position)/d(robot joints), shape (3, joints), at the configuration last set."""
-    jacp = np.zeros((3, sim.model.nv))
-    mujoco.mj_comPos(sim.model, sim.data)  # mj_jacSite reads the joint frames mj_comPos computes
-    mujoco.mj_jacSite(sim.model, sim.data, jacp, None, sim.ee_site)
-    dof = sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]
-    return jacp[:, dof]
 
 
 def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -> np.ndarray:
@@ -35,7 +25,7 @@ def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -
         error = target - sim.data.site_xpos[sim.ee_site]
         if error @ error <= tolerance * tolerance:
             break
-        jac = _site_jacobian(sim)
+        jac = sim.end_effector_jacobian()
         step = jac.T @ np.linalg.solve(jac @ jac.T + DAMPING**2 * np.eye(3), error)
         q = np.clip(q + step, sim.lower, sim.upper)
     return q
@@ -73,12 +63,10 @@ def zone_goals(sim: Simulator, bit: int, rng: np.random.Generator, tries: int, w
 
 
 class NearSolver:
-    """Damped least squares in short steps, bound to one simulator (index arrays made once: ~50k calls a mode)."""
+    """Damped least squares in short steps, bound to one simulator (~50k calls a mode in EF-Space)."""
 
     def __init__(self, sim: Simulator):
         self.sim = sim
-        self.dof = sim.model.jnt_dofadr[[sim.model.joint(j).id for j in sim.spec.joints]]
-        self.jacp = np.zeros((3, sim.model.nv))
 
     def solve(self, q: np.ndarray, target: np.ndarray, tolerance: float, max_step: float,
               iterations: int) -> np.ndarray:
@@ -93,8 +81,8 @@ class NearSolver:
         reach, the closest reachable point found), or after ``iterations`` steps.
         On return the simulator holds the returned configuration.
         """
-        sim, jacp, dof = self.sim, self.jacp, self.dof
-        model, data, site = sim.model, sim.data, sim.ee_site
+        sim = self.sim
+        data, site = sim.data, sim.ee_site
         lower, upper = sim.lower, sim.upper
         damping = DAMPING**2
         q = np.array(q, dtype=np.float64)
@@ -103,9 +91,7 @@ class NearSolver:
             error = target - data.site_xpos[site]
             if error @ error <= tolerance * tolerance:
                 break
-            mujoco.mj_comPos(model, data)  # mj_jacSite reads the joint frames mj_comPos computes
-            mujoco.mj_jacSite(model, data, jacp, None, site)
-            jac = jacp[:, dof]
+            jac = sim.end_effector_jacobian()
             gram = jac @ jac.T
             gram[0, 0] += damping
             gram[1, 1] += damping

@@ -471,6 +471,8 @@ class Simulator:
         self._qpos_at = slice(first, first + len(self.qpos_index)) if contiguous else self.qpos_index
         self.lower, self.upper = self._bounds(joint_ids)
         self.ee_site = self.model.site(spec.end_effector).id
+        self._ee_dofs = self.model.jnt_dofadr[joint_ids]  # the Jacobian's columns of the robot's joints
+        self._jacp = np.zeros((3, self.model.nv))  # mj_jacSite's output, reused (IK calls it ~50k times a mode)
         self.zone_sites = np.array([self.model.site(o.zone).id for o in spec.objects], dtype=np.intp)
         self.object_qpos = {o.name: int(self.model.jnt_qposadr[self.model.joint(o.joint).id]) for o in spec.articulated}
         self.mode = spec.initial_mode
@@ -527,6 +529,12 @@ class Simulator:
     def end_effector(self) -> np.ndarray:
         """End-effector position (3,) for the configuration last set."""
         return self.data.site_xpos[self.ee_site].copy()
+
+    def end_effector_jacobian(self) -> np.ndarray:
+        """d(end-effector position)/d(robot joints), a new (3, joints) array, at the configuration last set."""
+        mujoco.mj_comPos(self.model, self.data)  # mj_jacSite reads the joint frames mj_comPos computes
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self.ee_site)
+        return self._jacp[:, self._ee_dofs]
 
     def refresh_zones(self) -> None:
         """Cache the zones' frames: they do not move with the robot, only with objects."""

@@ -141,38 +141,20 @@ def keyframe_strip(images: list[np.ndarray], captions: list[str], target: Path, 
 # --------------------------------------------------------------------------- exploration
 
 
-def _robot_bodies(model, joints: tuple[str, ...]) -> set[int]:
-    """Bodies moved by the robot's joints (the bodies of its joints and all their descendants)."""
-    moved = {int(model.jnt_bodyid[model.joint(j).id]) for j in joints}
-    out = set()
-    for body in range(model.nbody):
-        b = body
-        while b > 0 and b not in moved:
-            b = int(model.body_parentid[b])
-        if b in moved:
-            out.add(body)
-    return out
-
-
-def _scene_boxes(sim, plane, robot: set[int]) -> list[tuple[np.ndarray, tuple]]:
+def _scene_boxes(sim, plane) -> list[tuple[np.ndarray, tuple]]:
     """(corners (k, 2) of the projected hull, rgba) of every box geom that is not the robot's, largest first."""
-    import mujoco
     from scipy.spatial import ConvexHull, QhullError
 
-    from cpmp_cli.pictures.view import box_corners
+    from cpmp_cli.pictures.view import scene_boxes
 
-    model = sim.model
-    mujoco.mj_kinematics(model, sim.data)
     boxes = []
-    for g in range(model.ngeom):
-        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX or int(model.geom_bodyid[g]) in robot:
-            continue
-        corners = box_corners(sim, g)[:, [plane.across, plane.up]]
+    for corners, rgba in scene_boxes(sim):
+        corners = corners[:, [plane.across, plane.up]]
         try:
             hull = ConvexHull(corners)
         except QhullError:  # a box seen edge-on
             continue
-        boxes.append((float(hull.volume), corners[hull.vertices], tuple(float(c) for c in model.geom_rgba[g])))
+        boxes.append((float(hull.volume), corners[hull.vertices], rgba))
     boxes.sort(key=lambda b: -b[0])
     return [(corners, rgba) for _, corners, rgba in boxes]
 
@@ -238,13 +220,12 @@ def exploration_picture(inputs: ExplorationInputs, target: Path) -> list[dict]:
         poses = path_poses(path, spec)
         route = (sim.end_effectors(poses.q)[:, [plane.across, plane.up]], poses)
 
-    robot = _robot_bodies(sim.model, spec.joints)
     modes = [m for m in range(len(tree.mode_states)) if np.any(tree.modes == m)]
     scenery = {}
     for m in modes:
         sim.set_mode(tree.mode_states[m])
         zones = [(sim.zone_center(b)[[plane.across, plane.up]], sim.zone_radius(b)) for b in range(len(spec.objects))]
-        scenery[m] = (_scene_boxes(sim, plane, robot), zones)
+        scenery[m] = (_scene_boxes(sim, plane), zones)
     sim.set_mode(spec.initial_mode)
 
     everything = [ee] + [c for m in modes for c, _ in scenery[m][0]]

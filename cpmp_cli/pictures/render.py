@@ -112,7 +112,7 @@ class FrameRenderer:
     def frame(self, q: np.ndarray, objects: np.ndarray) -> np.ndarray:
         """(height, width, 3) uint8 image of the robot at ``q`` with the articulated objects at ``objects``."""
         for obj, value in zip(self.sim.spec.articulated, objects):
-            self.sim.data.qpos[self.sim.object_qpos[obj.name]] = value
+            self.sim.set_object_value(obj.name, value)  # its zone refresh costs µs against a frame's ms
         self.sim.set_configuration(q)
         self.renderer.update_scene(self.sim.data, camera=self.camera)
         return self.renderer.render()

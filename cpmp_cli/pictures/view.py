@@ -2,8 +2,9 @@
 
 ``render`` (MuJoCo's frames) and ``figures`` (matplotlib's panels) both read a
 path.json through ``check_path`` and ``path_poses`` and look at the scene
-through ``scene_plane`` and ``box_corners``, so the two agree on what the path
-and the scene are.
+through ``scene_plane``, ``scene_boxes`` and ``box_corners``, so the two agree
+on what the path and the scene are. The scene's geometry reaches the pictures
+only through this module: ``figures`` never calls MuJoCo.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.segments import interpolate, interpolate_edge
-from cpmp_cli.motion.scene import SceneSpec, Simulator
+from cpmp_cli.motion.scene import SceneSpec, Simulator, robot_bodies
 
 
 # --------------------------------------------------------------------------- poses along the path
@@ -306,6 +307,19 @@ def box_corners(sim: Simulator, geom: int) -> np.ndarray:
     data, size = sim.data, sim.model.geom_size[geom]
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
     return data.geom_xpos[geom] + (signs * size) @ data.geom_xmat[geom].reshape(3, 3).T
+
+
+def scene_boxes(sim: Simulator) -> list[tuple[np.ndarray, tuple[float, ...]]]:
+    """(world corners (8, 3), rgba) of every box geom the robot does not move, in MuJoCo's geom order.
+
+    The walls, shelves, doors and buttons of the figures' panels, with the
+    articulated objects where the Simulator's mode puts them.
+    """
+    model, data = sim.model, sim.data
+    mujoco.mj_kinematics(model, data)
+    robot = robot_bodies(model, sim.spec.joints)
+    return [(box_corners(sim, g), tuple(float(c) for c in model.geom_rgba[g])) for g in range(model.ngeom)
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX and not robot[model.geom_bodyid[g]]]
 
 
 def scene_points(sim: Simulator) -> np.ndarray:

@@ -7,13 +7,18 @@ same label-keeping test). All of them ask ``ValidityChecker.is_valid``.
 
 Why the function is generated (``exec``): it runs for every state OMPL checks
 (millions in one explore), so it is written with one assignment per joint,
-``qpos[7] = state[2]``. The ways without generated code are slower, measured
-by bench/validity_checker.py on the same OMPL states in one process
-(bench/results/validity_checker.md): ``qpos[a:b] = itemgetter(0, .., d-1)(state)``
-(contiguous joints only), ``qpos[a:b] = state[0:d]``, ``qpos[index] = state[0:d]``
-and a Python loop over the joints all cost more per check than the unrolled
-assignments. The generated source is four fixed lines plus one line per joint
-(no user text enters it), so it is as easy to read as a hand-written one.
+``qpos[7] = state[2]``. bench/validity_checker.py measured the ways without
+generated code on the same OMPL states in one process
+(bench/results/validity_checker.md, medians of per-chunk ratios to this
+checker): the state-to-qpos assignment alone costs 1.19-1.21x with a Python
+loop over the joints, 1.31-1.42x with ``qpos[a:b] = itemgetter(0, .., d-1)(state)``,
+2.3-2.6x with ``qpos[a:b] = state[0:d]`` and 2.5-2.9x with ``qpos[index] =
+state[0:d]`` (what the connector and the simplifier used before); a whole
+check 1.02-1.03x, 1.01-1.03x, 1.08-1.15x and 1.08-1.20x (phone, glasshouse,
+UR5; 5-11 us a check). The margin over the loop is small (~0.07 us a check) but
+it showed in all six comparisons, and no way without generated code was as
+fast, so the technique stays, in this one place. The source is four fixed
+lines plus one line per joint built from integers (no user text enters it).
 
 The Simulator's model has cpmp's collision rule built in (``scene.collision_model``,
 docs/collision.md), so ``data.ncon == 0`` answers exactly ``not sim.collides(q)``

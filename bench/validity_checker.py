@@ -190,7 +190,7 @@ def _generated_assignment(sim):
     lines = "".join(f"    qpos[{int(at)}] = state[{i}]\n" for i, at in enumerate(sim.qpos_index))
     source = "def assign(state):\n    box.checks += 1\n" + lines + "    return True\n"
     scope = {"box": _Label(None), "qpos": sim.data.qpos}
-    exec(compile(source, "<bench assignment>", "exec"), scope)  # noqa: S102 - fixed source
+    exec(compile(source, "<bench assignment>", "exec"), scope)  # fixed source, as validity.py makes it
     return scope["assign"]
 
 

@@ -71,5 +71,5 @@ def _generate(sim, checker: ValidityChecker, keep_label: bool):
              "kinematics": mujoco.mj_kinematics, "collision": mujoco.mj_collision}
     if keep_label:
         scope["label_mask"] = sim.label_mask
-    exec(compile(source, "<cpmp validity checker>", "exec"), scope)  # noqa: S102 - fixed source, see the module doc
+    exec(compile(source, "<cpmp validity checker>", "exec"), scope)  # fixed source: see the module doc
     return scope["is_valid"]

@@ -162,6 +162,29 @@ def test_the_label_keeping_checker_is_collision_free_and_the_label(sim):
     assert {(True, 0), (True, 2), (False, 0)} <= seen  # bit 1: spot (objects sorted by name)
 
 
+def test_the_label_connector_goes_round_a_zone_its_label_does_not_have(sim):
+    """The straight way between two free postures sweeps the end-effector through the spot zone: kept out of it."""
+    from cpmp_cli.motion.rrt import LabelConnector
+    from cpmp_cli.motion.segments import interpolate
+
+    start, goal = np.array([0.3, 0.0, 0.0]), np.array([-0.3, 0.0, 0.0])  # q = 0 (between them) is in the zone
+    assert sim.labels_at(start) == sim.labels_at(goal) == 0 and sim.labels_at(np.zeros(3)) == 2
+    step = 0.02
+    connector = LabelConnector(sim, step, 20000)
+    waypoints = connector.connect(start, goal, 0)
+    assert waypoints is not None
+    # the query's SpaceInformation refuses the zone's posture, free as it is, and takes the ends
+    for q, valid in ((np.zeros(3), False), (start, True), (goal, True)):
+        state = connector.si.allocState()
+        state[0:3] = q.tolist()
+        assert connector.si.isValid(state) is valid, q
+    assert np.array_equal(waypoints[0], start) and np.array_equal(waypoints[-1], goal)
+    points = np.vstack([interpolate(a, b, step) for a, b in zip(waypoints[:-1], waypoints[1:])])
+    spot = sim.zone_center(1)
+    # OMPL checks motions at the step, so the path may graze the zone between two checks, never cross it
+    assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
+
+
 def test_door_touching_its_cabinet_never_counts_but_the_arm_touching_the_door_does(sim):
     raw = raw_model()
     data = mujoco.MjData(raw)

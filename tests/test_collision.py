@@ -185,6 +185,26 @@ def test_the_label_connector_goes_round_a_zone_its_label_does_not_have(sim):
     assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
 
 
+def test_the_path_simplifier_never_shortcuts_through_a_zone_its_region_lacks(sim):
+    """A walk round the spot zone (wrist folded): the straight shortcut would sweep through the zone, so it is refused."""
+    from cpmp_cli.motion.segments import interpolate
+    from cpmp_cli.replay.smooth import RegionSimplifier, Walk
+
+    step = 0.02
+    waypoints = np.array([[0.3, 0.0, 0.0], [0.3, 0.0, 1.5], [-0.3, 0.0, 1.5], [-0.3, 0.0, 0.0]])
+    walk = Walk(waypoints, (0, 1, 2, 3), ("closed",), 0)
+    sim.set_mode(walk.mode)
+    along = np.vstack([interpolate(a, b, step) for a, b in zip(waypoints[:-1], waypoints[1:])])
+    assert not np.any(sim.label_masks(along)) and not any(sim.collides(q) for q in along)  # the walk is in its region
+    short = RegionSimplifier(sim, step).simplify(walk)
+    assert np.array_equal(short[0], waypoints[0]) and np.array_equal(short[-1], waypoints[-1])
+    points = np.vstack([interpolate(a, b, step) for a, b in zip(short[:-1], short[1:])])
+    length = lambda path: float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))  # noqa: E731
+    assert length(short) <= length(waypoints) + 1e-9
+    spot = sim.zone_center(1)
+    assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
+
+
 def test_door_touching_its_cabinet_never_counts_but_the_arm_touching_the_door_does(sim):
     raw = raw_model()
     data = mujoco.MjData(raw)

@@ -265,3 +265,23 @@ def test_bad_ignored_pairs_are_one_line_naming_the_entry(tmp_path, entry, fragme
     with pytest.raises(InputError) as caught:
         load_scene(folder)
     assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_pictures_see_the_scenes_boxes_where_the_mode_puts_them_and_not_the_robots(sim):
+    """pictures.view.scene_boxes: every box geom no robot joint moves, its 8 corners on the box, doors as the mode has them."""
+    from cpmp_cli.pictures.view import scene_boxes
+
+    centres = {}
+    for mode in (("closed",), ("open",)):
+        sim.set_mode(mode)
+        found = scene_boxes(sim)
+        # table, cabinet, door panel, in MuJoCo's geom order; the tool's box moves with the arm: left out
+        assert len(found) == 3
+        for name, (corners, rgba) in zip(("table", "cabinet", "door_panel"), found):
+            geom = sim.model.geom(name)
+            local = (corners - sim.data.geom_xpos[geom.id]) @ sim.data.geom_xmat[geom.id].reshape(3, 3)
+            assert np.allclose(np.abs(local), geom.size), name  # every corner is a corner of that box
+            assert rgba == tuple(float(c) for c in geom.rgba)
+            centres[mode[0], name] = corners.mean(axis=0)
+    assert np.allclose(centres["closed", "table"], centres["open", "table"])
+    assert not np.allclose(centres["closed", "door_panel"], centres["open", "door_panel"])  # the door swung open

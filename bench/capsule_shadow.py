@@ -5,7 +5,7 @@ MuJoCo's capsule-box collider misses a capsule whose axis passes through a box
 with both ends outside it; ``scene.collision_model`` therefore gives every
 collision capsule a cylinder of its size, which MuJoCo's convex collision
 checks. For each scene, the same random joint states (fixed seed) are checked
-by OMPL's generated checker (``rrt.CollisionChecker``) on the Simulator's model
+by the validity checker OMPL calls (``validity.ValidityChecker``) on the Simulator's model
 with and without the shadows, alternating which goes first, ``--repeats``
 times. Also counted: the states each model calls valid (the shadows may only
 remove states: those whose link passes through a box).
@@ -32,7 +32,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cpmp_cli.motion import rrt, scene  # noqa: E402
+from cpmp_cli.motion import scene  # noqa: E402
+from cpmp_cli.motion.validity import ValidityChecker  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results"
 SCENES = ("phone", "glasshouse", "ur5")
@@ -56,7 +57,7 @@ def _time_checks(checker, states: list[list[float]]) -> tuple[float, int]:
 def measure(name: str, folder: Path, count: int, repeats: int) -> dict:
     shadowed, plain = _simulators(folder)
     states = np.random.default_rng(7).uniform(shadowed.lower, shadowed.upper, (count, len(shadowed.lower))).tolist()
-    checkers = {"shadows": rrt.CollisionChecker(shadowed), "none": rrt.CollisionChecker(plain)}
+    checkers = {"shadows": ValidityChecker(shadowed), "none": ValidityChecker(plain)}
     rows = []
     for repeat in range(repeats):
         order = ("shadows", "none") if repeat % 2 == 0 else ("none", "shadows")

@@ -7,7 +7,7 @@ filter never pairs with a default 1/1 arm geom); a cabinet whose door panel
 always overlaps it (two non-robot geoms: never counts); and a link pair that
 folds onto itself, ignored in scene.yaml. The rule is checked against a
 reference written from its definition on the raw model's contacts, and OMPL's
-generated checker (rrt.CollisionChecker) against the Simulator, on random states.
+generated checker (validity.ValidityChecker) against the Simulator, on random states.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from cpmp_cli.motion import rrt
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.scene import Simulator, geom_label, load_scene, robot_bodies
+from cpmp_cli.motion.validity import ValidityChecker
 
 SCENE_XML = """<mujoco model="collision_rule">
   <compiler angle="radian"/>
@@ -125,7 +125,7 @@ def test_the_rule_matches_its_definition_and_omples_checker_matches_the_rule(sim
     door = raw.jnt_qposadr[raw.joint("door_hinge").id]
     moved = moved_bodies(raw, sim.spec.joints)
     assert np.array_equal(moved, robot_bodies(raw, sim.spec.joints))
-    checker = rrt.CollisionChecker(sim)
+    checker = ValidityChecker(sim)
     outcomes = []
     for mode in (("closed",), ("open",)):
         sim.set_mode(mode)
@@ -137,6 +137,72 @@ def test_the_rule_matches_its_definition_and_omples_checker_matches_the_rule(sim
             outcomes.append(expected)
     # both outcomes occur, so neither side can pass by answering always the same
     assert 0.05 < np.mean(outcomes) < 0.95
+
+
+def test_the_label_keeping_checker_is_collision_free_and_the_label(sim):
+    """The connector's and the simplifier's checker: valid = no contact counts and the label is the one asked."""
+    checker = ValidityChecker(sim, keep_label=True)
+    rng = np.random.default_rng(5)
+    # home has the end-effector in the spot zone: states around it carry either label
+    states = np.vstack([rng.normal(0.0, 0.15, size=(600, 3)), random_states(sim, 600)])
+    states = np.clip(states, sim.lower, sim.upper)
+    seen = set()
+    for mode in (("closed",), ("open",)):
+        sim.set_mode(mode)
+        for label in (None, 0, 1, 2):
+            checker.label, checker.checks = label, 0
+            for q in states:
+                valid = checker.is_valid(q.tolist())  # first: the Simulator's own answer must not prepare its data
+                free = not sim.collides(q)
+                mask = sim.label_mask()
+                seen.add((free, mask))
+                assert valid is (free and (label is None or mask == label)), (mode, label, q.tolist())
+            assert checker.checks == len(states)
+    # free and blocked states, in and out of the zone: neither test can pass by always answering the same
+    assert {(True, 0), (True, 2), (False, 0)} <= seen  # bit 1: spot (objects sorted by name)
+
+
+def test_the_label_connector_goes_round_a_zone_its_label_does_not_have(sim):
+    """The straight way between two free postures sweeps the end-effector through the spot zone: kept out of it."""
+    from cpmp_cli.motion.rrt import LabelConnector
+    from cpmp_cli.motion.segments import interpolate
+
+    start, goal = np.array([0.3, 0.0, 0.0]), np.array([-0.3, 0.0, 0.0])  # q = 0 (between them) is in the zone
+    assert sim.labels_at(start) == sim.labels_at(goal) == 0 and sim.labels_at(np.zeros(3)) == 2
+    step = 0.02
+    connector = LabelConnector(sim, step, 20000)
+    waypoints = connector.connect(start, goal, 0)
+    assert waypoints is not None
+    # the query's SpaceInformation refuses the zone's posture, free as it is, and takes the ends
+    for q, valid in ((np.zeros(3), False), (start, True), (goal, True)):
+        state = connector.si.allocState()
+        state[0:3] = q.tolist()
+        assert connector.si.isValid(state) is valid, q
+    assert np.array_equal(waypoints[0], start) and np.array_equal(waypoints[-1], goal)
+    points = np.vstack([interpolate(a, b, step) for a, b in zip(waypoints[:-1], waypoints[1:])])
+    spot = sim.zone_center(1)
+    # OMPL checks motions at the step, so the path may graze the zone between two checks, never cross it
+    assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
+
+
+def test_the_path_simplifier_never_shortcuts_through_a_zone_its_region_lacks(sim):
+    """A walk round the spot zone (wrist folded): the straight shortcut would sweep through the zone, so it is refused."""
+    from cpmp_cli.motion.segments import interpolate
+    from cpmp_cli.replay.smooth import RegionSimplifier, Walk
+
+    step = 0.02
+    waypoints = np.array([[0.3, 0.0, 0.0], [0.3, 0.0, 1.5], [-0.3, 0.0, 1.5], [-0.3, 0.0, 0.0]])
+    walk = Walk(waypoints, (0, 1, 2, 3), ("closed",), 0)
+    sim.set_mode(walk.mode)
+    along = np.vstack([interpolate(a, b, step) for a, b in zip(waypoints[:-1], waypoints[1:])])
+    assert not np.any(sim.label_masks(along)) and not any(sim.collides(q) for q in along)  # the walk is in its region
+    short = RegionSimplifier(sim, step).simplify(walk)
+    assert np.array_equal(short[0], waypoints[0]) and np.array_equal(short[-1], waypoints[-1])
+    points = np.vstack([interpolate(a, b, step) for a, b in zip(short[:-1], short[1:])])
+    length = lambda path: float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))  # noqa: E731
+    assert length(short) <= length(waypoints) + 1e-9
+    spot = sim.zone_center(1)
+    assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
 
 
 def test_door_touching_its_cabinet_never_counts_but_the_arm_touching_the_door_does(sim):
@@ -199,6 +265,26 @@ def test_bad_ignored_pairs_are_one_line_naming_the_entry(tmp_path, entry, fragme
     with pytest.raises(InputError) as caught:
         load_scene(folder)
     assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_pictures_see_the_scenes_boxes_where_the_mode_puts_them_and_not_the_robots(sim):
+    """pictures.view.scene_boxes: every box geom no robot joint moves, its 8 corners on the box, doors as the mode has them."""
+    from cpmp_cli.pictures.view import scene_boxes
+
+    centres = {}
+    for mode in (("closed",), ("open",)):
+        sim.set_mode(mode)
+        found = scene_boxes(sim)
+        # table, cabinet, door panel, in MuJoCo's geom order; the tool's box moves with the arm: left out
+        assert len(found) == 3
+        for name, (corners, rgba) in zip(("table", "cabinet", "door_panel"), found):
+            geom = sim.model.geom(name)
+            local = (corners - sim.data.geom_xpos[geom.id]) @ sim.data.geom_xmat[geom.id].reshape(3, 3)
+            assert np.allclose(np.abs(local), geom.size), name  # every corner is a corner of that box
+            assert rgba == tuple(float(c) for c in geom.rgba)
+            centres[mode[0], name] = corners.mean(axis=0)
+    assert np.allclose(centres["closed", "table"], centres["open", "table"])
+    assert not np.allclose(centres["closed", "door_panel"], centres["open", "door_panel"])  # the door swung open
 
 
 # --------------------------------------------------------------------------- a capsule through a thin panel

@@ -473,18 +473,62 @@ def fd_aliases() -> tuple[str, ...]:
     return tuple(sorted(line.strip() for line in done.stdout.splitlines() if line.strip()))
 
 
+@dataclass(frozen=True)
+class FastDownwardRun(_Finished):
+    """One run of Fast Downward's driver: its exit code, its output, and the plan it left (None: none)."""
+
+    plan: Path | None = None
+
+
+def fast_downward_command(domain: Path, problem: Path, plan: Path | str, alias: str | None = "lama-first",
+                          time_limit: float | None = None, options: tuple[str, ...] = ()) -> list[str]:
+    """The command line of Fast Downward's driver as ``cpmp plan`` runs it (public: bench/ times it alone).
+
+    ``alias`` None leaves the search to ``options`` (e.g. ``("--search", "astar(lmcut())")``);
+    ``options`` come after the two files (translator or search options). ``time_limit`` becomes
+    FD's own CPU-time limit, whole seconds rounded up: portfolio aliases refuse to run without one.
+    """
+    argv = [sys.executable, str(_fd_driver())]
+    if alias is not None:
+        argv += ["--alias", alias]
+    if time_limit is not None:
+        argv += ["--overall-time-limit", f"{max(1, math.ceil(time_limit))}s"]
+    return [*argv, "--plan-file", str(plan), str(domain), str(problem), *options]
+
+
+def call_fast_downward(domain: Path, problem: Path, workdir: Path, alias: str | None = "lama-first",
+                       time_limit: float = 300.0, options: tuple[str, ...] = (), label: str = "Fast Downward",
+                       limit_shown: float | None = None, abort: Callable[[], bool] | None = None) -> FastDownwardRun:
+    """Run Fast Downward's driver once in ``workdir`` as ``cpmp plan`` does, without judging its exit code.
+
+    The driver runs on a leash (:func:`run_on_leash`) under ``time_limit`` wall seconds
+    (LimitReachedError past it) and with FD's own CPU limit (:func:`fast_downward_command`).
+    The plan is ``workdir/sas_plan``, or for anytime aliases the last ``sas_plan.N``.
+    Public for bench/, which reads FD's exit codes and log itself; :func:`run_fast_downward`
+    is the planner of ``cpmp plan`` built on it.
+    """
+    plan = workdir / "sas_plan"
+    argv = fast_downward_command(domain, problem, plan, alias, time_limit, options)
+    finished = _run_limited(argv, workdir, time_limit, label, limit_shown, abort)
+    return FastDownwardRun(finished.returncode, finished.stdout, finished.stderr, _fd_plan_found(plan))
+
+
+def run_on_leash(argv: list[str], workdir: Path, time_limit: float, label: str) -> _Finished:
+    """Run any planner command in ``workdir`` as ``cpmp plan`` runs its planners (public: bench/ times them).
+
+    On a leash (cpmp_cli/planning/leash.py: killed with this process, its group and ``workdir``
+    with it), stopped past ``time_limit`` wall seconds (LimitReachedError naming ``label``).
+    Returns ``returncode``, ``stdout``, ``stderr`` and ``last_line()``.
+    """
+    return _run_limited(argv, workdir, time_limit, label)
+
+
 def run_fast_downward(job: PlanJob) -> Path:
     """Solve with Fast Downward's driver script; returns the plan file in job.workdir."""
     label = "Fast Downward"
-    plan = job.workdir / "sas_plan"
     alias = FD_OPTIMAL_ALIAS if job.optimal else job.fd_alias
-    argv = [
-        sys.executable, str(_fd_driver()), "--alias", alias,
-        # FD's own (CPU-time) limit: portfolio aliases refuse to run without one.
-        "--overall-time-limit", f"{max(1, math.ceil(job.time_limit))}s",
-        "--plan-file", str(plan), str(job.domain), str(job.problem),
-    ]
-    finished = _run_limited(argv, job.workdir, job.time_limit, label, job.limit_shown, job.abort)
+    finished = call_fast_downward(job.domain, job.problem, job.workdir, alias, job.time_limit, label=label,
+                                  limit_shown=job.limit_shown, abort=job.abort)
     code = finished.returncode
     if code in _FD_UNSOLVABLE:
         raise UnsolvableError(
@@ -500,7 +544,12 @@ def run_fast_downward(job: PlanJob) -> Path:
         raise InputError("--optimal" if job.optimal else "--fd-alias", _fd_unsupported_message(alias, job, finished))
     if code not in _FD_PLAN_FOUND:
         _check_exit(finished, label)
-    return _fd_plan_file(plan, finished)
+    if finished.plan is None:
+        raise ToolFailedError(
+            f"Fast Downward exited with code {finished.returncode} but wrote no plan:"
+            f" {finished.last_line()}"
+        )
+    return finished.plan
 
 
 def _fd_unsupported_message(alias: str, job: PlanJob, finished: _Finished) -> str:
@@ -522,17 +571,14 @@ def _fd_limit_message(job: PlanJob, code: int) -> str:
     return f"Fast Downward found no plan for {job.problem}{hint} (exit code {code}, {meaning})"
 
 
-def _fd_plan_file(plan: Path, finished: _Finished) -> Path:
-    """The plan FD wrote: ``plan``, or for anytime aliases the last (best) ``plan.N``."""
+def _fd_plan_found(plan: Path) -> Path | None:
+    """The plan FD wrote: ``plan``, or for anytime aliases the last (best) ``plan.N``; None if neither."""
     if plan.is_file():
         return plan
     numbered = [p for p in plan.parent.glob(plan.name + ".*") if p.suffix[1:].isdigit()]
     if numbered:
         return max(numbered, key=lambda p: int(p.suffix[1:]))
-    raise ToolFailedError(
-        f"Fast Downward exited with code {finished.returncode} but wrote no plan:"
-        f" {finished.last_line()}"
-    )
+    return None
 
 
 # --------------------------------------------------------------------------- external planners

@@ -14,8 +14,8 @@ Also counted: how many states each model calls valid (equal for the phone and
 the glasshouse, whose artifacts the rule must not change). Medians of the
 per-repeat ratio rule / file; the machine is shared, so read the ratio.
 
-    .venv/bin/python bench/collision_rule.py                  # phone, glasshouse, ur5
-    .venv/bin/python bench/collision_rule.py --states 20000 --repeats 7
+    .venv/bin/python -m bench.collision_rule                  # phone, glasshouse, ur5
+    .venv/bin/python -m bench.collision_rule --states 20000 --repeats 7
 
 Writes bench/results/collision_rule.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -23,22 +23,17 @@ Writes bench/results/collision_rule.{csv,json,md,png}. Nothing here asserts on t
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import RESULTS, ROOT, pyplot, save_figure, write_csv, write_json, write_text
+from cpmp_cli.motion import rrt
+from cpmp_cli.motion.scene import Simulator, load_model, load_scene
 
-from cpmp_cli.motion import rrt  # noqa: E402
-from cpmp_cli.motion.scene import Simulator, load_model, load_scene  # noqa: E402
-
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 SCENES = ("phone", "glasshouse", "ur5")
 
 
@@ -97,11 +92,7 @@ def _table(results: list[dict]) -> str:
 
 
 def _plot(results: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     x = np.arange(len(results))
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.bar(x - 0.2, [r["file_us_per_check"] for r in results], 0.4, label="the file's model (ncon > 0, before the rule)")
@@ -113,7 +104,7 @@ def _plot(results: list[dict], path: Path) -> None:
     ax.set_title("OMPL's generated checker on the same random states")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 def main() -> None:
@@ -125,13 +116,10 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     scenes = [name for name in SCENES if (ROOT / "scenes" / name / "scene.yaml").is_file()]
     results = [measure(name, ROOT / "scenes" / name, args.states, args.repeats) for name in scenes]
-    with open(args.out / "collision_rule.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(results[0]))
-        writer.writeheader()
-        writer.writerows(results)
-    (args.out / "collision_rule.json").write_text(json.dumps({"results": results}, indent=2) + "\n")
+    write_csv(args.out / "collision_rule.csv", results)
+    write_json(args.out / "collision_rule.json", {"results": results})
     table = _table(results)
-    (args.out / "collision_rule.md").write_text(table)
+    write_text(args.out / "collision_rule.md", table)
     _plot(results, args.out / "collision_rule.png")
     print(table)
 

@@ -21,8 +21,8 @@ bookkeeping add on top of MuJoCo per state; explorer / (plain loop + OMPL
 alone) is what cpmp's own code adds. Medians over repeats; the
 machine is shared, so read ratios (measured side by side), not absolute times.
 
-    .venv/bin/python bench/explore_cost.py                 # phone 5 and 9 joints, glasshouse; uniform and adaptive
-    .venv/bin/python bench/explore_cost.py --repeats 3 --budget 10000
+    .venv/bin/python -m bench.explore_cost                 # phone 5 and 9 joints, glasshouse; uniform and adaptive
+    .venv/bin/python -m bench.explore_cost --repeats 3 --budget 10000
 
 Writes bench/results/explore_cost.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -30,25 +30,29 @@ Writes bench/results/explore_cost.{csv,json,md,png}. Nothing here asserts on tim
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import (
+    GLASSHOUSE_SCENE,
+    PHONE_SCENE,
+    RESULTS,
+    generate_phone,
+    pyplot,
+    save_figure,
+    write_csv,
+    write_json,
+    write_text,
+)
+from cpmp_cli.motion import rrt
+from cpmp_cli.motion.explore import ExploreSettings, task_seed
+from cpmp_cli.motion.scene import Simulator, load_scene
 
-from cpmp_cli.motion import rrt  # noqa: E402
-from cpmp_cli.motion.explore import ExploreSettings, task_seed  # noqa: E402
-from cpmp_cli.motion.scene import Simulator, load_scene  # noqa: E402
-
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 
 
 class _RecordingChecker(rrt.CollisionChecker):
@@ -156,11 +160,8 @@ def _ompl_alone(sim, settings, states: int) -> tuple[float, int]:
 
 
 def _scenes(workdir: Path) -> dict[str, Path]:
-    generator = ROOT / "scenes" / "phone" / "generate.py"
-    nine = workdir / "phone-9"
-    subprocess.run([sys.executable, str(generator), "--joints", "9", "--out", str(nine)], check=True,
-                   stdout=subprocess.DEVNULL)
-    return {"phone-5": ROOT / "scenes" / "phone", "phone-9": nine, "glasshouse": ROOT / "scenes" / "glasshouse"}
+    nine = generate_phone(9, workdir / "phone-9")
+    return {"phone-5": PHONE_SCENE, "phone-9": nine, "glasshouse": GLASSHOUSE_SCENE}
 
 
 def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) -> dict:
@@ -211,11 +212,7 @@ def _table(results: list[dict]) -> str:
 
 
 def _plot(results: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     labels = [f"{r['scene']}\n{r['sampling']}" for r in results]
     x = np.arange(len(results))
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -230,7 +227,7 @@ def _plot(results: list[dict], path: Path) -> None:
     ax.set_title("Explorer cost per state vs MuJoCo's own (same states, same process)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 def main() -> None:
@@ -243,13 +240,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         results = [measure(name, scene, sampling, args.budget, args.repeats)
                    for name, scene in _scenes(Path(tmp)).items() for sampling in ("uniform", "adaptive")]
-    with open(args.out / "explore_cost.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(results[0]))
-        writer.writeheader()
-        writer.writerows(results)
-    (args.out / "explore_cost.json").write_text(json.dumps({"budget": args.budget, "results": results}, indent=2) + "\n")
+    write_csv(args.out / "explore_cost.csv", results)
+    write_json(args.out / "explore_cost.json", {"budget": args.budget, "results": results})
     table = _table(results)
-    (args.out / "explore_cost.md").write_text(table)
+    write_text(args.out / "explore_cost.md", table)
     _plot(results, args.out / "explore_cost.png")
     print(table)
 

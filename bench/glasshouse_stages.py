@@ -12,8 +12,8 @@ modes explored and the objects reachable from home in each (Figure 6), the
 mode-switch actions extracted, the plan, the doors it operates in the replay,
 the invariant, and the naive plan's rejection.
 
-    .venv/bin/python bench/glasshouse_stages.py                 # seeds 1 2 3, budget 10000 per mode
-    .venv/bin/python bench/glasshouse_stages.py --seeds 1 2 --budget 7000
+    .venv/bin/python -m bench.glasshouse_stages                 # seeds 1 2 3, budget 10000 per mode
+    .venv/bin/python -m bench.glasshouse_stages --seeds 1 2 --budget 7000
 
 Writes into --out (default bench/results/):
 
@@ -33,34 +33,38 @@ Nothing here asserts on time.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import os
-import platform
 import shutil
 import sys
 import tempfile
-from datetime import datetime, timezone
 from itertools import product
 from pathlib import Path
 from typing import Any, Optional
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from phone_stages import (  # noqa: E402  (the shared helpers of the phone benchmark)
+from bench.common import (
+    GLASSHOUSE_KB,
+    GLASSHOUSE_SCENE,
+    RESULTS,
     count_plan_steps,
     cpmp_command,
     fmt,
     git_revision,
+    machine,
     median,
+    pyplot,
     read_json,
-    run_stage,
+    run_chain,
+    save_figure,
     say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "scenes" / "glasshouse"
-KB = ROOT / "kb" / "glasshouse.yaml"
-DEFAULT_OUT = ROOT / "bench" / "results"
+SCENE = GLASSHOUSE_SCENE
+KB = GLASSHOUSE_KB
+DEFAULT_OUT = RESULTS
 DEFAULT_TASK = "water_and_light"
 DEFAULT_BUDGET = 10000  # the Makefile's GLASSHOUSE_BUDGET
 MAIN_STAGES = ("explore", "extract", "merge", "plan", "decode")
@@ -136,22 +140,18 @@ def run_seed(work: Path, task: str, budget: int, seed: int) -> dict:
     """Every stage for one seed; a stage whose input stage ended unexpectedly is skipped."""
     seed_dir = work / f"seed_{seed}"
     seed_dir.mkdir(parents=True)
-    stages: dict[str, dict] = {}
-    for stage, args in stage_commands(seed_dir, task, budget, seed).items():
-        need = NEEDS.get(stage)
-        if need is not None and stages[need]["exit_code"] != EXPECTED_EXIT[need]:
-            blocked = stages[need].get("skipped_after", need)
-            stages[stage] = {"seconds": None, "exit_code": None, "skipped_after": blocked}
-            say(f"  seed {seed} {stage:12s} skipped ({blocked} failed)")
-            continue
-        log = seed_dir / f"{stage}.stderr.txt"
-        seconds, code, last = run_stage(args, seed_dir, log)
-        entry = {"seconds": round(seconds, 3), "exit_code": code, "expected_exit_code": EXPECTED_EXIT[stage],
-                 "message": last[-1] if last else "", "first_stderr_line": first_line(log, seed_dir)}
-        if code != EXPECTED_EXIT[stage]:
-            entry["stderr_tail"] = last
-        stages[stage] = entry
-        say(f"  seed {seed} {stage:12s} {seconds:8.2f} s  exit {code}  {entry['first_stderr_line'][:110]}")
+
+    def progress(stage: str, entry: dict, log: Path) -> None:
+        if entry["exit_code"] is None:
+            say(f"  seed {seed} {stage:12s} skipped ({entry['skipped_after']} failed)")
+            return
+        entry["expected_exit_code"] = EXPECTED_EXIT[stage]
+        entry["first_stderr_line"] = first_line(log, seed_dir)
+        say(f"  seed {seed} {stage:12s} {entry['seconds']:8.2f} s  exit {entry['exit_code']}  "
+            f"{entry['first_stderr_line'][:110]}")
+
+    stages = run_chain(stage_commands(seed_dir, task, budget, seed), seed_dir, needs=NEEDS, expected=EXPECTED_EXIT,
+                       progress=progress)
     record = {"seed": seed, "stages": stages,
               "ok": all(stages[s]["exit_code"] == EXPECTED_EXIT[s] for s in STAGES)}
     record.update(read_counts(seed_dir, seed_dir / task, seed_dir / "naive"))
@@ -397,26 +397,17 @@ def markdown_report(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_csv(path: Path, runs: list[dict]) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["seed", "stage", "wall_seconds", "exit_code"])
-        for run in runs:
-            for stage in STAGES:
-                entry = run["stages"][stage]
-                writer.writerow([
-                    run["seed"], stage,
-                    "" if entry["seconds"] is None else f"{entry['seconds']:.3f}",
-                    "" if entry["exit_code"] is None else entry["exit_code"],
-                ])
+def write_stage_csv(path: Path, runs: list[dict]) -> None:
+    """One row per seed and stage; a skipped stage's cells are empty."""
+    rows = [{"seed": run["seed"], "stage": stage,
+             "wall_seconds": None if run["stages"][stage]["seconds"] is None else f"{run['stages'][stage]['seconds']:.3f}",
+             "exit_code": run["stages"][stage]["exit_code"]}
+            for run in runs for stage in STAGES]
+    write_csv(path, rows, ["seed", "stage", "wall_seconds", "exit_code"])
 
 
 def write_plot(path: Path, result: dict) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     med = result["median"]
     stages = list(STAGES)
     heights = [med["stage_seconds"][s] or 0.0 for s in stages]
@@ -445,8 +436,7 @@ def write_plot(path: Path, result: dict) -> None:
     ax.set_ylim(0, top * 1.12)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- main
@@ -494,12 +484,8 @@ def main(argv: Optional[list[str]] = None) -> int:
             "git": git_revision(),
             "expected_exit_codes": EXPECTED_EXIT,
         },
-        "machine": {
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-        },
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "date": utc_now(),
         "door_modes": door_modes(),
         "seeds": runs,
     }
@@ -510,9 +496,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     stem = out / ("glasshouse_stages" + (f"_{args.task}" if args.task != DEFAULT_TASK else "")
                   + (f"_b{args.budget}" if args.budget != DEFAULT_BUDGET else ""))
     report = markdown_report(result)
-    write_csv(stem.with_suffix(".csv"), runs)
-    stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    stem.with_suffix(".md").write_text(report, encoding="utf-8")
+    write_stage_csv(stem.with_suffix(".csv"), runs)
+    write_json(stem.with_suffix(".json"), result, sort_keys=True)
+    write_text(stem.with_suffix(".md"), report)
     write_plot(stem.with_suffix(".png"), result)
     sys.stdout.write(report)
     say(f"glasshouse_stages: wrote {stem}.csv, .json, .md and .png")

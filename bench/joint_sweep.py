@@ -12,8 +12,8 @@ there are to find: each run's action signatures (``extract.action_signatures``:
 what an action does, whichever piece of a region it joins) are compared with
 the reference's.
 
-    .venv/bin/python bench/joint_sweep.py                          # joints 2..9, seeds 1 2 3 (about 20 min)
-    .venv/bin/python bench/joint_sweep.py --joints 3 5 --seeds 1   # a quick look
+    .venv/bin/python -m bench.joint_sweep                          # joints 2..9, seeds 1 2 3 (about 20 min)
+    .venv/bin/python -m bench.joint_sweep --joints 3 5 --seeds 1   # a quick look
 
 Writes into --out (default bench/results/):
 
@@ -32,41 +32,35 @@ time.
 from __future__ import annotations
 
 import argparse
-import csv
-import importlib.util
-import json
-import os
-import platform
 import shutil
 import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Optional
 
+from bench import phone_stages
+from bench.common import (
+    RESULTS,
+    cpmp_command,
+    fmt,
+    git_revision,
+    machine,
+    median,
+    pyplot,
+    read_json,
+    run_chain,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
 from cpmp_cli.symbolic.extract import action_signatures
 
-BENCH = Path(__file__).resolve().parent
-ROOT = BENCH.parent
-
-
-def _load_sibling(name: str):
-    """A module of this folder by its path (bench/ is not a package)."""
-    spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-_stages = _load_sibling("phone_stages")  # the shared helpers of the phone benchmarks
-cpmp_command, fmt, git_revision, median, read_json, run_stage, say = (
-    _stages.cpmp_command, _stages.fmt, _stages.git_revision, _stages.median,
-    _stages.read_json, _stages.run_stage, _stages.say,
-)
-
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 JOINTS = tuple(range(2, 10))
 SAMPLERS = ("uniform", "adaptive")
 TASK = "call_all"
@@ -106,13 +100,13 @@ class SweepSettings:
 
 def prepare_scene(joints: int, work: Path) -> Path:
     """The committed scene for 5 joints; otherwise one generated into a folder of ``work`` per joint count."""
-    return _stages.prepare_scene(joints, work / f"{joints}j")[0]
+    return phone_stages.prepare_scene(joints, work / f"{joints}j")[0]
 
 
 def stage_commands(run_dir: Path, scene: Path, seed: int, sampler: str,
                    budget: Optional[int], window: Optional[int]) -> dict[str, list[str]]:
     """Every stage's command line as phone_stages chains them (`make phone`), explore with the sampler and window."""
-    commands = _stages.stage_commands(run_dir, scene, TASK, budget, seed)
+    commands = phone_stages.stage_commands(run_dir, scene, TASK, budget, seed)
     commands["explore"] += ["--sampling", sampler] + (["--window", str(window)] if window is not None else [])
     return commands
 
@@ -124,17 +118,7 @@ def run_pipeline(run_dir: Path, scene: Path, joints: int, sampler: str, seed: in
     ``reference`` only names the run (sampler column ``reference``); it explores with ``sampler``.
     """
     run_dir.mkdir(parents=True)
-    stages: dict[str, dict] = {}
-    failed = None
-    for stage, args in stage_commands(run_dir, scene, seed, sampler, budget, window).items():
-        if failed is not None:
-            stages[stage] = {"seconds": None, "exit_code": None, "skipped_after": failed}
-            continue
-        seconds, code, last = run_stage(args, run_dir, run_dir / f"{stage}.stderr.txt")
-        stages[stage] = {"seconds": round(seconds, 3), "exit_code": code, "message": last[-1] if last else ""}
-        if code != 0:
-            stages[stage]["stderr_tail"] = last
-            failed = stage
+    stages = run_chain(stage_commands(run_dir, scene, seed, sampler, budget, window), run_dir)
     run = {"joints": joints, "sampler": REFERENCE if reference else sampler, "seed": seed,
            "budget_given": budget, "window_given": window, "stages": stages}
     run.update(read_run(run_dir))
@@ -365,24 +349,21 @@ def _cell(value: Any) -> str:
     return " ".join(map(str, value)) if isinstance(value, list) else str(value)
 
 
-def write_csv(path: Path, runs: list[dict]) -> None:
+def write_run_csv(path: Path, runs: list[dict]) -> None:
     """One row per run: names space-separated, the signatures lacking or extra as their count (JSON lists them)."""
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        for run in runs:
-            row = dict(run, **{f"{s}_exit": run["stages"][s]["exit_code"] for s in STAGES})
-            for key in ("signatures_lacking", "signatures_extra"):
-                row[key] = None if run.get(key) is None else len(run[key])
-            writer.writerow([_cell(row.get(column)) for column in CSV_COLUMNS])
+    rows = []
+    for run in runs:
+        row = dict(run, **{f"{s}_exit": run["stages"][s]["exit_code"] for s in STAGES})
+        for key in ("signatures_lacking", "signatures_extra"):
+            row[key] = None if run.get(key) is None else len(run[key])
+        rows.append({column: _cell(row.get(column)) for column in CSV_COLUMNS})
+    write_csv(path, rows, CSV_COLUMNS)
 
 
 def write_plot(path: Path, result: dict) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import matplotlib.ticker
+
+    plt = pyplot()
 
     colours = {"uniform": "#1f77b4", "adaptive": "#d9822b", REFERENCE: "#7f7f7f"}
     labels = {"uniform": "uniform", "adaptive": "adaptive",
@@ -424,8 +405,7 @@ def write_plot(path: Path, result: dict) -> None:
     seeds = " ".join(map(str, result["settings"]["seeds"]))
     fig.suptitle(f"cpmp phone scene, task {TASK}: median of seeds {seeds} (min–max bars)", fontsize=10)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- main
@@ -452,8 +432,8 @@ def run_sweep(settings: SweepSettings, out: Path, keep: bool = False) -> dict:
             "reference_seed": settings.reference_seed, "goal": {"joints": GOAL_JOINTS, "states": GOAL_STATES},
             "cpmp": " ".join(cpmp_command()), "git": git_revision(),
         },
-        "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "date": utc_now(),
         "wall_seconds": round(time.perf_counter() - started, 1),
         "paper": PAPER,
         "runs": runs,
@@ -468,9 +448,9 @@ def write_results(result: dict, out: Path) -> None:
     result["summary"] = summarise(runs)
     out.mkdir(parents=True, exist_ok=True)
     stem = out / "joint_sweep"
-    write_csv(stem.with_suffix(".csv"), runs)
-    stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    stem.with_suffix(".md").write_text(markdown(result), encoding="utf-8")
+    write_run_csv(stem.with_suffix(".csv"), runs)
+    write_json(stem.with_suffix(".json"), result, sort_keys=True)
+    write_text(stem.with_suffix(".md"), markdown(result))
     write_plot(stem.with_suffix(".png"), result)
 
 

@@ -8,8 +8,8 @@ reports (tree states, label-changing edges, actions) and the rest of the
 pipeline's outcome (regions, buttons touched, plan steps, replay) from the
 stages' own artifacts.
 
-    .venv/bin/python bench/phone_stages.py                     # 5 joints, seeds 1 2 3
-    .venv/bin/python bench/phone_stages.py --joints 7 --seeds 1 2 --budget 80000
+    .venv/bin/python -m bench.phone_stages                     # 5 joints, seeds 1 2 3
+    .venv/bin/python -m bench.phone_stages --joints 7 --seeds 1 2 --budget 80000
 
 Writes into --out (default bench/results/), for N joints:
 
@@ -28,25 +28,36 @@ Nothing here asserts on time.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
-import os
-import platform
 import shutil
-import statistics
-import subprocess
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Optional
 
-ROOT = Path(__file__).resolve().parents[1]
-PHONE_SCENE = ROOT / "scenes" / "phone"
-GENERATOR = PHONE_SCENE / "generate.py"
-PHONE_KB = ROOT / "kb" / "phone.yaml"
-DEFAULT_OUT = ROOT / "bench" / "results"
+from bench.common import (
+    PHONE_KB,
+    PHONE_SCENE,
+    RESULTS,
+    count_plan_steps,
+    cpmp_command,
+    fmt,
+    generate_phone,
+    git_revision,
+    machine,
+    median,
+    pyplot,
+    read_json,
+    run_chain,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
+
+DEFAULT_OUT = RESULTS
 DEFAULT_JOINTS = 5  # the committed scenes/phone is the 5-joint arm
 STAGES = ("explore", "extract", "merge", "plan", "decode")
 
@@ -69,42 +80,6 @@ NUMERIC_COUNTS = (
 )
 
 
-def git_revision() -> Optional[str]:
-    """The checkout's commit, with -dirty when the working tree has changes (None outside git)."""
-    try:
-        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT,
-                              capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return done.stdout.strip() or None if done.returncode == 0 else None
-
-
-def cpmp_command() -> list[str]:
-    """The ``cpmp`` console script beside this interpreter (the venv's), else ``python -m``."""
-    script = Path(sys.executable).with_name("cpmp")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]
-
-
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def read_json(path: Path) -> Optional[dict]:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-
-
-def count_plan_steps(path: Path) -> Optional[int]:
-    """Steps of an IPC plan file: its non-comment, non-blank lines."""
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError:
-        return None
-    return sum(1 for line in lines if line.strip() and not line.strip().startswith(";"))
-
-
 # --------------------------------------------------------------------------- running
 
 
@@ -125,35 +100,19 @@ def stage_commands(seed_dir: Path, scene: Path, task: str, budget: Optional[int]
     }
 
 
-def run_stage(args: list[str], cwd: Path, log: Path) -> tuple[float, int, list[str]]:
-    """Run one stage; returns (wall seconds, exit code, its last ten stderr lines)."""
-    with open(log, "w", encoding="utf-8") as err:
-        start = time.perf_counter()
-        done = subprocess.run([*cpmp_command(), *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
-        seconds = time.perf_counter() - start
-    lines = [line for line in log.read_text(encoding="utf-8", errors="replace").splitlines() if line.strip()]
-    return seconds, done.returncode, [line.strip() for line in lines[-10:]]
-
-
 def run_seed(work: Path, scene: Path, task: str, budget: Optional[int], seed: int) -> dict:
     """Every stage for one seed; a failing stage skips the ones after it."""
     seed_dir = work / f"seed_{seed}"
     seed_dir.mkdir(parents=True)
-    stages: dict[str, dict] = {}
-    failed = None
-    for stage, args in stage_commands(seed_dir, scene, task, budget, seed).items():
-        if failed is not None:
-            stages[stage] = {"seconds": None, "exit_code": None, "skipped_after": failed}
-            say(f"  seed {seed} {stage:8s} skipped ({failed} failed)")
-            continue
-        seconds, code, last = run_stage(args, seed_dir, seed_dir / f"{stage}.stderr.txt")
-        stages[stage] = {"seconds": round(seconds, 3), "exit_code": code, "message": last[-1] if last else ""}
-        if code != 0:
-            stages[stage]["stderr_tail"] = last
-        say(f"  seed {seed} {stage:8s} {seconds:8.2f} s  exit {code}  {stages[stage]['message']}")
-        if code != 0:
-            failed = stage
-    record = {"seed": seed, "stages": stages, "ok": failed is None}
+
+    def progress(stage: str, entry: dict, log: Path) -> None:
+        if entry["exit_code"] is None:
+            say(f"  seed {seed} {stage:8s} skipped ({entry['skipped_after']} failed)")
+        else:
+            say(f"  seed {seed} {stage:8s} {entry['seconds']:8.2f} s  exit {entry['exit_code']}  {entry['message']}")
+
+    stages = run_chain(stage_commands(seed_dir, scene, task, budget, seed), seed_dir, progress=progress)
+    record = {"seed": seed, "stages": stages, "ok": all(entry["exit_code"] == 0 for entry in stages.values())}
     record.update(read_counts(seed_dir, seed_dir / task))
     return record
 
@@ -205,28 +164,15 @@ def read_counts(seed_dir: Path, task_dir: Path) -> dict:
 
 
 def prepare_scene(joints: int, work: Path) -> tuple[Path, Optional[float]]:
-    """The committed scene for 5 joints; otherwise one generated into the work folder."""
+    """The committed scene for 5 joints; otherwise one generated into the work folder (and its seconds)."""
     if joints == DEFAULT_JOINTS:
         return PHONE_SCENE, None
-    scene = work / "scene"
     start = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, str(GENERATOR), "--joints", str(joints), "--out", str(scene)],
-        capture_output=True, text=True,
-    )
-    seconds = time.perf_counter() - start
-    if done.returncode != 0:
-        raise SystemExit(f"phone_stages: generating a {joints}-joint scene failed "
-                         f"(exit {done.returncode}):\n{done.stderr.strip()}")
-    return scene, round(seconds, 3)
+    scene = generate_phone(joints, work / "scene")
+    return scene, round(time.perf_counter() - start, 3)
 
 
 # --------------------------------------------------------------------------- summarising
-
-
-def median(values: list) -> Optional[float]:
-    values = [v for v in values if isinstance(v, (int, float)) and not isinstance(v, bool)]
-    return statistics.median(values) if values else None
 
 
 def summarise(runs: list[dict]) -> dict:
@@ -250,14 +196,6 @@ def summarise(runs: list[dict]) -> dict:
     block["replay_ok_seeds"] = sum(1 for run in runs if run.get("replay_ok") is True)
     block["seeds"] = len(runs)
     return block
-
-
-def fmt(value: Any, digits: int = 1) -> str:
-    if value is None:
-        return "—"
-    if isinstance(value, float) and not value.is_integer():
-        return f"{value:.{digits}f}"
-    return str(int(value)) if isinstance(value, float) else str(value)
 
 
 def markdown_table(result: dict) -> str:
@@ -326,26 +264,20 @@ def markdown_table(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_csv(path: Path, joints: int, runs: list[dict]) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["joints", "seed", "stage", "wall_seconds", "exit_code"])
-        for run in runs:
-            for stage in STAGES:
-                entry = run["stages"][stage]
-                writer.writerow([
-                    joints, run["seed"], stage,
-                    "" if entry["seconds"] is None else f"{entry['seconds']:.3f}",
-                    "" if entry["exit_code"] is None else entry["exit_code"],
-                ])
+def write_stage_csv(path: Path, joints: int, runs: list[dict]) -> None:
+    """One row per seed and stage; a skipped stage's cells are empty."""
+    rows = []
+    for run in runs:
+        for stage in STAGES:
+            entry = run["stages"][stage]
+            rows.append({"joints": joints, "seed": run["seed"], "stage": stage,
+                         "wall_seconds": None if entry["seconds"] is None else f"{entry['seconds']:.3f}",
+                         "exit_code": entry["exit_code"]})
+    write_csv(path, rows, ["joints", "seed", "stage", "wall_seconds", "exit_code"])
 
 
 def write_plot(path: Path, result: dict) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     med = result["median"]
     stages = list(STAGES)
     heights = [med["stage_seconds"][s] or 0.0 for s in stages]
@@ -368,8 +300,7 @@ def write_plot(path: Path, result: dict) -> None:
     ax.set_ylim(0, top * 1.12)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- main
@@ -419,12 +350,8 @@ def main(argv: Optional[list[str]] = None) -> int:
             "cpmp": " ".join(cpmp_command()),
             "git": git_revision(),
         },
-        "machine": {
-            "python": platform.python_version(),
-            "platform": platform.platform(),
-            "cpus": os.cpu_count(),
-        },
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "machine": machine(),
+        "date": utc_now(),
         "paper": PAPER,
         "seeds": runs,
     }
@@ -434,9 +361,9 @@ def main(argv: Optional[list[str]] = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     stem = out / (f"phone_stages_{args.joints}j" + (f"_b{args.budget}" if args.budget else ""))
     table = markdown_table(result)
-    write_csv(stem.with_suffix(".csv"), args.joints, runs)
-    stem.with_suffix(".json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n", encoding="utf-8")
-    stem.with_suffix(".md").write_text(table, encoding="utf-8")
+    write_stage_csv(stem.with_suffix(".csv"), args.joints, runs)
+    write_json(stem.with_suffix(".json"), result, sort_keys=True)
+    write_text(stem.with_suffix(".md"), table)
     write_plot(stem.with_suffix(".png"), result)
     sys.stdout.write(table)
     say(f"phone_stages: wrote {stem}.csv, .json, .md and .png")

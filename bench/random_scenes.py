@@ -26,25 +26,22 @@ each witness path, opening the door first. The paths are in ``witness.json``;
 the written scene is loaded with cpmp's own loader and every path is replayed
 in MuJoCo before the generator returns (a failure is a generator bug).
 
-**Runner.** ``python bench/random_scenes.py`` runs, for each scene x seed x
+**Runner.** ``python -m bench.random_scenes`` runs, for each scene x seed x
 sampler, explore -> extract -> merge -> plan -> decode (one ``cpmp`` subprocess
 each, small budgets) for both tasks, and records exit codes, explore's counts,
 KB_M's regions and actions, plan exit 4 (unsolvable) although solvable by
 construction, replay, and explore.json's ``audit`` (None where explore writes
 none). Writes ``random_scenes.{csv,json,md,png}`` into ``--out``.
 
-    .venv/bin/python bench/random_scenes.py --quick              # a handful, about 2 minutes
-    .venv/bin/python bench/random_scenes.py --jobs 2             # 30 scenes x 3 seeds x 2 samplers
-    .venv/bin/python bench/random_scenes.py generate 7 --out /tmp/scene7   # one scene folder
+    .venv/bin/python -m bench.random_scenes --quick              # a handful, about 2 minutes
+    .venv/bin/python -m bench.random_scenes --jobs 2             # 30 scenes x 3 seeds x 2 samplers
+    .venv/bin/python -m bench.random_scenes generate 7 --out /tmp/scene7   # one scene folder
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
-import os
-import platform
 import shutil
 import statistics
 import struct
@@ -53,16 +50,27 @@ import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from phone_stages import count_plan_steps, git_revision, read_json, run_stage, say  # noqa: E402
+from bench.common import (
+    RESULTS,
+    ROOT,
+    count_plan_steps,
+    git_revision,
+    machine,
+    pyplot,
+    read_json,
+    run_stage,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
 
 FAMILIES = ("wall", "table", "planar", "planar_door", "wall_door", "mesh_wall")
 DOOR_FAMILIES = ("planar_door", "wall_door")
@@ -1099,31 +1107,29 @@ CSV_COLUMNS = ("scene", "index", "family", "joints", "planar", "mesh", "door", "
                *[f"{t}_{k}" for t in TASKS for k in ("plan_exit", "unsolvable", "silent", "decode_exit", "replay_ok")])
 
 
-def write_csv(path: Path, runs: list[dict]) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_COLUMNS)
-        for r in runs:
-            audit = r["audit"]
-            row = [r["scene"], r["index"], r["family"], r["joints"], r["planar"], r["mesh"], r["door"], r["buttons"],
-                   r["seed"], r["sampler"], r["stages"]["explore"]["exit_code"], r["explore_seconds"],
-                   r["explore_seconds_reported"], r["states"], r["saturated"], r["touched"], r["objects"],
-                   r["modes_explored"], r["switches"], " ".join(r["grafts"]), r["regions"], r["fragmented_labels"],
-                   r["actions"], r["actions_per_touched"], None if audit is None else audit["findings"],
-                   None if audit is None else " ".join(f"{k}:{v}" for k, v in audit["kinds"].items()),
-                   " ".join(r["hints"])]
-            for t in TASKS:
-                task = r["tasks"].get(t, {})
-                row += [task.get(k) for k in ("plan_exit", "unsolvable", "silent", "decode_exit", "replay_ok")]
-            writer.writerow(["" if v is None else v for v in row])
+def write_run_csv(path: Path, runs: list[dict]) -> None:
+    """One row per run (scene x seed x sampler), its tasks' outcomes in columns."""
+    rows = []
+    for r in runs:
+        audit = r["audit"]
+        row = [r["scene"], r["index"], r["family"], r["joints"], r["planar"], r["mesh"], r["door"], r["buttons"],
+               r["seed"], r["sampler"], r["stages"]["explore"]["exit_code"], r["explore_seconds"],
+               r["explore_seconds_reported"], r["states"], r["saturated"], r["touched"], r["objects"],
+               r["modes_explored"], r["switches"], " ".join(r["grafts"]), r["regions"], r["fragmented_labels"],
+               r["actions"], r["actions_per_touched"], None if audit is None else audit["findings"],
+               None if audit is None else " ".join(f"{k}:{v}" for k, v in audit["kinds"].items()),
+               " ".join(r["hints"])]
+        for t in TASKS:
+            task = r["tasks"].get(t, {})
+            row += [task.get(k) for k in ("plan_exit", "unsolvable", "silent", "decode_exit", "replay_ok")]
+        rows.append(dict(zip(CSV_COLUMNS, row, strict=True)))
+    write_csv(path, rows, CSV_COLUMNS)
 
 
 def write_plot(path: Path, result: dict) -> None:
-    import matplotlib
+    import matplotlib.ticker
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     rows = result["by_family"]
     labels = [f"{r['group'][0]}\n{r['group'][1]}" for r in rows]
     x = np.arange(len(rows))
@@ -1141,8 +1147,7 @@ def write_plot(path: Path, result: dict) -> None:
     axes[2].set_ylabel("explore wall s (median,\nwith start-up)")
     axes[2].set_xticks(x, labels, fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def cpmp_tree() -> Optional[str]:
@@ -1162,8 +1167,8 @@ def build_result(runs: list[dict], settings: BenchSettings, elapsed: float) -> d
     runs = sorted(runs, key=lambda r: (r["index"], r["sampler"], r["seed"]))
     return {
         "format": "cpmp.bench.random_scenes", "git": git_revision(), "cpmp_cli_tree": cpmp_tree(),
-        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
+        "date": utc_now(),
+        "machine": machine(),
         "settings": {**settings.__dict__, "seeds": list(settings.seeds), "samplers": list(settings.samplers),
                      "tasks": list(settings.tasks), "families": list(FAMILIES)},
         "elapsed_seconds": round(elapsed, 1),
@@ -1176,9 +1181,9 @@ def build_result(runs: list[dict], settings: BenchSettings, elapsed: float) -> d
 
 def write_results(out: Path, name: str, result: dict) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
-    write_csv(out / f"{name}.csv", result["runs"])
-    (out / f"{name}.md").write_text(markdown(result), encoding="utf-8")
+    write_json(out / f"{name}.json", result, indent=1)
+    write_run_csv(out / f"{name}.csv", result["runs"])
+    write_text(out / f"{name}.md", markdown(result))
     write_plot(out / f"{name}.png", result)
 
 
@@ -1243,7 +1248,7 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
     gen.add_argument("--out", type=Path, required=True)
     comb = sub.add_parser("combine", help="merge benchmark JSONs (seeds run by separate processes) into one result")
     comb.add_argument("inputs", type=Path, nargs="+")
-    comb.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    comb.add_argument("--out", type=Path, default=RESULTS)
     comb.add_argument("--name", default="random_scenes")
     for p in (parser,):
         p.add_argument("--scenes", type=int, default=30, help="scenes 0..N-1 (default 30)")
@@ -1253,7 +1258,7 @@ def parse_args(argv: Optional[list[str]] = None) -> argparse.Namespace:
         p.add_argument("--budget", type=int, default=BenchSettings.budget, help="explore --budget (per mode)")
         p.add_argument("--time-limit", type=float, default=BenchSettings.time_limit, help="plan --time-limit, s")
         p.add_argument("--jobs", type=int, default=1, help="runs side by side (default 1)")
-        p.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+        p.add_argument("--out", type=Path, default=RESULTS)
         p.add_argument("--name", default="random_scenes", help="file name of the results (default random_scenes)")
         p.add_argument("--work", type=Path, help="folder for scenes and runs (default: a temporary one, removed)")
         p.add_argument("--keep", action="store_true", help="keep the temporary folder and say where")

@@ -10,8 +10,8 @@ with ``load_scene`` (so the home is validated collision-free). Recorded: did it
 compile, joints, end-effector link, was the home searched, the self-collision
 matrix's size and its ignored pairs by reason, seconds (wall, one run each).
 
-    .venv/bin/python bench/robot_init.py
-    .venv/bin/python bench/robot_init.py --samples 2000
+    .venv/bin/python -m bench.robot_init
+    .venv/bin/python -m bench.robot_init --samples 2000
 
 Writes bench/results/robot_init.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -19,9 +19,6 @@ Writes bench/results/robot_init.{csv,json,md,png}. Nothing here asserts on time.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
-import sys
 import tempfile
 import time
 import xml.etree.ElementTree as ET
@@ -29,14 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import RESULTS, pyplot, save_figure, write_csv, write_json, write_text
+from cpmp_cli.errors import CpmpError
+from cpmp_cli.motion.robot_init import DEFAULT_SAMPLES, run_init
+from cpmp_cli.motion.scene import Simulator, load_scene
 
-from cpmp_cli.errors import CpmpError  # noqa: E402
-from cpmp_cli.motion.robot_init import DEFAULT_SAMPLES, run_init  # noqa: E402
-from cpmp_cli.motion.scene import Simulator, load_scene  # noqa: E402
-
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 ARMS = {  # folder of example-robot-data's robots/ -> the arm URDFs in it
     "ur_description": "urdf/ur*.urdf",
     "z1_description": "urdf/z1.urdf",
@@ -99,11 +94,7 @@ def _table(rows: list[dict]) -> str:
 
 
 def _plot(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     done = [r for r in rows if r["status"] == "ok"]
     x = np.arange(len(done))
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
@@ -116,7 +107,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     bottom.legend(fontsize=8)
     top.set_title("cpmp init on example-robot-data's arms (STL/OBJ collision meshes)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 def main() -> None:
@@ -129,13 +120,10 @@ def main() -> None:
     urdfs = sorted(u for name, pattern in ARMS.items() for u in (folder / name).glob(pattern))
     rows = [measure(urdf, args.samples) for urdf in urdfs]
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(args.out / "robot_init.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=keys)
-        writer.writeheader()
-        writer.writerows(rows)
-    (args.out / "robot_init.json").write_text(json.dumps({"samples": args.samples, "results": rows}, indent=2) + "\n")
+    write_csv(args.out / "robot_init.csv", rows, keys)
+    write_json(args.out / "robot_init.json", {"samples": args.samples, "results": rows})
     table = _table(rows)
-    (args.out / "robot_init.md").write_text(table)
+    write_text(args.out / "robot_init.md", table)
     _plot(rows, args.out / "robot_init.png")
     print(table)
 

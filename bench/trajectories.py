@@ -9,8 +9,8 @@ from ``path.json`` the joint-space length and the timed duration of the path as
 decoded on the graph (before) and after smoothing, with the scene's default
 limits, and from ``replay.json`` whether the replay is ok.
 
-    .venv/bin/python bench/trajectories.py                  # seeds 1 2 3, both scenes
-    .venv/bin/python bench/trajectories.py --seeds 1 --scenes phone
+    .venv/bin/python -m bench.trajectories                  # seeds 1 2 3, both scenes
+    .venv/bin/python -m bench.trajectories --seeds 1 --scenes phone
 
 Writes into --out (default bench/results/):
 
@@ -25,42 +25,42 @@ Lengths and durations are deterministic for a seed (no wall clock is measured).
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = ROOT / "bench" / "results"
+from bench.common import (
+    GLASSHOUSE_KB,
+    GLASSHOUSE_SCENE,
+    PHONE_KB,
+    PHONE_SCENE,
+    RESULTS,
+    pyplot,
+    run_cpmp,
+    save_figure,
+    say,
+    write_csv,
+    write_json,
+    write_text,
+)
+
+DEFAULT_OUT = RESULTS
 SCENES = {  # scene -> (scene folder, KB, task, explore budget or None for cpmp's default)
-    "phone": (ROOT / "scenes" / "phone", ROOT / "kb" / "phone.yaml", "call_all", None),
-    "glasshouse": (ROOT / "scenes" / "glasshouse", ROOT / "kb" / "glasshouse.yaml", "water_and_light", 10000),
+    "phone": (PHONE_SCENE, PHONE_KB, "call_all", None),
+    "glasshouse": (GLASSHOUSE_SCENE, GLASSHOUSE_KB, "water_and_light", 10000),
 }
 FIGURES = ("length_before", "length_after", "duration_before", "duration_after")
 
 
-def cpmp() -> list[str]:
-    script = Path(sys.executable).with_name("cpmp")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]
-
-
-def run_stage(*args) -> None:
-    done = subprocess.run([*cpmp(), *map(str, args)], capture_output=True, text=True, cwd=ROOT)
-    if done.returncode != 0:
-        last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
-        raise RuntimeError(f"cpmp {args[0]} exited {done.returncode}: {last}")
-
-
 def measure(scene: str, seed: int, folder: Path) -> dict:
     scene_dir, kb, task, budget = SCENES[scene]
-    run_stage("explore", scene_dir, "--out", folder, "--seed", seed, *(["--budget", budget] if budget else []))
-    run_stage("extract", folder / "tree.npz")
-    run_stage("merge", folder / "kb_m.json", "--kb", kb, "--task", task, "--out", folder / task)
-    run_stage("plan", folder / task / "domain.pddl")
-    run_stage("decode", folder / task / "plan.txt", "--scene", scene_dir, "--kb-m", folder / "kb_m.json")
+    run_cpmp("explore", scene_dir, "--out", folder, "--seed", seed, *(["--budget", budget] if budget else []))
+    run_cpmp("extract", folder / "tree.npz")
+    run_cpmp("merge", folder / "kb_m.json", "--kb", kb, "--task", task, "--out", folder / task)
+    run_cpmp("plan", folder / task / "domain.pddl")
+    run_cpmp("decode", folder / task / "plan.txt", "--scene", scene_dir, "--kb-m", folder / "kb_m.json")
     path = json.loads((folder / task / "path.json").read_text())
     replay = json.loads((folder / task / "replay.json").read_text())
     smoothing = path["smoothing"]
@@ -84,11 +84,7 @@ def medians(rows: list[dict]) -> dict:
 
 
 def write_plot(path: Path, summary: dict) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     scenes = list(summary)
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), dpi=120)
     for ax, (quantity, unit) in zip(axes, (("length", "rad"), ("duration", "s"))):
@@ -106,8 +102,7 @@ def write_plot(path: Path, summary: dict) -> None:
     seeds = ", ".join(str(s) for s in next(iter(summary.values()))["seeds"])
     fig.suptitle(f"cpmp decode: smoothing and timing, median over seeds {seeds}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def table(summary: dict) -> str:
@@ -134,22 +129,19 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="cpmp-bench-trajectories-") as tmp:
         for scene in args.scenes:
             for seed in args.seeds:
-                print(f"{scene} seed {seed} ...", file=sys.stderr, flush=True)
+                say(f"{scene} seed {seed} ...")
                 rows.append(measure(scene, seed, Path(tmp) / f"{scene}_{seed}"))
     summary = {scene: medians([r for r in rows if r["scene"] == scene]) for scene in args.scenes}
     args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "trajectories.csv", "w", newline="", encoding="utf-8") as handle:
-        columns = ["scene", "seed", "plan_steps", *FIGURES, "walks", "smoothed", "unchanged", "rejected", "samples",
-                   "replay_ok"]
-        writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
+    columns = ["scene", "seed", "plan_steps", *FIGURES, "walks", "smoothed", "unchanged", "rejected", "samples",
+               "replay_ok"]
+    write_csv(args.out / "trajectories.csv", rows, columns, extra="ignore")
     record = {"seeds": rows, "median": summary,
               "note": "limits: scene defaults (a joint crosses its range in 4 s, full speed in 0.5 s)"}
-    (args.out / "trajectories.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    write_json(args.out / "trajectories.json", record, sort_keys=True)
     write_plot(args.out / "trajectories.png", summary)
     text = table(summary)
-    (args.out / "trajectories.md").write_text(text)
+    write_text(args.out / "trajectories.md", text)
     print(text, end="")
     return 0 if all(r["replay_ok"] for r in rows) else 1
 

@@ -8,8 +8,8 @@ the explorer's own process, any workers) every 0.1 s from /proc. The baseline
 beside each run is the same command with a 2-state budget: what the processes
 take before any tree exists (Python, MuJoCo, OMPL, numpy, scipy).
 
-    .venv/bin/python bench/tree_memory.py                       # 10k, 100k, 1M states
-    .venv/bin/python bench/tree_memory.py --sizes 20000 200000
+    .venv/bin/python -m bench.tree_memory                       # 10k, 100k, 1M states
+    .venv/bin/python -m bench.tree_memory --sizes 20000 200000
 
 Writes bench/results/tree_memory.{csv,json,md,png}. Nothing here asserts.
 """
@@ -17,18 +17,16 @@ Writes bench/results/tree_memory.{csv,json,md,png}. Nothing here asserts.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = ROOT / "bench" / "results"
-CPMP = Path(sys.executable).with_name("cpmp")
+from bench.common import RESULTS, cpmp_command, generate_phone, pyplot, save_figure, write_csv, write_json, write_text
+
+DEFAULT_OUT = RESULTS
 
 
 def _tree_rss_bytes(root_pid: int) -> int:
@@ -52,7 +50,7 @@ def _tree_rss_bytes(root_pid: int) -> int:
 
 def run(scene: Path, budget: int, out: Path) -> dict:
     """Peak resident memory of one exploration, its seconds and its exit code."""
-    command = [str(CPMP), "explore", str(scene), "--out", str(out), "--budget", str(budget),
+    command = [*cpmp_command(), "explore", str(scene), "--out", str(out), "--budget", str(budget),
                "--window", str(budget), "--seed", "1"]
     started = time.perf_counter()
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -75,9 +73,7 @@ def main() -> None:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        scene = Path(tmp) / "scene"
-        subprocess.run([sys.executable, str(ROOT / "scenes/phone/generate.py"), "--joints", str(args.joints),
-                        "--out", str(scene)], check=True, stdout=subprocess.DEVNULL)
+        scene = generate_phone(args.joints, Path(tmp) / "scene")
         baseline = run(scene, 2, Path(tmp) / "baseline")
         rows = []
         for size in args.sizes:
@@ -86,26 +82,19 @@ def main() -> None:
             row["mb_above_baseline"] = round(row["peak_rss_mb"] - baseline["peak_rss_mb"], 1)
             rows.append(row)
             print(row, flush=True)
-    with open(args.out / "tree_memory.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    (args.out / "tree_memory.json").write_text(json.dumps({"joints": args.joints, "rows": rows}, indent=2) + "\n")
+    write_csv(args.out / "tree_memory.csv", rows)
+    write_json(args.out / "tree_memory.json", {"joints": args.joints, "rows": rows})
     table = ("| tree states | vertices after certification | peak RSS, all processes (MB) | before any tree (MB) | "
              "explore seconds |\n|---|---|---|---|---|\n" + "".join(
                  f"| {r['tree_states']} | {r['vertices']} | {r['peak_rss_mb']} | {r['baseline_rss_mb']} | {r['seconds']} |\n"
                  for r in rows))
-    (args.out / "tree_memory.md").write_text(table)
+    write_text(args.out / "tree_memory.md", table)
     _plot(rows, args.out / "tree_memory.png")
     print(table)
 
 
 def _plot(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot([r["budget"] for r in rows], [r["peak_rss_mb"] for r in rows], "o-", label="explore, peak RSS")
     ax.plot([r["budget"] for r in rows], [r["baseline_rss_mb"] for r in rows], "k--", label="before any tree")
@@ -115,7 +104,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     ax.set_ylabel("MB")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 
 Two parts, both in this process or its children, on the same machine at the same time:
 
-1. **per check** (``bench/explore_cost.py``'s ``measure``, unchanged): the
+1. **per check** (``bench.explore_cost``'s ``measure``, unchanged): the
    initial mode's growth as ``cpmp explore`` runs it, timed; the same growth
    recorded; then a plain ``mj_kinematics`` + ``mj_collision`` loop over exactly
    the states the explorer checked. Ratio explorer / plain loop (goal <= 1.3x),
@@ -13,8 +13,8 @@ Two parts, both in this process or its children, on the same machine at the same
    which every object was first touched, and each phase's share of the time
    (region closure among them).
 
-    .venv/bin/python bench/ur5_cost.py
-    .venv/bin/python bench/ur5_cost.py --repeats 3 --budget 3000
+    .venv/bin/python -m bench.ur5_cost
+    .venv/bin/python -m bench.ur5_cost --repeats 3 --budget 3000
 
 Writes bench/results/ur5_cost.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -22,21 +22,15 @@ Writes bench/results/ur5_cost.{csv,json,md,png}. Nothing here asserts on time.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import statistics
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "bench"))
-sys.path.insert(0, str(ROOT))
+from bench import explore_cost  # its measure(): explorer vs plain loop on the same states
+from bench.common import RESULTS, ROOT, run_cpmp, write_csv, write_json, write_text
 
-import explore_cost  # noqa: E402  (its measure(): explorer vs plain loop on the same states)
-
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 SCENE = ROOT / "scenes" / "ur5"
 
 
@@ -45,9 +39,7 @@ def whole_run(sampling: str, budget: int, repeats: int) -> dict:
     reports = []
     for _ in range(repeats):
         with tempfile.TemporaryDirectory() as tmp:
-            subprocess.run([sys.executable, "-m", "cpmp_cli", "explore", str(SCENE), "--out", tmp, "--budget",
-                            str(budget), "--seed", "1", "--sampling", sampling], check=True, cwd=ROOT,
-                           stderr=subprocess.DEVNULL)
+            run_cpmp("explore", SCENE, "--out", tmp, "--budget", budget, "--seed", 1, "--sampling", sampling)
             reports.append(json.loads((Path(tmp) / "explore.json").read_text()))
     seconds = statistics.median(r["seconds"] for r in reports)
     phases = {k: statistics.median(r["seconds_by_phase"][k] for r in reports) for k in reports[0]["seconds_by_phase"]}
@@ -71,13 +63,10 @@ def main() -> None:
     checks = [explore_cost.measure("ur5", SCENE, s, args.budget, args.repeats) for s in ("uniform", "adaptive")]
     runs = [whole_run(s, args.budget, args.repeats) for s in ("uniform", "adaptive")]
     rows = [{**c, **{k: v for k, v in r.items() if k != "sampling"}} for c, r in zip(checks, runs)]
-    with open(args.out / "ur5_cost.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    (args.out / "ur5_cost.json").write_text(json.dumps({"budget": args.budget, "results": rows}, indent=2) + "\n")
+    write_csv(args.out / "ur5_cost.csv", rows)
+    write_json(args.out / "ur5_cost.json", {"budget": args.budget, "results": rows})
     table = explore_cost._table(checks) + "\n" + _runs_table(runs)
-    (args.out / "ur5_cost.md").write_text(table)
+    write_text(args.out / "ur5_cost.md", table)
     explore_cost._plot(checks, args.out / "ur5_cost.png")
     print(table)
 

@@ -9,8 +9,8 @@ the one-worker run's (it must be). Run it on an otherwise idle machine: the
 speed-up of 2 workers on 2 cores is only measurable when both are free (the
 load average at the start and end is recorded).
 
-    .venv/bin/python bench/workers_speedup.py
-    .venv/bin/python bench/workers_speedup.py --budget 10000 --repeats 3 --workers 2
+    .venv/bin/python -m bench.workers_speedup
+    .venv/bin/python -m bench.workers_speedup --budget 10000 --repeats 3 --workers 2
 
 Writes bench/results/workers_speedup.{csv,json,md,png}. Nothing here asserts.
 """
@@ -18,23 +18,20 @@ Writes bench/results/workers_speedup.{csv,json,md,png}. Nothing here asserts.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import os
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = ROOT / "bench" / "results"
-CPMP = Path(sys.executable).with_name("cpmp")
+from bench.common import GLASSHOUSE_SCENE, RESULTS, ROOT, cpmp_command, pyplot, save_figure, write_csv, write_json, write_text
+
+DEFAULT_OUT = RESULTS
 
 
 def explore(scene: Path, out: Path, budget: int, workers: int, seed: int) -> tuple[float, bytes]:
-    command = [str(CPMP), "explore", str(scene), "--out", str(out), "--budget", str(budget),
+    command = [*cpmp_command(), "explore", str(scene), "--out", str(out), "--budget", str(budget),
                "--seed", str(seed), "--workers", str(workers)]
     started = time.perf_counter()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -43,7 +40,7 @@ def explore(scene: Path, out: Path, budget: int, workers: int, seed: int) -> tup
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--scene", type=Path, default=ROOT / "scenes" / "glasshouse")
+    parser.add_argument("--scene", type=Path, default=GLASSHOUSE_SCENE)
     parser.add_argument("--budget", type=int, default=10000, help="tree states per mode (the Makefile's glasshouse budget)")
     parser.add_argument("--workers", type=int, nargs="+", default=[2])
     parser.add_argument("--repeats", type=int, default=3)
@@ -73,26 +70,19 @@ def main() -> None:
     record = {"scene": str(args.scene.relative_to(ROOT)), "budget": args.budget, "seed": args.seed,
               "cpus": os.cpu_count(), "load_before": load_before, "load_after": os.getloadavg(),
               "summary": summary, "rows": rows}
-    (args.out / "workers_speedup.json").write_text(json.dumps(record, indent=2) + "\n")
-    with open(args.out / "workers_speedup.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_json(args.out / "workers_speedup.json", record)
+    write_csv(args.out / "workers_speedup.csv", rows)
     table = "| workers | explore wall s (median) | speed-up (median) | tree.npz identical to 1 worker |\n|---|---|---|---|\n"
     table += "".join(f"| {w} | {s['seconds_median']} | {s['speedup_median']} | {'yes' if s['identical_all'] else 'NO'} |\n"
                      for w, s in summary.items())
-    (args.out / "workers_speedup.md").write_text(table)
+    write_text(args.out / "workers_speedup.md", table)
     _plot(rows, args.out / "workers_speedup.png")
     print(table)
     print(f"load average before {load_before}, after {os.getloadavg()}")
 
 
 def _plot(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.5))
     workers = sorted({r["workers"] for r in rows})
     ax.boxplot([[r["seconds"] for r in rows if r["workers"] == w] for w in workers], tick_labels=[str(w) for w in workers])
@@ -100,7 +90,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     ax.set_ylabel("glasshouse explore, wall s")
     ax.set_title("Modes explored side by side (same bytes)")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 if __name__ == "__main__":

@@ -26,14 +26,12 @@ GLASSHOUSE_BUDGET = 7000  # tree states per door mode
 
 
 def load_bench(name: str):
-    """A benchmark script of bench/ as a module (the tests call its functions on tiny inputs)."""
-    import importlib.util
+    """The benchmark module ``bench.<name>`` (the tests call its functions on tiny inputs)."""
+    import importlib
 
-    spec = importlib.util.spec_from_file_location(name, ROOT / "bench" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    if str(ROOT) not in sys.path:  # bench/ is a package of the checkout, beside cpmp_cli/
+        sys.path.insert(0, str(ROOT))
+    return importlib.import_module(f"bench.{name}")
 
 
 def assert_certified_edge(sim, tree, e: int) -> None:

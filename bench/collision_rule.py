@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """What cpmp's collision rule (docs/collision.md) costs per validity check, against the model as the file has it.
 
 For each scene, the same random joint states (uniform in the joint box, a fixed

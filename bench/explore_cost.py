@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The explorer's cost per collision-checked state against MuJoCo's own, in one process.
 
 For each scene and explorer, repeated ``--repeats`` times, alternating:
@@ -198,7 +197,7 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
     }
 
 
-def _table(results: list[dict]) -> str:
+def check_table(results: list[dict]) -> str:
     head = ("| scene | sampling | joints | tree states | validity checks | explorer µs/check | "
             "MuJoCo loop µs/check | ratio (median) | ratio (max) | IK goals (s) | ratio without IK | "
             "OMPL RRT alone µs/check | ratio to MuJoCo + OMPL alone |\n"
@@ -211,7 +210,7 @@ def _table(results: list[dict]) -> str:
         for r in results)
 
 
-def _plot(results: list[dict], path: Path) -> None:
+def check_plot(results: list[dict], path: Path) -> None:
     plt = pyplot()
     labels = [f"{r['scene']}\n{r['sampling']}" for r in results]
     x = np.arange(len(results))
@@ -242,9 +241,9 @@ def main() -> None:
                    for name, scene in _scenes(Path(tmp)).items() for sampling in ("uniform", "adaptive")]
     write_csv(args.out / "explore_cost.csv", results)
     write_json(args.out / "explore_cost.json", {"budget": args.budget, "results": results})
-    table = _table(results)
+    table = check_table(results)
     write_text(args.out / "explore_cost.md", table)
-    _plot(results, args.out / "explore_cost.png")
+    check_plot(results, args.out / "explore_cost.png")
     print(table)
 
 

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Which tools read and solve each PDDL flavour cpmp writes: parses / solves / valid.
 
 The files: one small exploration of the phone scene and one of the glasshouse
@@ -19,31 +18,35 @@ A plan is *valid* when unified-planning's validator accepts it on the same
 files; where UP cannot read them (``:derived``), cpmp's own simulator
 (cpmp_cli.pddl.task.simulate) on cpmp's reader's task decides, and the cell says so.
 
-    .venv/bin/python bench/flavour_matrix.py            # writes bench/results/flavour_matrix.{csv,json,md,png}
+    .venv/bin/python -m bench.flavour_matrix            # writes bench/results/flavour_matrix.{csv,json,md,png}
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import io
-import json
 import logging
-import os
-import platform
 import subprocess
 import sys
 import tempfile
-from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from cpmp_cli.planning.plan import _fd_driver
-from cpmp_cli.artifacts.plan_file import parse_plan_text  # noqa: E402
+from bench.common import (
+    RESULTS,
+    ROOT,
+    machine,
+    pyplot,
+    run_cpmp,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
+from cpmp_cli.artifacts.plan_file import parse_plan_text
+from cpmp_cli.planning.plan import call_fast_downward
 
 SCENES = {  # name -> (scene folder, knowledge base, task, explore budget)
     "phone": ("scenes/phone", "kb/phone.yaml", "call_all", 8000),
@@ -59,26 +62,17 @@ FLAVOURS = {  # label -> merge options
 TIME_LIMIT = 120
 
 
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def cpmp(*args) -> None:
-    exe = Path(sys.executable).with_name("cpmp")
-    subprocess.run([str(exe), *map(str, args)], check=True, capture_output=True, cwd=ROOT)
-
-
 def build_files(build: Path) -> list[tuple[str, str, Path]]:
     """(scene, flavour, folder with domain.pddl and problem.pddl) for every combination."""
     out = []
     for scene, (folder, kb, task, budget) in SCENES.items():
         run = build / scene
         if not (run / "kb_m.json").is_file():
-            cpmp("explore", ROOT / folder, "--out", run, "--budget", budget, "--seed", 1)
-            cpmp("extract", run / "tree.npz")
+            run_cpmp("explore", ROOT / folder, "--out", run, "--budget", budget, "--seed", 1)
+            run_cpmp("extract", run / "tree.npz")
         for flavour, options in FLAVOURS.items():
             target = run / flavour
-            cpmp("merge", run / "kb_m.json", "--kb", ROOT / kb, "--task", task, "--out", target, *options)
+            run_cpmp("merge", run / "kb_m.json", "--kb", ROOT / kb, "--task", task, "--out", target, *options)
             out.append((scene, flavour, target))
     return out
 
@@ -128,26 +122,21 @@ PARSERS = {"unified-planning": parse_up, "pyperplan": parse_pyperplan, "pddl (pa
 # --------------------------------------------------------------------------- planners (each returns steps or None)
 
 
-def _fd(d: Path, p: Path, extra: list[str]) -> list[str] | None:
+def _fd(d: Path, p: Path, alias: str | None, options: tuple[str, ...] = ()) -> list[str]:
+    """Fast Downward's driver as cpmp plan runs it (public runner), under TIME_LIMIT; its last line if it fails."""
     with tempfile.TemporaryDirectory(prefix="cpmp-matrix-fd-") as tmp:
-        done = subprocess.run([sys.executable, str(_fd_driver()), "--plan-file", f"{tmp}/plan", str(d), str(p), *extra],
-                              capture_output=True, text=True, cwd=tmp, timeout=TIME_LIMIT)
-        if done.returncode != 0:
-            raise RuntimeError(done.stdout.strip().splitlines()[-1] if done.stdout.strip() else f"exit {done.returncode}")
-        return list(parse_plan_text(Path(f"{tmp}/plan").read_text(), "fd"))
+        run = call_fast_downward(d, p, Path(tmp), alias, TIME_LIMIT, options)
+        if run.returncode != 0 or run.plan is None:
+            raise RuntimeError(run.stdout.strip().splitlines()[-1] if run.stdout.strip() else f"exit {run.returncode}")
+        return list(parse_plan_text(run.plan.read_text(), "fd"))
 
 
 def plan_fd_lama(d, p):
-    with tempfile.TemporaryDirectory(prefix="cpmp-matrix-fd-") as tmp:
-        done = subprocess.run([sys.executable, str(_fd_driver()), "--alias", "lama-first", "--plan-file", f"{tmp}/plan",
-                               str(d), str(p)], capture_output=True, text=True, cwd=tmp, timeout=TIME_LIMIT)
-        if done.returncode != 0:
-            raise RuntimeError(done.stdout.strip().splitlines()[-1] if done.stdout.strip() else f"exit {done.returncode}")
-        return list(parse_plan_text(Path(f"{tmp}/plan").read_text(), "fd"))
+    return _fd(d, p, "lama-first")
 
 
 def plan_fd_lmcut(d, p):
-    return _fd(d, p, ["--search", "astar(lmcut())"])
+    return _fd(d, p, None, ("--search", "astar(lmcut())"))
 
 
 def plan_pyperplan(d, p):
@@ -283,11 +272,7 @@ def markdown(rows: list[dict]) -> str:
 
 
 def plot(rows: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     columns = list(dict.fromkeys((r["scene"], r["flavour"]) for r in rows))
     tools = list(dict.fromkeys(r["tool"] for r in rows))
     grid = []
@@ -305,31 +290,24 @@ def plot(rows: list[dict], path: Path) -> None:
             ax.text(j, i, _cell(cells[c]).split(" (")[0], ha="center", va="center", fontsize=6)
     ax.set_title("cpmp's PDDL flavours: parses / solves with a valid plan (green) / no (red)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--build", type=Path, default=ROOT / "build" / "flavour_matrix")
-    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     rows = measure(build_files(args.build))
     args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "flavour_matrix.csv", "w", newline="") as handle:
-        fields = ["scene", "flavour", "tool", "kind", "parses", "solves", "valid", "validator", "plan_length",
-                  "requirements", "message"]
-        writer = csv.DictWriter(handle, fieldnames=fields)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: row.get(k, "") for k in fields})
+    columns = ["scene", "flavour", "tool", "kind", "parses", "solves", "valid", "validator", "plan_length",
+               "requirements", "message"]
+    write_csv(args.out / "flavour_matrix.csv", rows, columns, extra="ignore")
     git = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    record = {"settings": {"scenes": SCENES, "flavours": FLAVOURS, "git": git,
-                           "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")},
-              "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
-              "rows": rows}
-    (args.out / "flavour_matrix.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    (args.out / "flavour_matrix.md").write_text(markdown(rows))
+    record = {"settings": {"scenes": SCENES, "flavours": FLAVOURS, "git": git, "finished": utc_now()},
+              "machine": machine(), "rows": rows}
+    write_json(args.out / "flavour_matrix.json", record, sort_keys=True)
+    write_text(args.out / "flavour_matrix.md", markdown(rows))
     plot(rows, args.out / "flavour_matrix.png")
     print(markdown(rows))
 

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Benchmark the glasshouse scene (the paper's Figures 1, 2 and 6) stage by stage.
 
 For each seed, runs explore -> extract -> merge -> plan -> decode through the

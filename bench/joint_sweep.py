@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The paper's §7 experiment as a table: the phone scene with 2..9 joints, uniform and adaptive.
 
 For every joint count, explorer (``--sampling uniform`` and ``adaptive``) and

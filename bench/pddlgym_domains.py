@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The classical domains shipped by the PyPI package ``pddlgym``: Fast Downward, ``cpmp plan`` and the factored planner.
 
 For every domain pddlgym registers (the ``("name", {...})`` list of its
@@ -27,8 +26,8 @@ Wall seconds include each process's start-up; CPU seconds (user + system of
 the reaped child) are recorded beside them, since the machine may be shared.
 Nothing here asserts on time.
 
-    .venv/bin/python bench/pddlgym_domains.py                         # 2 problems per domain, 60 s limit
-    .venv/bin/python bench/pddlgym_domains.py --domains blocks hanoi --problems 5
+    .venv/bin/python -m bench.pddlgym_domains                         # 2 problems per domain, 60 s limit
+    .venv/bin/python -m bench.pddlgym_domains --domains blocks hanoi --problems 5
 
 Writes into --out (default bench/results/): pddlgym.csv, pddlgym.json, pddlgym.md, pddlgym.png.
 pddlgym is installed by ``pip install --no-deps pddlgym`` (only its PDDL files are read).
@@ -37,32 +36,32 @@ pddlgym is installed by ``pip install --no-deps pddlgym`` (only its PDDL files a
 from __future__ import annotations
 
 import argparse
-import csv
 import importlib.util
 import json
-import os
-import platform
 import re
-import resource
-import subprocess
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from cpmp_cli.errors import LimitReachedError  # noqa: E402
-from cpmp_cli.planning.plan import _fd_driver, _run_limited  # noqa: E402
+from bench.common import (
+    RESULTS,
+    children_cpu,
+    cpmp_command,
+    git_revision,
+    machine,
+    pyplot,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
+from cpmp_cli.errors import LimitReachedError
+from cpmp_cli.planning.plan import fast_downward_command, run_on_leash
 
 _REGISTERED = re.compile(r'^\s*\("(?P<name>[a-z0-9_]+)",\s*\{', re.M)
-
-
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
 
 
 def pddlgym_folder() -> Path:
@@ -88,31 +87,17 @@ def problems_of(package: Path, domain: str, count: int) -> list[Path]:
     return sorted((package / "pddl" / domain).glob("*.pddl"), key=_natural)[:count]
 
 
-def git_revision() -> str | None:
-    try:
-        done = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True, cwd=ROOT,
-                              timeout=10)
-        return done.stdout.strip() or None
-    except OSError:
-        return None
-
-
 # --------------------------------------------------------------------------- runs
-
-
-def _children_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
 
 
 def _timed(argv: list[str], work: Path, time_limit: float, label: str):
     """(finished or None on the limit, wall seconds, CPU seconds)."""
-    started, cpu = time.perf_counter(), _children_cpu()
+    started, cpu = time.perf_counter(), children_cpu()
     try:
-        finished = _run_limited(argv, work, time_limit, label)
+        finished = run_on_leash(argv, work, time_limit, label)
     except LimitReachedError:
         finished = None
-    return finished, time.perf_counter() - started, _children_cpu() - cpu
+    return finished, time.perf_counter() - started, children_cpu() - cpu
 
 
 def _plan_steps(path: Path) -> list[str]:
@@ -128,8 +113,8 @@ def _plan_steps(path: Path) -> list[str]:
 def run_fd(domain: Path, problem: Path, time_limit: float) -> dict:
     with tempfile.TemporaryDirectory(prefix="cpmp-gym-fd-") as tmp:
         work = Path(tmp)
-        argv = [sys.executable, str(_fd_driver()), "--alias", "lama-first", "--overall-time-limit",
-                f"{int(time_limit) + 1}s", "--plan-file", str(work / "sas_plan"), str(domain), str(problem)]
+        # FD's own CPU limit a second above the wall limit: the wall limit (the leash) decides
+        argv = fast_downward_command(domain, problem, work / "sas_plan", "lama-first", int(time_limit) + 1)
         finished, wall, cpu = _timed(argv, work, time_limit, "fd")
         record = {"wall": wall, "cpu": cpu}
         # Fast Downward's exit codes: 10-12 no plan, 22-24 and 33-34 resource limits,
@@ -148,8 +133,7 @@ def run_fd(domain: Path, problem: Path, time_limit: float) -> dict:
 def run_cpmp_plan(domain: Path, problem: Path, time_limit: float) -> dict:
     with tempfile.TemporaryDirectory(prefix="cpmp-gym-plan-") as tmp:
         work = Path(tmp)
-        exe = Path(sys.executable).with_name("cpmp")
-        argv = [str(exe), "plan", str(domain), str(problem), "--out", str(work / "out"), "--time-limit", f"{time_limit:g}"]
+        argv = [*cpmp_command(), "plan", str(domain), str(problem), "--out", str(work / "out"), "--time-limit", f"{time_limit:g}"]
         finished, wall, cpu = _timed(argv, work, time_limit + 30, "cpmp plan")
         record = {"wall": wall, "cpu": cpu}
         if finished is None:
@@ -280,12 +264,8 @@ def _flat(row: dict) -> dict:
     }
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow(_flat(row))
+def write_row_csv(rows: list[dict], path: Path) -> None:
+    write_csv(path, [_flat(row) for row in rows], CSV_FIELDS)
 
 
 def summary(rows: list[dict]) -> dict:
@@ -346,11 +326,7 @@ def markdown(rows: list[dict], settings: dict) -> str:
 
 
 def plot(rows: list[dict], time_limit: float, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.2, 5.2))
     styles = {"solved": ("o", "C0"), "depth": ("s", "C1"), "limit": ("v", "C3"), "input": ("x", "C7"),
               "unsolvable": ("D", "C4"), "crashed": ("*", "C3")}
@@ -369,8 +345,7 @@ def plot(rows: list[dict], time_limit: float, path: Path) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main() -> None:
@@ -378,7 +353,7 @@ def main() -> None:
     parser.add_argument("--domains", nargs="+", default=None, help="default: every registered domain")
     parser.add_argument("--problems", type=int, default=2, help="problems per domain (natural order)")
     parser.add_argument("--time-limit", type=float, default=60.0)
-    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     package = pddlgym_folder()
     domains = args.domains or registered_domains(package)
@@ -388,14 +363,13 @@ def main() -> None:
 
     settings = {"domains": domains, "problems": args.problems, "time_limit": args.time_limit,
                 "pddlgym": version("pddlgym"), "git": git_revision(),
-                "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                "finished": utc_now(),
                 "wall_seconds": round(time.time() - started, 1)}
     args.out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, args.out / "pddlgym.csv")
-    record = {"settings": settings, "summary": summary(rows), "rows": rows,
-              "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()}}
-    (args.out / "pddlgym.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
-    (args.out / "pddlgym.md").write_text(markdown(rows, settings))
+    write_row_csv(rows, args.out / "pddlgym.csv")
+    record = {"settings": settings, "summary": summary(rows), "rows": rows, "machine": machine()}
+    write_json(args.out / "pddlgym.json", record, sort_keys=True)
+    write_text(args.out / "pddlgym.md", markdown(rows, settings))
     plot(rows, args.time_limit, args.out / "pddlgym.png")
     print(markdown(rows, settings))
 

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Benchmark the phone scene stage by stage, for the report table in README.md.
 
 For each seed, runs explore -> extract -> merge -> plan -> decode through the

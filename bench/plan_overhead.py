@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """How much wall time `cpmp plan` adds to Fast Downward's own run, and whether --time-limit holds.
 
 For each instance, alternating runs of
@@ -20,8 +19,8 @@ plus a grid of label-free regions, merged by ``cpmp merge``: see
 L`` on the largest domain with L below what it needs; the row records the
 wall time and exit code (5 expected, wall close to L).
 
-    .venv/bin/python bench/plan_overhead.py                  # everything, 5 repeats
-    .venv/bin/python bench/plan_overhead.py --repeats 3 --actions 1000 5000
+    .venv/bin/python -m bench.plan_overhead                  # everything, 5 repeats
+    .venv/bin/python -m bench.plan_overhead --repeats 3 --actions 1000 5000
 
 Writes bench/results/plan_overhead.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -29,7 +28,6 @@ Writes bench/results/plan_overhead.{csv,json,md,png}. Nothing here asserts on ti
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
@@ -43,33 +41,27 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from bench.common import (
+    RESULTS,
+    ROOT,
+    cpmp_command,
+    git_revision,
+    pyplot,
+    run_cpmp,
+    save_figure,
+    say,
+    write_csv,
+    write_json,
+    write_text,
+)
+from cpmp_cli.planning.plan import fast_downward_command
 
-DEFAULT_OUT = ROOT / "bench" / "results"
+DEFAULT_OUT = RESULTS
 GOAL_SECONDS = 0.5  # cpmp plan may add at most this much to FD's own wall time
 SCENES = {  # scene, kb, task, explore budget
     "phone": ("scenes/phone", "kb/phone.yaml", "call_all", 8000),
     "glasshouse": ("scenes/glasshouse", "kb/glasshouse.yaml", "water_and_light", 7000),
 }
-
-
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def cpmp_command() -> list[str]:
-    script = Path(sys.executable).with_name("cpmp")
-    return [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]
-
-
-def git_revision() -> Optional[str]:
-    try:
-        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return done.stdout.strip() or None if done.returncode == 0 else None
 
 
 # --------------------------------------------------------------------------- instances
@@ -84,7 +76,7 @@ def build_scene(name: str, work: Path) -> tuple[Path, Path]:
         ["extract", str(out / "tree.npz")],
         ["merge", str(out / "kb_m.json"), "--kb", str(ROOT / kb), "--task", task, "--out", str(out / task)],
     ):
-        subprocess.run([*cpmp_command(), *args], check=True, capture_output=True, cwd=ROOT)
+        run_cpmp(*args)
     return out / task / "domain.pddl", out / task / "problem.pddl"
 
 
@@ -116,8 +108,7 @@ def build_generated(actions: int, work: Path, phone_kb_m: Path) -> tuple[Path, P
     folder = work / f"generated-{actions}"
     folder.mkdir(parents=True)
     (folder / "kb_m.json").write_text(json.dumps(record, indent=1, sort_keys=True), encoding="utf-8")
-    subprocess.run([*cpmp_command(), "merge", str(folder / "kb_m.json"), "--kb", str(ROOT / "kb" / "phone.yaml"),
-                    "--task", "call_all", "--out", str(folder)], check=True, capture_output=True, cwd=ROOT)
+    run_cpmp("merge", folder / "kb_m.json", "--kb", ROOT / "kb" / "phone.yaml", "--task", "call_all", "--out", folder)
     return folder / "domain.pddl", folder / "problem.pddl"
 
 
@@ -139,10 +130,8 @@ def timed(argv: list[str], cwd: Path, env: Optional[dict] = None) -> tuple[float
 
 
 def fd_argv(domain: Path, problem: Path, time_limit: float) -> list[str]:
-    from cpmp_cli.planning.plan import _fd_driver
-
-    return [sys.executable, str(_fd_driver()), "--alias", "lama-first", "--overall-time-limit",
-            f"{max(1, math.ceil(time_limit))}s", "--plan-file", "sas_plan", str(domain), str(problem)]
+    """Fast Downward's driver alone, as cpmp plan starts it (alias lama-first, its CPU limit), plan in the cwd."""
+    return fast_downward_command(domain, problem, "sas_plan", "lama-first", time_limit)
 
 
 def run_once(kind: str, domain: Path, problem: Path, time_limit: float) -> dict:
@@ -213,11 +202,7 @@ def markdown(summary: list[dict], limits: list[dict], settings: dict) -> str:
 
 
 def write_plot(path: Path, summary: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = [f"{s['instance']}\n{s['actions']} actions" for s in summary]
     x = range(len(summary))
     fig, ax = plt.subplots(figsize=(8, 4.2), dpi=120)
@@ -233,8 +218,7 @@ def write_plot(path: Path, summary: list[dict]) -> None:
     ax.legend(fontsize=8)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # --------------------------------------------------------------------------- main
@@ -275,14 +259,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     summary = summarise(rows)
     args.out.mkdir(parents=True, exist_ok=True)
     stem = args.out / "plan_overhead"
-    with open(stem.with_suffix(".csv"), "w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=["instance", "actions", "runner", "repeat", "time_limit", "seconds", "exit_code", "peak_mb"])
-        writer.writeheader()
-        writer.writerows(rows + limits)
-    stem.with_suffix(".json").write_text(json.dumps({"settings": settings, "summary": summary, "limits": limits, "runs": rows},
-                                                    indent=2) + "\n", encoding="utf-8")
+    write_csv(stem.with_suffix(".csv"), rows + limits,
+              ["instance", "actions", "runner", "repeat", "time_limit", "seconds", "exit_code", "peak_mb"])
+    write_json(stem.with_suffix(".json"), {"settings": settings, "summary": summary, "limits": limits, "runs": rows})
     table = markdown(summary, limits, settings)
-    stem.with_suffix(".md").write_text(table, encoding="utf-8")
+    write_text(stem.with_suffix(".md"), table)
     write_plot(stem.with_suffix(".png"), summary)
     print(table)
     say(f"plan_overhead: wrote {stem}.csv, .json, .md and .png")

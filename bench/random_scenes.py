@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Random scenes whose every zone is reachable by construction, and a benchmark of the pipeline on them.
 
 Issue 12: on new scenes the pipeline sometimes calls a solvable task

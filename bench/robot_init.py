@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """``cpmp init`` on every arm of example-robot-data whose collision meshes MuJoCo loads (STL or OBJ).
 
 For each arm URDF of the package (fixed-base manipulators; legged, flying and

@@ -1,7 +1,6 @@
-#!/usr/bin/env python3
 """Scaling benchmark: the factored planner, Fast Downward and pyperplan side by side on growing merged domains.
 
-For each family of bench/scaling_domains.py (rooms in a chain, rooms in a binary
+For each family of bench.scaling_domains (rooms in a chain, rooms in a binary
 tree, keypads in a row; and the chain's unsolvable ``trapped`` task) and each
 N, the domain is generated and written as PDDL, then every planner runs on the
 same files in the same process tree, one after the other, as a subprocess under
@@ -25,8 +24,8 @@ time limit on a family is not run on that family's larger N (status
 ``skipped``). Timings are wall clock, including each process's start-up; nothing
 here asserts on time.
 
-    .venv/bin/python bench/scaling_bench.py                        # N = 2 ... 1024, 3 repeats, 100 s limit
-    .venv/bin/python bench/scaling_bench.py --sizes 2 4 8 --repeats 1 --families rooms-chain
+    .venv/bin/python -m bench.scaling_bench                        # N = 2 ... 1024, 3 repeats, 100 s limit
+    .venv/bin/python -m bench.scaling_bench --sizes 2 4 8 --repeats 1 --families rooms-chain
 
 Writes into --out (default bench/results/): scaling.csv, scaling.json, scaling.png, scaling.md
 (``--name`` changes the stem, e.g. for a factored-only sweep beside the full one).
@@ -36,34 +35,36 @@ The generated domains stay in --domains (default build/scaling/<family>-<N>/) fo
 from __future__ import annotations
 
 import argparse
-import csv
-import json
-import os
-import platform
 import re
-import resource
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
-
-import scaling_domains  # noqa: E402
-from cpmp_cli.artifacts.files import sha256_file  # noqa: E402
-from cpmp_cli.errors import LimitReachedError  # noqa: E402
-from cpmp_cli.planning.partition import build_partition  # noqa: E402
-from cpmp_cli.pddl.task import simulate  # noqa: E402
-from cpmp_cli.pddl.reader import read_task  # noqa: E402
-from cpmp_cli.planning.plan import _fd_driver, _run_limited
-from cpmp_cli.artifacts.plan_file import parse_plan_text  # noqa: E402
+from bench import scaling_domains
+from bench.common import (
+    RESULTS,
+    ROOT,
+    children_cpu,
+    git_revision,
+    machine,
+    pyplot,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+    write_text,
+)
+from cpmp_cli.artifacts.files import sha256_file
+from cpmp_cli.artifacts.plan_file import parse_plan_text
+from cpmp_cli.errors import LimitReachedError
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.pddl.task import simulate
+from cpmp_cli.planning.partition import build_partition
+from cpmp_cli.planning.plan import fast_downward_command, run_on_leash
 
 FAMILIES = {  # name -> (generator family, task)
     "rooms-chain": ("rooms-chain", "tour"),
@@ -73,18 +74,6 @@ FAMILIES = {  # name -> (generator family, task)
 }
 PLANNERS = ("factored", "fd", "fd-noinv", "pyperplan")
 DEFAULT_SIZES = (2, 4, 8, 16, 32, 64, 128, 256, 512, 1024)
-
-
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def git_revision() -> str | None:
-    try:
-        done = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True)
-    except OSError:
-        return None
-    return done.stdout.strip() or None
 
 
 # --------------------------------------------------------------------------- one run
@@ -97,11 +86,9 @@ def _argv(planner: str, domain: Path, problem: Path, work: Path, time_limit: flo
                 "--status", str(work / "status.json")], plan
     if planner in ("fd", "fd-noinv"):
         plan = work / "sas_plan"
-        argv = [sys.executable, str(_fd_driver()), "--alias", "lama-first",
-                "--overall-time-limit", f"{int(time_limit) + 1}s", "--plan-file", str(plan), str(domain), str(problem)]
-        if planner == "fd-noinv":
-            argv += ["--translate-options", "--invariant-generation-max-time", "0"]
-        return argv, plan
+        options = ("--translate-options", "--invariant-generation-max-time", "0") if planner == "fd-noinv" else ()
+        # FD's own CPU limit a second above the wall limit: the wall limit (the leash) decides
+        return fast_downward_command(domain, problem, plan, "lama-first", int(time_limit) + 1, options), plan
     if planner == "pyperplan":
         exe = Path(sys.executable).with_name("pyperplan")
         local = work / "problem.pddl"
@@ -122,28 +109,18 @@ def _fd_phases(stdout: str) -> dict:
     return phases
 
 
-def _children_cpu() -> float:
-    """CPU seconds (user + system) of every reaped child so far: a run's is the difference.
-
-    Wall time is what a user waits; on a shared machine it also counts other
-    processes' load, so the CPU time is reported beside it.
-    """
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
 def run_once(planner: str, domain: Path, problem: Path, task, time_limit: float) -> dict:
     """One run in a fresh folder: status, wall seconds, plan length (and FD's phases)."""
     with tempfile.TemporaryDirectory(prefix=f"cpmp-scaling-{planner}-") as tmp:
         work = Path(tmp)
         argv, plan = _argv(planner, domain, problem, work, time_limit)
-        started, cpu_before = time.perf_counter(), _children_cpu()
+        started, cpu_before = time.perf_counter(), children_cpu()
         try:
-            finished = _run_limited(argv, work, time_limit, planner)
+            finished = run_on_leash(argv, work, time_limit, planner)
         except LimitReachedError:
             return {"status": "timeout", "seconds": time.perf_counter() - started}
         seconds = time.perf_counter() - started
-        record: dict = {"seconds": seconds, "cpu_seconds": _children_cpu() - cpu_before, "exit_code": finished.returncode}
+        record: dict = {"seconds": seconds, "cpu_seconds": children_cpu() - cpu_before, "exit_code": finished.returncode}
         if planner.startswith("fd"):
             record.update(_fd_phases(finished.stdout))
         unsolvable = (planner.startswith("fd") and finished.returncode in (10, 11)) or (
@@ -219,18 +196,18 @@ CSV_FIELDS = ["family", "n", "width", "propositions", "actions", "planner", "sta
               "fd_translate_seconds", "fd_search_seconds"]
 
 
-def write_csv(rows: list[dict], path: Path) -> None:
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(CSV_FIELDS)
-        for r in rows:
-            fmt = lambda key: f"{r[key]:.3f}" if key in r else ""  # noqa: E731
-            writer.writerow([
-                r["family"], r["n"], r["width"], r["propositions"], r["actions"], r["planner"], r["status"],
-                fmt("seconds"), fmt("seconds_min"), fmt("seconds_max"), fmt("cpu_seconds"), len(r["runs"]),
-                r.get("plan_length", ""),
-                fmt("translate_seconds"), fmt("search_seconds"),
-            ])
+def write_row_csv(rows: list[dict], path: Path) -> None:
+    """One row per family x N x planner: medians to the millisecond, empty where a planner did not finish."""
+    table = []
+    for r in rows:
+        fmt = lambda key: f"{r[key]:.3f}" if key in r else ""  # noqa: E731
+        table.append(dict(zip(CSV_FIELDS, [
+            r["family"], r["n"], r["width"], r["propositions"], r["actions"], r["planner"], r["status"],
+            fmt("seconds"), fmt("seconds_min"), fmt("seconds_max"), fmt("cpu_seconds"), len(r["runs"]),
+            r.get("plan_length", ""),
+            fmt("translate_seconds"), fmt("search_seconds"),
+        ], strict=True)))
+    write_csv(path, table, CSV_FIELDS)
 
 
 def _cell(row: dict | None, time_limit: float) -> str:
@@ -280,11 +257,7 @@ def markdown(rows: list[dict], planners: list[str], repeats: int, time_limit: fl
 
 
 def plot(rows: list[dict], planners: list[str], time_limit: float, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     families = list(dict.fromkeys(r["family"] for r in rows))
     fig, axes = plt.subplots(1, len(families), figsize=(4.2 * len(families), 3.8), squeeze=False)
     markers = {"factored": "o", "fd": "s", "fd-noinv": "^", "pyperplan": "x"}
@@ -308,8 +281,7 @@ def plot(rows: list[dict], planners: list[str], time_limit: float, path: Path) -
     axes[0][-1].legend(fontsize=8)
     fig.suptitle("Planning time against domain size at bounded treewidth (dotted: time limit; v: reached it)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main() -> None:
@@ -319,7 +291,7 @@ def main() -> None:
     parser.add_argument("--planners", nargs="+", choices=PLANNERS, default=list(PLANNERS))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--time-limit", type=float, default=100.0)
-    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--domains", type=Path, default=ROOT / "build" / "scaling")
     parser.add_argument("--name", default="scaling", help="stem of the result files (<name>.csv, ...)")
     args = parser.parse_args()
@@ -328,19 +300,19 @@ def main() -> None:
     for family in args.families:
         rows += measure(family, sorted(args.sizes), args.planners, args.repeats, args.time_limit, args.domains)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, args.out / f"{args.name}.csv")
+    write_row_csv(rows, args.out / f"{args.name}.csv")
     record = {
         "settings": {"families": args.families, "sizes": sorted(args.sizes), "planners": args.planners,
                      "repeats": args.repeats, "time_limit": args.time_limit, "factored_depth": 8,
-                     "git": git_revision(), "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                     "git": git_revision(), "finished": utc_now(),
                      "wall_seconds": round(time.time() - started, 1)},
-        "machine": {"python": platform.python_version(), "platform": platform.platform(), "cpus": os.cpu_count()},
+        "machine": machine(),
         "rows": rows,
     }
-    (args.out / f"{args.name}.json").write_text(json.dumps(record, indent=2, sort_keys=True) + "\n")
+    write_json(args.out / f"{args.name}.json", record, sort_keys=True)
     plot(rows, args.planners, args.time_limit, args.out / f"{args.name}.png")
     table = markdown(rows, args.planners, args.repeats, args.time_limit)
-    (args.out / f"{args.name}.md").write_text(table + "\n")
+    write_text(args.out / f"{args.name}.md", table + "\n")
     print(table)
 
 

@@ -28,26 +28,22 @@ Every instance is written as ``domain.pddl``, ``problem.pddl`` and
 ``places.json`` (a cpmp.places file: which room or keypad each proposition
 belongs to, for ``cpmp partition --places``), so any planner can rerun it::
 
-    .venv/bin/python bench/scaling_domains.py --family rooms-chain --n 8 --out /tmp/rooms-8
+    .venv/bin/python -m bench.scaling_domains --family rooms-chain --n 8 --out /tmp/rooms-8
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # run as a script from a checkout
-    sys.path.insert(0, str(ROOT))
-
-from cpmp_cli.artifacts.files import dumps_canonical, write_text_atomic  # noqa: E402
-from cpmp_cli.symbolic.merge import run_merge  # noqa: E402
-from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text  # noqa: E402
-from cpmp_cli.pddl.reader import read_task  # noqa: E402
+from bench.common import ROOT
+from cpmp_cli.artifacts.files import dumps_canonical, write_text_atomic
+from cpmp_cli.pddl.reader import read_task
+from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text
+from cpmp_cli.symbolic.merge import run_merge
 
 FAMILIES = ("rooms-chain", "rooms-tree", "keypads")
 TASKS = {"rooms-chain": ("tour", "trapped"), "rooms-tree": ("tour", "trapped"), "keypads": ("call_all",)}

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Soak test: stages interrupted at random moments, then rerun; what is left behind, counted.
 
 Each trial copies a finished phone run (every stage's files, so each stage has
@@ -26,9 +25,9 @@ stage to completion. It counts, per trial:
 The goal is 0 in every count. ``--code DIR`` runs the same schedule on another
 checkout's ``cpmp_cli`` (the baseline: the code before issue 15).
 
-    nice -n 10 .venv/bin/python bench/soak.py                 # 200 trials
-    nice -n 10 .venv/bin/python bench/soak.py --quick         # 24 trials
-    nice -n 10 .venv/bin/python bench/soak.py --trials 40 --code /path/to/old/checkout --name soak_baseline
+    nice -n 10 .venv/bin/python -m bench.soak                 # 200 trials
+    nice -n 10 .venv/bin/python -m bench.soak --quick         # 24 trials
+    nice -n 10 .venv/bin/python -m bench.soak --trials 40 --code /path/to/old/checkout --name soak_baseline
 
 Writes bench/results/<name>.{csv,json,md,png}. Nothing here asserts.
 """
@@ -36,7 +35,6 @@ Writes bench/results/<name>.{csv,json,md,png}. Nothing here asserts.
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import json
 import os
@@ -44,18 +42,28 @@ import random
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 import uuid
 from collections import Counter
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = ROOT / "bench" / "results"
-CPMP = Path(sys.executable).with_name("cpmp")
-SCENE = ROOT / "scenes" / "phone"
-KB = ROOT / "kb" / "phone.yaml"
+from bench.common import (
+    PHONE_KB,
+    PHONE_SCENE,
+    RESULTS,
+    ROOT,
+    cpmp_command,
+    pyplot,
+    save_figure,
+    write_csv,
+    write_json,
+    write_text,
+)
+
+DEFAULT_OUT = RESULTS
+SCENE = PHONE_SCENE
+KB = PHONE_KB
 TASKS = ("call_all", "call_b", "unlock_only")
 STAGES = ("explore1", "explore2", "extract", "merge", "partition", "decode")
 SIGNALS = (("SIGINT", "group"), ("SIGTERM", "pid"), ("SIGKILL", "pid"))
@@ -71,7 +79,7 @@ COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", 
 
 
 def cpmp(env: dict, *args, check: bool = True, **popen) -> subprocess.CompletedProcess:
-    done = subprocess.run([str(CPMP), *map(str, args)], env=env, capture_output=True, text=True, cwd=ROOT, **popen)
+    done = subprocess.run([*cpmp_command(), *map(str, args)], env=env, capture_output=True, text=True, cwd=ROOT, **popen)
     if check and done.returncode != 0:
         raise SystemExit(f"cpmp {' '.join(map(str, args))} exited {done.returncode}: {done.stderr}")
     return done
@@ -187,7 +195,7 @@ def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget:
     err_path = work.parent / "stderr"
     with open(err_path, "w") as err:
         # a new session: the signal to the group reaches the stage and its children only, with the default handlers
-        process = subprocess.Popen([str(CPMP), *map(str, args)], env=trial_env, cwd=ROOT, stdout=subprocess.DEVNULL,
+        process = subprocess.Popen([*cpmp_command(), *map(str, args)], env=trial_env, cwd=ROOT, stdout=subprocess.DEVNULL,
                                    stderr=err, start_new_session=True)
         time.sleep(moment)
         number_ = getattr(signal, signal_name)
@@ -243,11 +251,8 @@ def judge(row: dict) -> dict:
 
 def write_outputs(rows: list[dict], summary: dict, out: Path, name: str) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / f"{name}.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    (out / f"{name}.json").write_text(json.dumps({"summary": summary, "trials": rows}, indent=2) + "\n")
+    write_csv(out / f"{name}.csv", rows)
+    write_json(out / f"{name}.json", {"summary": summary, "trials": rows})
     lines = [
         f"# Soak: {summary['trials']} interrupted stages, each rerun ({summary['code']})", "",
         f"Budget {summary['budget']} states (phone scene), {summary['seconds']:.0f} s in all, schedule seed "
@@ -263,7 +268,7 @@ def write_outputs(rows: list[dict], summary: dict, out: Path, name: str) -> None
     if failures:
         lines += ["", "Trials with a non-zero count:", ""]
         lines += [f"- {r['trial']}: {r['stage']} {r['signal']} at {r['moment_s']} s: {r['detail'][:300]}" for r in failures[:40]]
-    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     _plot(rows, out / f"{name}.png", summary)
 
 
@@ -275,11 +280,7 @@ def _groups(rows: list[dict]) -> dict:
 
 
 def _plot(rows: list[dict], target: Path, summary: dict) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
     left.bar([k.replace("_", "\n") for k in COUNTS], [summary["totals"][k] for k in COUNTS], color="tab:red")
     left.set_title(f"left behind in {summary['trials']} trials (goal: 0)")
@@ -297,7 +298,7 @@ def _plot(rows: list[dict], target: Path, summary: dict) -> None:
     right.legend()
     fig.suptitle(f"cpmp soak ({summary['code']})")
     fig.tight_layout()
-    fig.savefig(target, dpi=110)
+    save_figure(fig, target, dpi=110)
 
 
 # --------------------------------------------------------------------------- main
@@ -325,8 +326,7 @@ def main() -> None:
         print(json.dumps(summary["totals"]))
         return
     trials = 24 if args.quick else args.trials
-    env = {**os.environ, "PYTHONPATH": str(args.code.resolve())}
-    sys.path.insert(0, str(ROOT))  # the checks read with this checkout's readers
+    env = {**os.environ, "PYTHONPATH": str(args.code.resolve())}  # the checks read with this checkout's readers
     rng = random.Random(args.seed)
     started = time.perf_counter()
     rows = []

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Benchmark decode's smoothing and timing: path length and duration before and after, per scene and seed.
 
 For each scene (phone, task call_all, explore's default budget; glasshouse,

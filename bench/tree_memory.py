@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Peak memory of ``cpmp explore`` growing large trees on the 9-joint phone arm.
 
 Runs ``cpmp explore`` (uniform RRT, one mode) with the saturation window set to

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """The UR5 workcell (scenes/ur5, a mesh arm from cpmp init): explore's cost per validity check against MuJoCo's.
 
 Two parts, both in this process or its children, on the same machine at the same time:
@@ -65,9 +64,9 @@ def main() -> None:
     rows = [{**c, **{k: v for k, v in r.items() if k != "sampling"}} for c, r in zip(checks, runs)]
     write_csv(args.out / "ur5_cost.csv", rows)
     write_json(args.out / "ur5_cost.json", {"budget": args.budget, "results": rows})
-    table = explore_cost._table(checks) + "\n" + _runs_table(runs)
+    table = explore_cost.check_table(checks) + "\n" + _runs_table(runs)
     write_text(args.out / "ur5_cost.md", table)
-    explore_cost._plot(checks, args.out / "ur5_cost.png")
+    explore_cost.check_plot(checks, args.out / "ur5_cost.png")
     print(table)
 
 

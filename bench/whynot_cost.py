@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """What why-not's relaxation costs, with its exact search and with Fast Downward alone (the baseline).
 
 For each seed, explores the phone scene (and a 2-joint phone arm) through the
@@ -9,8 +8,8 @@ search, Fast Downward only beyond its size) and with Fast Downward alone. Both
 must name the same causes; the script reports the wall seconds of each, their
 medians over seeds and the ratio.
 
-    .venv/bin/python bench/whynot_cost.py                 # seeds 1 2 3
-    .venv/bin/python bench/whynot_cost.py --seeds 1 --keep
+    .venv/bin/python -m bench.whynot_cost                 # seeds 1 2 3
+    .venv/bin/python -m bench.whynot_cost --seeds 1 --keep
 
 Cases:
   undo      scenes/phone (5 joints), kb/phone.yaml with select_a clearing called_b and
@@ -27,39 +26,36 @@ Wall clock on whatever machine runs it; read medians. Nothing here asserts on ti
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import platform
 import shutil
 import statistics
-import subprocess
-import sys
 import tempfile
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import (
+    PHONE_KB,
+    PHONE_SCENE,
+    RESULTS,
+    ROOT,
+    generate_phone,
+    git_revision,
+    pyplot,
+    run_cpmp,
+    save_figure,
+    say,
+    utc_now,
+    write_csv,
+    write_json,
+)
+from cpmp_cli.planning import relax
+from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable
+from cpmp_cli.symbolic.merge import run_merge
 
-from cpmp_cli.planning import relax  # noqa: E402
-from cpmp_cli.symbolic.merge import run_merge  # noqa: E402
-from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable  # noqa: E402
-
-PHONE_KB = ROOT / "kb" / "phone.yaml"
 PHONE_TASKS = ROOT / "kb" / "phone.tasks.yaml"
 BUDGET = 1200.0  # large enough that both deciders try every variant
 PER_VARIANT = 20.0
-
-
-def say(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
-def cpmp(*args) -> None:
-    script = Path(sys.executable).with_name("cpmp")
-    command = [str(script)] if script.exists() else [sys.executable, "-m", "cpmp_cli"]
-    subprocess.run([*command, *map(str, args)], check=True, capture_output=True, cwd=ROOT)
 
 
 def undo_kb(folder: Path) -> Path:
@@ -77,13 +73,11 @@ def explored(folder: Path, case: str, seed: int) -> tuple[Path, Path]:
     """(kb_m.json, KB file) of one exploration for ``case``."""
     folder.mkdir(parents=True)
     if case == "undo":
-        scene, budget, kb = ROOT / "scenes" / "phone", 8000, undo_kb(folder)
+        scene, budget, kb = PHONE_SCENE, 8000, undo_kb(folder)
     else:
-        scene, budget, kb = folder / "scene", 3000, PHONE_KB
-        subprocess.run([sys.executable, str(ROOT / "scenes/phone/generate.py"), "--joints", "2", "--out", str(scene)],
-                       check=True, capture_output=True)
-    cpmp("explore", scene, "--out", folder, "--budget", budget, "--seed", seed)
-    cpmp("extract", folder / "tree.npz")
+        scene, budget, kb = generate_phone(2, folder / "scene"), 3000, PHONE_KB
+    run_cpmp("explore", scene, "--out", folder, "--budget", budget, "--seed", seed)
+    run_cpmp("extract", folder / "tree.npz")
     return folder / "kb_m.json", kb
 
 
@@ -144,11 +138,7 @@ def summary(rows: list[dict]) -> dict:
 
 
 def plot(result: dict, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     cases = sorted(result["summary"])
     fig, ax = plt.subplots(figsize=(6, 3.5))
     width = 0.38
@@ -160,13 +150,13 @@ def plot(result: dict, path: Path) -> None:
     ax.set_title("why-not: exact search vs Fast Downward alone")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results")
+    parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--keep", action="store_true", help="keep the temporary run folders")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="whynot-cost-"))
@@ -180,21 +170,16 @@ def main() -> None:
             say(f"runs kept in {work}")
         else:
             shutil.rmtree(work, ignore_errors=True)
-    git = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=ROOT, capture_output=True, text=True)
     result = {
-        "settings": {"seeds": args.seeds, "budget": BUDGET, "per_variant": PER_VARIANT, "git": git.stdout.strip(),
-                     "machine": platform.platform(), "python": platform.python_version(),
-                     "date": datetime.now(timezone.utc).isoformat(timespec="seconds")},
+        "settings": {"seeds": args.seeds, "budget": BUDGET, "per_variant": PER_VARIANT, "git": git_revision() or "",
+                     "machine": platform.platform(), "python": platform.python_version(), "date": utc_now()},
         "rows": rows, "summary": summary(rows),
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "whynot_cost.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=["case", "seed", "decider", "seconds", "variants", "undecided",
-                                                    "out_of_budget", "regions", "moves", "causes"])
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({**row, "causes": "; ".join(row["causes"])})
-    (args.out / "whynot_cost.json").write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    write_csv(args.out / "whynot_cost.csv", [{**row, "causes": "; ".join(row["causes"])} for row in rows],
+              ["case", "seed", "decider", "seconds", "variants", "undecided", "out_of_budget", "regions", "moves",
+               "causes"])
+    write_json(args.out / "whynot_cost.json", result, sort_keys=True)
     plot(result, args.out / "whynot_cost.png")
     print(json.dumps(result["summary"], indent=2))
 

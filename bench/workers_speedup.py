@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """``cpmp explore --workers N`` against one worker on the glasshouse: wall time and identical bytes.
 
 Runs the glasshouse exploration (8 door modes) with 1 worker and with each N

@@ -42,7 +42,8 @@ def whole_run(sampling: str, budget: int, repeats: int) -> dict:
             reports.append(json.loads((Path(tmp) / "explore.json").read_text()))
     seconds = statistics.median(r["seconds"] for r in reports)
     phases = {k: statistics.median(r["seconds_by_phase"][k] for r in reports) for k in reports[0]["seconds_by_phase"]}
-    first = reports[0]["first_touch_state"]
+    # explore.json's first_touch: per object, the mode that touched it first and after how many of its states
+    first = {name: record["states"] for name, record in reports[0]["first_touch"].items()}
     return {
         "sampling": sampling, "states": reports[0]["states"], "modes": len(reports[0]["modes"]),
         "explore_seconds": round(seconds, 3), "states_per_second": round(reports[0]["states"] / seconds, 1),

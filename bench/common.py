@@ -169,6 +169,25 @@ def median(values: Iterable) -> Optional[float]:
     return statistics.median(numbers) if numbers else None
 
 
+def stage_seconds(runs: Sequence[Mapping], stages: Sequence[str],
+                  expected: Optional[Mapping[str, int]] = None) -> dict[str, dict]:
+    """Per stage over the runs (``run_chain`` records): median, min and max seconds, and how many runs it covers.
+
+    Only the runs where the stage ended as expected (exit ``expected[stage]``, default 0)
+    count: a failed stage's time says nothing about the stage's cost.
+    """
+    block: dict[str, dict] = {"stage_seconds": {}, "stage_seconds_min": {}, "stage_seconds_max": {},
+                              "stage_ok_seeds": {}}
+    for stage in stages:
+        want = (expected or {}).get(stage, 0)
+        times = [run["stages"][stage]["seconds"] for run in runs if run["stages"][stage]["exit_code"] == want]
+        block["stage_seconds"][stage] = median(times)
+        block["stage_seconds_min"][stage] = min(times) if times else None
+        block["stage_seconds_max"][stage] = max(times) if times else None
+        block["stage_ok_seeds"][stage] = len(times)
+    return block
+
+
 def fmt(value: Any, digits: int = 1) -> str:
     """A table cell: "—" for None, a float to ``digits`` places (whole floats as integers)."""
     if value is None:

@@ -55,6 +55,7 @@ from bench.common import (
     run_chain,
     save_figure,
     say,
+    stage_seconds,
     utc_now,
     write_csv,
     write_json,
@@ -235,15 +236,7 @@ def read_counts(seed_dir: Path, task_dir: Path, naive_dir: Path) -> dict:
 
 def summarise(runs: list[dict]) -> dict:
     """Medians over seeds of every stage's seconds (seeds where it ended as expected) and every count."""
-    block: dict[str, Any] = {"stage_seconds": {}, "stage_seconds_min": {}, "stage_seconds_max": {},
-                             "stage_ok_seeds": {}}
-    for stage in STAGES:
-        times = [run["stages"][stage]["seconds"] for run in runs
-                 if run["stages"][stage]["exit_code"] == EXPECTED_EXIT[stage]]
-        block["stage_seconds"][stage] = median(times)
-        block["stage_seconds_min"][stage] = min(times) if times else None
-        block["stage_seconds_max"][stage] = max(times) if times else None
-        block["stage_ok_seeds"][stage] = len(times)
+    block: dict[str, Any] = stage_seconds(runs, STAGES, EXPECTED_EXIT)
     for group, stages in (("total_seconds", MAIN_STAGES), ("naive_total_seconds", NAIVE_STAGES)):
         totals = [sum(run["stages"][s]["seconds"] for s in stages) for run in runs
                   if all(run["stages"][s]["exit_code"] == EXPECTED_EXIT[s] for s in stages)]

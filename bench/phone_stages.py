@@ -50,6 +50,7 @@ from bench.common import (
     run_chain,
     save_figure,
     say,
+    stage_seconds,
     utc_now,
     write_csv,
     write_json,
@@ -176,14 +177,7 @@ def prepare_scene(joints: int, work: Path) -> tuple[Path, Optional[float]]:
 
 def summarise(runs: list[dict]) -> dict:
     """Medians over seeds of every stage's seconds (successful runs of it) and every count."""
-    block: dict[str, Any] = {"stage_seconds": {}, "stage_seconds_min": {}, "stage_seconds_max": {},
-                             "stage_ok_seeds": {}}
-    for stage in STAGES:
-        times = [run["stages"][stage]["seconds"] for run in runs if run["stages"][stage]["exit_code"] == 0]
-        block["stage_seconds"][stage] = median(times)
-        block["stage_seconds_min"][stage] = min(times) if times else None
-        block["stage_seconds_max"][stage] = max(times) if times else None
-        block["stage_ok_seeds"][stage] = len(times)
+    block: dict[str, Any] = stage_seconds(runs, STAGES)
     totals = [sum(run["stages"][s]["seconds"] for s in STAGES) for run in runs if run["ok"]]
     block["total_seconds"] = median(totals)
     for key in NUMERIC_COUNTS:

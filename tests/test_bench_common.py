@@ -59,6 +59,14 @@ def test_median_counts_numbers_only(common):
     assert common.median([None, False]) is None
 
 
+def test_stage_seconds_count_only_runs_where_the_stage_ended_as_expected(common):
+    runs = [{"stages": {"s": {"seconds": t, "exit_code": code}}} for t, code in ((1.0, 0), (5.0, 3), (3.0, 0), (None, None))]
+    block = common.stage_seconds(runs, ["s"])
+    assert [block[k]["s"] for k in ("stage_seconds", "stage_seconds_min", "stage_seconds_max", "stage_ok_seeds")] == [
+        2.0, 1.0, 3.0, 2]
+    assert common.stage_seconds(runs, ["s"], {"s": 3})["stage_seconds"]["s"] == 5.0
+
+
 def test_csv_empty_cells_for_none_and_missing_and_refuses_unknown_keys(common, tmp_path):
     path = tmp_path / "t.csv"
     common.write_csv(path, [{"a": 1, "b": None}, {"a": 2}], ["a", "b"])

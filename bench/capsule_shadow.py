@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """What the capsules' shadow cylinders (docs/collision.md) cost per validity check, and what they catch.
 
 MuJoCo's capsule-box collider misses a capsule whose axis passes through a box
@@ -10,8 +9,8 @@ with and without the shadows, alternating which goes first, ``--repeats``
 times. Also counted: the states each model calls valid (the shadows may only
 remove states: those whose link passes through a box).
 
-    .venv/bin/python bench/capsule_shadow.py                   # phone, glasshouse, ur5
-    .venv/bin/python bench/capsule_shadow.py --states 5000 --repeats 3
+    .venv/bin/python -m bench.capsule_shadow                   # phone, glasshouse, ur5
+    .venv/bin/python -m bench.capsule_shadow --states 5000 --repeats 3
 
 Writes bench/results/capsule_shadow.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -19,23 +18,17 @@ Writes bench/results/capsule_shadow.{csv,json,md,png}. Nothing here asserts on t
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import statistics
-import sys
 import time
 from pathlib import Path
 from unittest import mock
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from bench.common import RESULTS, ROOT, pyplot, save_figure, write_csv, write_json, write_text
+from cpmp_cli.motion import scene
+from cpmp_cli.motion.validity import ValidityChecker
 
-from cpmp_cli.motion import scene  # noqa: E402
-from cpmp_cli.motion.validity import ValidityChecker  # noqa: E402
-
-DEFAULT_OUT = ROOT / "bench" / "results"
 SCENES = ("phone", "glasshouse", "ur5")
 
 
@@ -81,11 +74,7 @@ def _table(results: list[dict]) -> str:
 
 
 def _plot(results: list[dict], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     x = np.arange(len(results))
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.bar(x - 0.2, [r["without_us_per_check"] for r in results], 0.4, label="capsules only (MuJoCo's capsule-box)")
@@ -97,25 +86,22 @@ def _plot(results: list[dict], path: Path) -> None:
     ax.set_title("OMPL's generated checker on the same random states")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--states", type=int, default=20000)
     parser.add_argument("--repeats", type=int, default=7)
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     folders = [ROOT / "scenes" / name for name in SCENES if (ROOT / "scenes" / name / "scene.yaml").is_file()]
     results = [measure(folder.name, folder, args.states, args.repeats) for folder in folders]
-    with open(args.out / "capsule_shadow.csv", "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(results[0]))
-        writer.writeheader()
-        writer.writerows(results)
-    (args.out / "capsule_shadow.json").write_text(json.dumps({"results": results}, indent=2) + "\n")
+    write_csv(args.out / "capsule_shadow.csv", results)
+    write_json(args.out / "capsule_shadow.json", {"results": results})
     table = _table(results)
-    (args.out / "capsule_shadow.md").write_text(table)
+    write_text(args.out / "capsule_shadow.md", table)
     _plot(results, args.out / "capsule_shadow.png")
     print(table)
 

@@ -33,6 +33,7 @@ from matplotlib.figure import Figure
 
 from cpmp_cli.artifacts import files
 from cpmp_cli.errors import InputError
+from cpmp_cli.pictures import DRAWERS
 
 DPI = 100
 FREE_COLOUR = (0.80, 0.80, 0.80)
@@ -43,7 +44,6 @@ OBJECT_COLOURS = (  # matplotlib's tab10 without its grey
 )
 EXPLORATION_FILE = "exploration.png"
 DECOMPOSITION_FILE = "decomposition.png"
-DRAWERS = ("auto", "dot", "matplotlib")
 DOT_MAX_NODES = 40  # above this a layered drawing of a bushy tree is thousands of pixels wide
 
 

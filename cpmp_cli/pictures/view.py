@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from cpmp_cli.errors import InputError
+from cpmp_cli.pictures import PLANE_NORMALS
 from cpmp_cli.motion.segments import interpolate, interpolate_edge
 from cpmp_cli.motion.scene import SceneSpec, Simulator
 
@@ -210,9 +211,6 @@ class Plane:
         return "xyz"[self.across] + "xyz"[self.up]
 
 
-PLANES = ("xy", "yz", "xz")
-
-
 def robot_base(sim: Simulator) -> np.ndarray:
     """World position (3,) of the robot's first joint (the body it turns)."""
     model, data = sim.model, sim.data
@@ -259,7 +257,7 @@ def scene_plane(sim: Simulator, name: str | None = None, reach: np.ndarray | Non
     """
     centres = zone_centres(sim)
     if name is not None:
-        normal = {"xy": 2, "yz": 0, "xz": 1}[name]
+        normal = PLANE_NORMALS[name]
     elif len(centres) < 3:
         normal = 2
     else:

@@ -162,13 +162,13 @@ $(GH_TASK)/replay.mp4: $(GH_TASK)/replay.json
 	$(CPMP) render $(GH_TASK)/path.json --scene scenes/glasshouse --out $(GH_TASK) --rate 2
 
 $(GLASSHOUSE_OUT)/exploration.png: $(GH_TASK)/replay.json
-	$(CPMP) picture $(GLASSHOUSE_OUT)/tree.npz --scene scenes/glasshouse --path $(GH_TASK)/path.json --out $@
+	$(CPMP) picture exploration $(GLASSHOUSE_OUT)/tree.npz --scene scenes/glasshouse --path $(GH_TASK)/path.json --out $@
 
 $(GH_TASK)/partition.json: $(GH_TASK)/domain.pddl $(GLASSHOUSE_OUT)/kb_m.json
 	$(CPMP) partition $< --out $(GH_TASK) --places $(GLASSHOUSE_OUT)/kb_m.json
 
 $(GH_TASK)/decomposition.png: $(GH_TASK)/partition.json
-	$(CPMP) picture $< --out $@
+	$(CPMP) picture partition $< --out $@
 
 ur5: $(UR5_TASK_DIR)/replay.json
 

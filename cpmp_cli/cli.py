@@ -2,22 +2,36 @@
 
 Every stage lives in its own module; this one only maps options to calls and
 exceptions to exit codes (``errors.ExitCode``). Nothing below it exits.
+
+Every option with a fixed set of values is an enum built from the registry the
+stage looks names up in (``EXPLORERS``, ``SAMPLINGS``, ``FLAVOURS``, ...), so
+Typer lists the values in ``--help`` and refuses any other one as a usage error
+(exit 2) before a stage starts. Those registries import nothing heavy (no OMPL,
+MuJoCo, matplotlib or unified-planning): building the command line stays cheap.
+Importing this module changes nothing in the process (no signal handler, no
+environment variable): ``main`` and the stages do that when they run.
 """
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 import signal
 import threading
 import traceback
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Optional
+from typing import Callable, Iterable, Optional
 
 import typer
 
 from cpmp_cli.errors import CpmpError, ExitCode, StageInterrupted, TimeLimitReached, UnsolvableError
+from cpmp_cli.motion.explorers import EXPLORERS, SAMPLINGS, ExploreSettings
+from cpmp_cli.pddl import FLAVOURS
+from cpmp_cli.pictures import DRAWERS, PLANE_NORMALS
+from cpmp_cli.planning import DEFAULT_DEPTH, HEURISTICS, VALIDATORS
 
 EXIT_CODES_HELP = (
     "Exit codes: 0 ok; 2 bad command line; 3 input error (a file is malformed, "
@@ -38,14 +52,70 @@ app = typer.Typer(
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 
-_state = {"debug": False}
+picture_app = typer.Typer(
+    no_args_is_help=True,
+    help="Draw an artifact as a PNG: the exploration (one panel per mode) or the partition's tree.",
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+def _choices(name: str, names: Iterable[str]) -> type[enum.StrEnum]:
+    """An enum of a registry's names: Typer shows them in --help and refuses any other value (exit 2)."""
+    return enum.StrEnum(name, [(n, n) for n in names])
+
+
+Space = _choices("Space", EXPLORERS)
+Sampling = _choices("Sampling", SAMPLINGS)
+Flavour = _choices("Flavour", FLAVOURS)
+Heuristic = _choices("Heuristic", HEURISTICS)
+Validator = _choices("Validator", VALIDATORS)
+Plane = _choices("Plane", PLANE_NORMALS)
+Drawer = _choices("Drawer", DRAWERS)
+
+EXPLORE = ExploreSettings()  # explore's defaults, shown by --help and passed on as given
+
+
+def _planner(value: str) -> str:
+    """--planner: a name in plan.PLANNERS, or up:NAME (a unified-planning engine, which plan looks up).
+
+    Not an enum: up:NAME is open-ended. The planners' module is imported only
+    when ``cpmp plan`` parses its options, which runs it anyway.
+    """
+    from cpmp_cli.planning.plan import PLANNERS, UP_PREFIX
+
+    if value in PLANNERS or (value.startswith(UP_PREFIX) and len(value) > len(UP_PREFIX)):
+        return value
+    raise typer.BadParameter(f"unknown planner {value!r}; choose one of {', '.join(sorted(PLANNERS))} or {UP_PREFIX}NAME")
+
+
+@dataclass(frozen=True)
+class Session:
+    """What the options before the command set for every stage (Typer's ``ctx.obj``)."""
+
+    debug: bool = False
 
 
 @app.callback()
 def _options(
+    ctx: typer.Context,
     debug: bool = typer.Option(False, "--debug", help="Show the traceback of an error."),
 ) -> None:
-    _state["debug"] = debug
+    ctx.obj = Session(debug=debug)
+
+
+def _stage_name(ctx: typer.Context) -> str:
+    """The command's words after ``cpmp`` ("explore", "picture partition"), for its one line."""
+    words = []
+    while ctx.parent is not None:
+        words.append(ctx.info_name or "")
+        ctx = ctx.parent
+    return " ".join(reversed(words))
+
+
+def _given(ctx: typer.Context, name: str) -> bool:
+    """True when the user gave option ``name`` (a parameter name), even with its default value."""
+    source = ctx.get_parameter_source(name)
+    return source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP")
 
 
 def _say(text: str) -> None:
@@ -75,34 +145,36 @@ def _stage(command: Callable) -> Callable:
     with one line and exit 130 (SIGINT) or 143 (SIGTERM); a ``--time-limit`` running out with one line
     and exit 5. Either way no file of the stage is half-written: the stage's
     children die with it and its outputs are committed as one set or not at
-    all (``artifacts.OutputSet``).
+    all (``artifacts.OutputSet``). Every stage takes Typer's context first
+    (``ctx``): its ``obj`` says whether ``--debug`` asked for tracebacks.
     """
 
     @functools.wraps(command)
-    def guarded(*args, **kwargs):
+    def guarded(ctx: typer.Context, **kwargs):
+        stage, debug = _stage_name(ctx), isinstance(ctx.obj, Session) and ctx.obj.debug
         try:
             with _signals_end_the_stage():
-                return command(*args, **kwargs)
+                return command(ctx, **kwargs)
         except KeyboardInterrupt as interruption:
-            if _state["debug"]:
+            if debug:
                 traceback.print_exc()
-            _say(_interrupted_line(command.__name__, interruption))
+            _say(_interrupted_line(stage, interruption))
             raise typer.Exit(int(_interruption_code(interruption))) from None
         except TimeLimitReached as limit:
-            _say(f"cpmp {command.__name__}: error: {limit}; nothing written")
+            _say(f"cpmp {stage}: error: {limit}; nothing written")
             raise typer.Exit(int(limit.exit_code)) from None
         except CpmpError as error:
-            if _state["debug"]:
+            if debug:
                 traceback.print_exc()
-            _say(f"cpmp {command.__name__}: error: {error}")
+            _say(f"cpmp {stage}: error: {error}")
             raise typer.Exit(int(error.exit_code)) from None
         except (typer.Exit, typer.Abort, typer.TyperException):
             raise
         except Exception as error:  # noqa: BLE001 - the one place a bug becomes a line
-            if _state["debug"]:
+            if debug:
                 traceback.print_exc()
             _say(
-                f"cpmp {command.__name__}: internal error: {type(error).__name__}: {error} "
+                f"cpmp {stage}: internal error: {type(error).__name__}: {error} "
                 "(rerun with --debug for the traceback)"
             )
             raise typer.Exit(int(ExitCode.INTERNAL_ERROR)) from None
@@ -113,6 +185,7 @@ def _stage(command: Callable) -> Callable:
 @app.command()
 @_stage
 def init(
+    ctx: typer.Context,
     robot_file: Path = typer.Argument(..., help="The robot: a URDF (.urdf) or an MJCF (.xml)."),
     out: Path = typer.Option(..., "--out", "-o", help="Scene folder to write scene.xml, scene.yaml and meshes/ into."),
     ee_link: Optional[str] = typer.Option(None, "--ee-link", help="Link (body) the end-effector site goes on (default: the last link)."),
@@ -138,41 +211,43 @@ def init(
 @app.command()
 @_stage
 def explore(
+    ctx: typer.Context,
     scene: Path = typer.Argument(..., help="Scene folder (with scene.yaml) or a scene .yaml file."),
     out: Path = typer.Option(Path("build"), "--out", "-o", help="Folder for tree.npz and explore.json."),
-    budget: Optional[int] = typer.Option(
-        None, help="Tree states OMPL's RRT grows in each mode (default 20000 per mode; the paper used 80000)."),
-    seed: int = typer.Option(1, help="Seed of OMPL's random generator."),
-    range_: Optional[float] = typer.Option(None, "--range", help="RRT's maximum extension in joint space, rad (default 0.3)."),
-    step: Optional[float] = typer.Option(None, help="Collision and label sampling step along motions, rad (default 0.02)."),
-    sampling: str = typer.Option(
-        "uniform", help="uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in zones not touched yet."
+    budget: int = typer.Option(EXPLORE.budget, help="Tree states OMPL's RRT grows in each mode (the paper used 80000)."),
+    seed: int = typer.Option(EXPLORE.seed, help="Seed of OMPL's random generator."),
+    range_: float = typer.Option(EXPLORE.range, "--range", help="RRT's maximum extension in joint space, rad."),
+    step: float = typer.Option(EXPLORE.step, help="Collision and label sampling step along motions, rad."),
+    sampling: Sampling = typer.Option(
+        Sampling(EXPLORE.sampling), help="uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in zones not touched yet."
     ),
     window: Optional[int] = typer.Option(
-        None, help="States without a new label that end a mode's growth (default: budget/4 uniform, budget/10 adaptive)."
+        None, help="States without a new label that end a mode's growth (none given: derived from --budget and "
+                   "--sampling, budget/4 uniform, budget/10 adaptive)."
     ),
-    space: str = typer.Option("c", help="c: grow a tree in C-space; ef: grow a graph over end-effector cells (paper §5)."),
-    resolution: Optional[float] = typer.Option(None, help="--space ef: edge of a workspace cell, m (default 0.05)."),
-    workers: int = typer.Option(1, help="Processes exploring modes side by side; the artifacts do not depend on it."),
+    space: Space = typer.Option(Space(EXPLORE.space), help="c: grow a tree in C-space; ef: grow a graph over end-effector cells (paper §5)."),
+    resolution: float = typer.Option(EXPLORE.resolution, help="--space ef: edge of a workspace cell, m."),
+    workers: int = typer.Option(EXPLORE.workers, help="Processes exploring modes side by side; the artifacts do not depend on it."),
     connect_checks: int = typer.Option(
-        20000, help="Validity checks per OMPL RRTConnect query that joins region pieces or lands a mode switch."),
+        EXPLORE.connect_checks, help="Validity checks per OMPL RRTConnect query that joins region pieces or lands a mode switch."),
     switch_tries: int = typer.Option(
-        4, help="Per mode switch: zone configurations tried per piece, and join targets tried per kind."),
+        EXPLORE.switch_tries, help="Per mode switch: zone configurations tried per piece, and join targets tried per kind."),
     strict: bool = typer.Option(
         False, "--strict", help="Exit 8 when the completeness audit has findings (the artifacts are still written)."),
     time_limit: Optional[float] = typer.Option(
-        None, help="Wall-clock seconds for the whole exploration (default: none); past it every phase stops and "
+        None, help="Wall-clock seconds for the whole exploration (none given: no limit); past it every phase stops and "
                    "explore saves what it has, stopped_by: time."),
 ) -> None:
     """Explore the scene's C-space (OMPL's RRT) or EF-Space with MuJoCo collision checking; label every vertex."""
     from cpmp_cli.motion.audit import summary_line
     from cpmp_cli.errors import IncompleteExplorationError
-    from cpmp_cli.motion.explore import ExploreSettings, run_explore
+    from cpmp_cli.motion.explore import run_explore
 
-    given = {"budget": budget, "range": range_, "step": step, "sampling": sampling, "window": window,
-             "space": space, "resolution": resolution, "workers": workers, "connect_checks": connect_checks,
-             "switch_tries": switch_tries, "time_limit": time_limit}
-    settings = ExploreSettings(seed=seed, progress=True, **{k: v for k, v in given.items() if v is not None})
+    settings = ExploreSettings(
+        budget=budget, seed=seed, range=range_, step=step, sampling=sampling.value, window=window, space=space.value,
+        resolution=resolution, workers=workers, connect_checks=connect_checks, switch_tries=switch_tries,
+        time_limit=time_limit, progress=True,
+    )
     result = run_explore(scene, _writable(out), settings)
     report = result.report
     _say(
@@ -193,6 +268,7 @@ def explore(
 @app.command()
 @_stage
 def extract(
+    ctx: typer.Context,
     tree: Path = typer.Argument(..., help="tree.npz written by explore."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for kb_m.json and kb_m.pddl (default: the tree's)."),
 ) -> None:
@@ -209,17 +285,18 @@ def extract(
 @app.command()
 @_stage
 def merge(
+    ctx: typer.Context,
     kb_m: Path = typer.Argument(..., help="kb_m.json written by extract."),
     kb: Path = typer.Option(..., "--kb", help="Knowledge base of objects (KB_O), e.g. kb/phone.yaml."),
     task: str = typer.Option(..., "--task", help="Task name in the tasks file."),
-    tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (default: KB path with .tasks.yaml)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json."),
-    flavour: str = typer.Option("strips", help="strips (every planner reads it) or adl (:derived, negative preconditions)."),
+    tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (none given: the KB's path with .tasks.yaml)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json (none given: kb_m.json's)."),
+    flavour: Flavour = typer.Option(Flavour("strips"), help="strips (every planner reads it) or adl (:derived, negative preconditions)."),
     naive: bool = typer.Option(
         False, "--naive", help="The naive hierarchical encoding: KB_O alone, every object assumed reachable (no KB_M motions)."
     ),
     time_limit: Optional[float] = typer.Option(
-        None, help="Wall-clock limit in seconds (default: none); when it runs out: exit 5, nothing written."
+        None, help="Wall-clock limit in seconds (none given: no limit); when it runs out: exit 5, nothing written."
     ),
     prune: bool = typer.Option(
         False, "--prune", help="Drop actions no reachable state can use (exact search when small, else delete relaxation)."
@@ -227,14 +304,11 @@ def merge(
 ) -> None:
     """Γ(KB_M, KB_O): compile KB_M and the knowledge base into PDDL for one task."""
     from cpmp_cli.symbolic.merge import run_merge
-    from cpmp_cli.pddl.task import FLAVOURS
     from cpmp_cli.processes import time_limit as limited
 
-    if flavour not in FLAVOURS:
-        raise typer.BadParameter(f"unknown flavour {flavour!r}; choose one of {list(FLAVOURS)}", param_hint="--flavour")
     tasks_path = tasks or kb.with_name(kb.name.removesuffix(".yaml") + ".tasks.yaml")
     with limited(_time_limit(time_limit)):
-        result = run_merge(kb_m, kb, tasks_path, task, _writable(out or kb_m.parent), flavour=flavour, naive=naive, prune=prune)
+        result = run_merge(kb_m, kb, tasks_path, task, _writable(out or kb_m.parent), flavour=flavour.value, naive=naive, prune=prune)
     _say(result.summary())
     for rule, reason in result.dropped:
         _say(f"merge: dropped rule {rule}: {reason}")
@@ -243,9 +317,10 @@ def merge(
 @app.command()
 @_stage
 def partition(
+    ctx: typer.Context,
     domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for partition.json, partition.dot, partition.png (default: the domain's)."),
-    heuristic: str = typer.Option("min-fill", help="Elimination heuristic (networkx): min-fill or min-degree."),
+    heuristic: Heuristic = typer.Option(Heuristic("min-fill"), help="Elimination heuristic (networkx): min-fill or min-degree."),
     places: Optional[Path] = typer.Option(
         None, "--places",
         help="Geometry-guided: kb_m.json or a cpmp.places file; eliminates region by region (Fig. 2's rooms).",
@@ -255,14 +330,11 @@ def partition(
     ),
 ) -> None:
     """PartitionKBtoTree: tree-decompose the domain's interaction graph; assign each action to a node."""
-    from cpmp_cli.planning.partition import HEURISTICS, run_partition
-
-    if heuristic not in HEURISTICS:
-        raise typer.BadParameter(f"unknown heuristic {heuristic!r}; choose one of {list(HEURISTICS)}", param_hint="--heuristic")
     from cpmp_cli.artifacts.files import check_member
+    from cpmp_cli.planning.partition import run_partition
 
     check_member(domain)  # merge's domain.pddl, not one left from another merge
-    result = run_partition(domain, _writable(out or domain.parent), heuristic, places, problem=problem)
+    result = run_partition(domain, _writable(out or domain.parent), heuristic.value, places, problem=problem)
     _say(result.summary())
     if result.png_skipped:
         _say(f"partition: no picture ({result.png_skipped}); partition.dot is written")
@@ -271,11 +343,13 @@ def partition(
 @app.command()
 @_stage
 def plan(
+    ctx: typer.Context,
     domain: Path = typer.Argument(..., help="domain.pddl written by merge."),
     problem: Optional[Path] = typer.Argument(None, help="problem.pddl (default: beside the domain)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for plan.txt (default: the domain's)."),
     planner: str = typer.Option(
-        "fd", help="fd (Fast Downward), factored (Algorithm 4), external (see --command) or up:NAME"
+        "fd", parser=_planner, metavar="<name|up:name>",
+        help="fd (Fast Downward), factored (Algorithm 4), external (see --command) or up:NAME"
         " (a unified-planning engine: up:pyperplan, up:tamer, up:enhsp, up:lpg, up:symk, ...).",
     ),
     command: Optional[str] = typer.Option(
@@ -291,37 +365,33 @@ def plan(
     optimal: bool = typer.Option(
         False, "--optimal", help="An optimal plan: Fast Downward's seq-opt-lmcut (STRIPS flavour), or an optimal up:NAME engine.",
     ),
-    validator: str = typer.Option(
-        "auto", help="auto (cpmp's simulator for cpmp's files, Fast Downward's translator for other PDDL), cpmp, fd or up (unified-planning's validator).",
+    validator: Validator = typer.Option(
+        Validator("auto"), help="auto (cpmp's simulator for cpmp's files, Fast Downward's translator for other PDDL), cpmp, fd or up (unified-planning's validator).",
     ),
     partition_file: Optional[Path] = typer.Option(
         None, "--partition",
         help="factored: partition.json (default: beside the domain if there, else computed with min-fill).",
     ),
-    depth: Optional[int] = typer.Option(None, help="factored: segments per node and parent (default 8)."),
+    depth: int = typer.Option(DEFAULT_DEPTH, help="factored: segments per node and parent."),
     why_budget: float = typer.Option(
         30.0, help="Seconds why-not may spend re-planning relaxed variants of a task proven unsolvable (0: none)."
     ),
 ) -> None:
     """Solve the merged task with Fast Downward, the factored planner or any PDDL planner; validate; write plan.txt."""
-    from cpmp_cli.planning.plan import PLANNERS, UP_PREFIX, VALIDATORS, process_start, run_plan
+    from cpmp_cli.planning.plan import process_start, run_plan
 
-    if planner not in PLANNERS and not (planner.startswith(UP_PREFIX) and len(planner) > len(UP_PREFIX)):
-        raise typer.BadParameter(f"unknown planner {planner!r}; choose one of {sorted(PLANNERS)} or up:NAME", param_hint="--planner")
-    if planner != "factored" and (partition_file is not None or depth is not None):
+    if planner != "factored" and (partition_file is not None or _given(ctx, "depth")):
         raise typer.BadParameter("--partition and --depth are options of --planner factored", param_hint="--planner")
     if planner != "external" and plan_file is not None:
         raise typer.BadParameter("--plan-file is an option of --planner external", param_hint="--plan-file")
-    if validator not in VALIDATORS:
-        raise typer.BadParameter(f"unknown validator {validator!r}; choose one of {list(VALIDATORS)}", param_hint="--validator")
-    if optimal and fd_alias != "lama-first":
+    if optimal and _given(ctx, "fd_alias"):
         raise typer.BadParameter("--optimal chooses Fast Downward's configuration; give --fd-alias or --optimal, not both", param_hint="--optimal")
-    if planner == "fd" and fd_alias != "lama-first":
+    if planner == "fd" and _given(ctx, "fd_alias"):
         from cpmp_cli.planning.plan import fd_aliases
 
         if fd_alias not in fd_aliases():
             raise typer.BadParameter(f"unknown alias {fd_alias!r}; Fast Downward's are {', '.join(fd_aliases())}", param_hint="--fd-alias")
-    if depth is not None and depth < 1:
+    if depth < 1:
         raise typer.BadParameter(f"expected a positive depth, got {depth}", param_hint="--depth")
     if not 0 <= why_budget < float("inf"):
         raise typer.BadParameter(f"expected a number of seconds, 0 or more, got {why_budget}", param_hint="--why-budget")
@@ -336,7 +406,7 @@ def plan(
         result = run_plan(
             domain, problem, _writable(out or domain.parent), planner=planner, command=command,
             time_limit=time_limit, fd_alias=fd_alias, partition=partition_file, depth=depth,
-            optimal=optimal, validator=validator, plan_file=plan_file, started=process_start(),
+            optimal=optimal, validator=validator.value, plan_file=plan_file, started=process_start(),
         )
     except UnsolvableError:
         from cpmp_cli.planning.whynot import explain
@@ -351,6 +421,7 @@ def plan(
 @app.command()
 @_stage
 def decode(
+    ctx: typer.Context,
     plan_file: Path = typer.Argument(..., metavar="PLAN", help="plan.txt written by plan."),
     scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
     merge_json: Optional[Path] = typer.Option(None, "--merge", help="merge.json (default: beside the plan)."),
@@ -412,6 +483,7 @@ def _lookat(text: Optional[str]) -> Optional[tuple[float, float, float]]:
 @app.command()
 @_stage
 def render(
+    ctx: typer.Context,
     path_file: Path = typer.Argument(..., metavar="PATH", help="path.json written by decode."),
     scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for replay.mp4 and keyframes.png (default: the path's)."),
@@ -421,7 +493,7 @@ def render(
     rate: float = typer.Option(1.0, min=0.01, help="Playback rate of the path's timed trajectory (2: twice as fast)."),
     speed: float = typer.Option(3.0, min=0.01, help="A path without a timed trajectory: joint-space speed, rad/s (door joints included)."),
     hold: float = typer.Option(0.5, min=0.0, help="Seconds the video holds the pose at each step's end."),
-    plane: Optional[str] = typer.Option(None, help="The scene's main plane: xy (seen top-down), yz or xz (default: from the zones)."),
+    plane: Optional[Plane] = typer.Option(None, help="The scene's main plane: xy (seen top-down), yz or xz (none given: chosen from the zones)."),
     azimuth: Optional[float] = typer.Option(None, help="Camera azimuth, degrees (default: chosen from the scene)."),
     elevation: Optional[float] = typer.Option(None, help="Camera elevation, degrees (negative looks down)."),
     distance: Optional[float] = typer.Option(None, min=0.01, help="Camera distance from the point it looks at, m."),
@@ -430,11 +502,9 @@ def render(
     """Render the decoded path in MuJoCo (offscreen, EGL or OSMesa): replay.mp4 and keyframes.png."""
     from cpmp_cli.pictures import gl
 
-    if plane is not None and plane not in ("xy", "yz", "xz"):
-        raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
     settings_args = dict(
         width=_even_pixels(width, "--width"), height=_even_pixels(height, "--height"), fps=fps, speed=speed,
-        rate=rate, hold=hold, plane=plane, azimuth=azimuth, elevation=elevation, distance=distance, lookat=_lookat(lookat),
+        rate=rate, hold=hold, plane=plane and plane.value, azimuth=azimuth, elevation=elevation, distance=distance, lookat=_lookat(lookat),
     )
     backend = gl.choose_backend()  # before anything imports MuJoCo
     from cpmp_cli.pictures.render import RenderSettings, run_render
@@ -450,47 +520,55 @@ def render(
     )
 
 
-@app.command()
+@picture_app.command("exploration")
 @_stage
-def picture(
-    artifact: Path = typer.Argument(..., help="tree.npz (the exploration) or partition.json (the decomposition)."),
-    scene: Optional[Path] = typer.Option(None, "--scene", help="tree.npz: the scene folder explore was run on."),
-    path_file: Optional[Path] = typer.Option(None, "--path", help="tree.npz: a decoded path.json to draw on top."),
-    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="tree.npz: kb_m.json to check regions against (default: beside the tree, if there)."),
-    plane: Optional[str] = typer.Option(None, help="tree.npz: the plane to project onto, xy, yz or xz (default: from the zones)."),
-    drawer: str = typer.Option("auto", help="partition.json: dot, matplotlib, or auto (dot for small trees when installed)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (default: exploration.png or decomposition.png beside the artifact)."),
+def picture_exploration(
+    ctx: typer.Context,
+    tree: Path = typer.Argument(..., metavar="TREE", help="tree.npz written by explore."),
+    scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
+    path_file: Optional[Path] = typer.Option(None, "--path", help="A decoded path.json to draw on top."),
+    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json to check regions against (none given: beside the tree, if there)."),
+    plane: Optional[Plane] = typer.Option(None, help="The plane to project onto, xy, yz or xz (none given: chosen from the zones)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (none given: exploration.png beside the tree)."),
 ) -> None:
-    """Draw an artifact as a PNG: the exploration, one panel per mode, or the partition's tree."""
+    """The exploration as a PNG, one panel per mode: the graph's vertices coloured by region, the path on top."""
     from cpmp_cli.pictures import figures
 
-    if artifact.suffix == ".npz":
-        if scene is None:
-            raise typer.BadParameter("drawing tree.npz needs the scene", param_hint="--scene")
-        if plane is not None and plane not in ("xy", "yz", "xz"):
-            raise typer.BadParameter(f"unknown plane {plane!r}; choose one of ['xy', 'yz', 'xz']", param_hint="--plane")
-        beside = artifact.with_name("kb_m.json")
-        inputs = figures.ExplorationInputs(
-            tree=artifact, scene=scene, kb_m=kb_m or (beside if beside.is_file() else None), path=path_file, plane=plane,
-        )
-        target = out or artifact.with_name(figures.EXPLORATION_FILE)
-        _writable(target.parent)
-        panels = figures.exploration_picture(inputs, target)
-        _say(f"picture: {len(panels)} mode panel(s) of the exploration" + (" with the path" if path_file else "") + f" in {target}")
-        return
-    if drawer not in figures.DRAWERS:
-        raise typer.BadParameter(f"unknown drawer {drawer!r}; choose one of {list(figures.DRAWERS)}", param_hint="--drawer")
-    if artifact.suffix != ".json":
-        raise typer.BadParameter(f"{artifact}: expected tree.npz or partition.json", param_hint="ARTIFACT")
-    target = out or artifact.with_name(figures.DECOMPOSITION_FILE)
+    beside = tree.with_name("kb_m.json")
+    inputs = figures.ExplorationInputs(
+        tree=tree, scene=scene, kb_m=kb_m or (beside if beside.is_file() else None), path=path_file,
+        plane=plane and plane.value,
+    )
+    target = out or tree.with_name(figures.EXPLORATION_FILE)
     _writable(target.parent)
-    how = figures.partition_picture(artifact, target, drawer)
+    panels = figures.exploration_picture(inputs, target)
+    _say(f"picture: {len(panels)} mode panel(s) of the exploration" + (" with the path" if path_file else "") + f" in {target}")
+
+
+@picture_app.command("partition")
+@_stage
+def picture_partition(
+    ctx: typer.Context,
+    partition: Path = typer.Argument(..., metavar="PARTITION", help="partition.json written by partition."),
+    drawer: Drawer = typer.Option(Drawer("auto"), help="dot, matplotlib, or auto (dot for small trees when installed)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (none given: decomposition.png beside the partition)."),
+) -> None:
+    """The partition's tree decomposition as a PNG (Fig. 2): its nodes, their propositions and actions."""
+    from cpmp_cli.pictures import figures
+
+    target = out or partition.with_name(figures.DECOMPOSITION_FILE)
+    _writable(target.parent)
+    how = figures.partition_picture(partition, target, drawer.value)
     _say(f"picture: the decomposition drawn with {how} in {target}")
+
+
+app.add_typer(picture_app, name="picture")
 
 
 @app.command()
 @_stage
 def show(
+    ctx: typer.Context,
     artifact: Path = typer.Argument(..., help="Any artifact: tree.npz, explore.json, kb_m.json, domain.pddl, problem.pddl, merge.json, partition.json, plan.txt, path.json, replay.json."),
 ) -> None:
     """Summarise an artifact: its counts, and its regions, actions, rules or steps as tables (rich on a terminal)."""
@@ -545,12 +623,14 @@ def _writable(folder: Path) -> Path:
 
 
 def main() -> None:
-    """Entry point of the ``cpmp`` console script.
+    """Run the command line (``cpmp_cli.__main__.main``, the console script, calls it).
 
     SIGTERM (``kill``, a supervisor, ``timeout``) ends a stage the way Ctrl-C
     does: one line, exit 130, children ended, nothing half-written
     (``_signals_end_the_stage``); before and after the stage both have their
     default effect (no Python traceback for a Ctrl-C while parsing options).
+    ``__main__`` sets them so before importing this module; setting them here
+    again serves a console script installed before the entry point moved there.
     """
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)

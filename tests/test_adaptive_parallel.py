@@ -164,10 +164,11 @@ def test_adaptive_gives_up_no_zone_uniform_growth_reaches(tmp_path):
     assert report["states"] >= 20000 // 4  # the uniform window, after giving zones up
 
 
-@pytest.mark.parametrize("option,value", [("--sampling", "greedy"), ("--workers", "0"), ("--space", "joint"),
-                                          ("--window", "0"), ("--resolution", "-1")])
-def test_bad_explorer_choices_are_input_errors(tmp_path, option, value):
+@pytest.mark.parametrize("option,value,code", [("--sampling", "greedy", 2), ("--workers", "0", 3), ("--space", "joint", 2),
+                                               ("--window", "0", 3), ("--resolution", "-1", 3)])
+def test_bad_explorer_settings_are_refused_before_exploring(tmp_path, option, value, code):
+    """A name outside the registry is a usage error (2, Click's); a number out of range an input error (3)."""
     done = run_cpmp("explore", PHONE_SCENE, "--out", tmp_path, option, value, check=False)
-    assert done.returncode == 3, done.stderr
+    assert done.returncode == code, done.stderr
     assert option in done.stderr and "Traceback" not in done.stderr
     assert not (tmp_path / "tree.npz").exists()

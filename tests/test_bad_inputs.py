@@ -16,7 +16,7 @@ then mutating them), runs the command once and checks:
 
 case.yaml keys::
 
-    stage: merge                    # the subcommand
+    stage: merge                    # the subcommand ("picture exploration": a command of a group)
     about: one sentence             # what is wrong with the input
     copy: [kb_m.json]               # files of the session phone run copied into {run}/
     files:                          # built in order, each at a placeholder path
@@ -42,7 +42,8 @@ case.yaml keys::
     xfail: "why cpmp misbehaves here"   # optional: a known bug, pytest.mark.xfail(strict=True)
 
 A case whose subcommand this build of cpmp lacks is skipped; every subcommand
-``cpmp --help`` lists must have at least one case.
+``cpmp --help`` lists (and every command of a group it lists, as ``picture``'s)
+must have at least one case.
 
 How a case runs: in this process, through Typer's CliRunner (a process start
 costs more than most cases), with pytest's ``capfd`` catching what child
@@ -316,7 +317,7 @@ def run_in_process(stage: str, args: list[str], capfd) -> Finished:
     (not SystemExit) is a traceback a user would see: it is returned as one.
     """
     capfd.readouterr()
-    result = CliRunner().invoke(app, [stage, *args])
+    result = CliRunner().invoke(app, [*stage.split(), *args])
     children = capfd.readouterr().err
     stderr = children + result.stderr
     if result.exception is not None and not isinstance(result.exception, SystemExit):
@@ -326,8 +327,15 @@ def run_in_process(stage: str, args: list[str], capfd) -> Finished:
 
 @functools.lru_cache(maxsize=1)
 def _commands() -> frozenset[str]:
-    """The subcommands ``cpmp --help`` lists (newer ones join the pipeline's stages)."""
-    return frozenset(listed_commands(CliRunner().invoke(app, ["--help"]).output))
+    """The subcommands ``cpmp --help`` lists (newer ones join the pipeline's stages); a group's as "group command"."""
+    commands = set()
+    for name in listed_commands(CliRunner().invoke(app, ["--help"]).output):
+        page = CliRunner().invoke(app, [name, "--help"]).output
+        if re.search(r"^\W*Commands\b", page, re.MULTILINE):  # a group: its commands are the stages
+            commands.update(f"{name} {command}" for command in listed_commands(page))
+        else:
+            commands.add(name)
+    return frozenset(commands)
 
 
 def test_the_corpus_covers_every_subcommand():
@@ -368,7 +376,7 @@ def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monke
 
     args = [str(a) for a in case["args"]]
     if case_dir.name in SUBPROCESS_CASES:
-        done = run_cpmp(case["stage"], *args, check=False)
+        done = run_cpmp(*case["stage"].split(), *args, check=False)
     else:
         monkeypatch.chdir(ROOT)
         done = run_in_process(case["stage"], args, capfd)

@@ -5,16 +5,23 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import pytest
+import typer
+import typer.main
 from typer.testing import CliRunner
 
-from conftest import PHONE_KB, PHONE_SCENE, run_cpmp
+from conftest import PHONE_KB, PHONE_SCENE, ROOT, run_cpmp
+from cpmp_cli import cli
 from cpmp_cli.cli import app
 from cpmp_cli.artifacts.plan_file import format_plan, read_plan
 
-COMMANDS = ["init", "explore", "extract", "merge", "partition", "plan", "decode", "render", "picture", "show"]
+COMMANDS = ["init", "explore", "extract", "merge", "partition", "plan", "decode", "render", "show", "picture"]
+PICTURE_COMMANDS = ["exploration", "partition"]
 PHONE_TASKS = ["call_all", "call_all_derived", "call_b", "unlock_only"]
 
 
@@ -77,17 +84,163 @@ def test_no_arguments_shows_help():
         ("decode", ["--scene", "--merge", "--kb-m", "--tree", "--out"]),
         ("render", ["--scene", "--out", "--width", "--height", "--fps", "--rate", "--speed", "--hold", "--plane",
                     "--azimuth", "--elevation", "--distance", "--lookat"]),
-        ("picture", ["--scene", "--path", "--kb-m", "--plane", "--drawer", "--out"]),
+        ("picture exploration", ["TREE", "--scene", "--path", "--kb-m", "--plane", "--out"]),
+        ("picture partition", ["PARTITION", "--drawer", "--out"]),
         ("show", ["replay.json", "tree.npz"]),
     ],
 )
 def test_subcommand_help(command, options):
-    done = CliRunner().invoke(app, [command, "--help"])
+    done = CliRunner().invoke(app, [*command.split(), "--help"])
     assert done.exit_code == 0, done.output
     text = flat(done.output)
     assert re.search(rf"Usage: \S+ {command} ", text), text
     for option in options:
         assert option in text
+
+
+def test_picture_lists_its_two_commands():
+    done = CliRunner().invoke(app, ["picture", "--help"])
+    assert done.exit_code == 0, done.output
+    assert listed_commands(done.output) == PICTURE_COMMANDS
+
+
+# --------------------------------------------------------------------------- choices and defaults
+
+
+def _option(command: str, name: str):
+    """The Click option ``name`` (e.g. "--sampling") of ``cpmp <command>``, as Typer built it."""
+    found = typer.main.get_command(app)
+    for word in command.split():
+        found = found.commands[word]
+    return next(p for p in found.params if name in p.opts)
+
+
+# Every option with a fixed set of values, and the registry its values must be exactly.
+REGISTRY_CHOICES = [
+    ("explore", "--space", lambda: __import__("cpmp_cli.motion.explorers", fromlist=["x"]).EXPLORERS),
+    ("explore", "--sampling", lambda: __import__("cpmp_cli.motion.explorers", fromlist=["x"]).SAMPLINGS),
+    ("merge", "--flavour", lambda: __import__("cpmp_cli.pddl", fromlist=["x"]).FLAVOURS),
+    ("partition", "--heuristic", lambda: __import__("cpmp_cli.planning", fromlist=["x"]).HEURISTICS),
+    ("plan", "--validator", lambda: __import__("cpmp_cli.planning", fromlist=["x"]).VALIDATORS),
+    ("render", "--plane", lambda: __import__("cpmp_cli.pictures", fromlist=["x"]).PLANE_NORMALS),
+    ("picture exploration", "--plane", lambda: __import__("cpmp_cli.pictures", fromlist=["x"]).PLANE_NORMALS),
+    ("picture partition", "--drawer", lambda: __import__("cpmp_cli.pictures", fromlist=["x"]).DRAWERS),
+]
+
+
+@pytest.mark.parametrize("command,option,registry", REGISTRY_CHOICES, ids=[f"{c} {o}" for c, o, _ in REGISTRY_CHOICES])
+def test_a_choice_offers_its_registry_and_refuses_anything_else_with_exit_2(command, option, registry, tmp_path):
+    """Each name of the registry is listed in --help; a name outside it is Click's usage error, before any work."""
+    names = list(registry())
+    help_text = flat(CliRunner().invoke(app, [*command.split(), "--help"]).output)
+    assert "<" + "|".join(names) + ">" in help_text, help_text
+    done = CliRunner().invoke(app, [*command.split(), str(tmp_path / "missing"), option, "bogus", "--out", str(tmp_path / "out")])
+    assert done.exit_code == 2, done.output
+    assert option in flat(done.output) and "'bogus'" in flat(done.output)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value,accepted", [
+    ("fd", True), ("factored", True), ("external", True), ("up:pyperplan", True), ("up:anything", True),
+    ("up:", False), ("FD", False), ("magic", False), ("", False), ("fd ", False),
+])
+def test_the_planner_choice_is_a_registry_name_or_up_engine(value, accepted):
+    if accepted:
+        assert cli._planner(value) == value
+    else:
+        with pytest.raises(typer.BadParameter, match="unknown planner"):
+            cli._planner(value)
+
+
+def test_every_registry_planner_is_accepted():
+    from cpmp_cli.planning.plan import PLANNERS
+
+    for name in PLANNERS:
+        assert cli._planner(name) == name
+
+
+def test_explore_shows_and_passes_the_settings_defaults():
+    """explore's options default to ExploreSettings' own values (no None standing for a default typed in the help)."""
+    from cpmp_cli.motion.explorers import ExploreSettings
+
+    defaults = ExploreSettings()
+    for option, field in [("--budget", "budget"), ("--seed", "seed"), ("--range", "range"), ("--step", "step"),
+                          ("--sampling", "sampling"), ("--space", "space"), ("--resolution", "resolution"),
+                          ("--workers", "workers"), ("--connect-checks", "connect_checks"),
+                          ("--switch-tries", "switch_tries"), ("--window", "window"), ("--time-limit", "time_limit")]:
+        assert _option("explore", option).default == getattr(defaults, field), option
+
+
+def test_plan_depth_defaults_to_the_factored_planners_bound():
+    from cpmp_cli.planning import factored
+
+    assert _option("plan", "--depth").default == factored.DEFAULT_DEPTH
+
+
+def test_debug_lives_in_the_context_not_in_a_module_global(tmp_path):
+    """--debug reaches the stage through ctx.obj: one run with it, one without, in one process."""
+    missing = tmp_path / "gone" / "tree.npz"
+    plain = CliRunner().invoke(app, ["extract", str(missing), "--out", str(tmp_path / "o1")])
+    assert plain.exit_code == 3 and "Traceback" not in plain.output, plain.output
+    traced = CliRunner().invoke(app, ["--debug", "extract", str(missing), "--out", str(tmp_path / "o2")])
+    assert traced.exit_code == 3 and "Traceback" in traced.output, traced.output
+    again = CliRunner().invoke(app, ["extract", str(missing), "--out", str(tmp_path / "o3")])
+    assert "Traceback" not in again.output, "--debug of the previous run stayed on"
+
+
+IMPORT_EVERY_MODULE = textwrap.dedent("""
+    import ast, importlib, importlib.util, io, logging, os, pathlib, signal, sys, warnings
+    from ompl import util as ou  # first, so OMPL's own log level is the one to keep
+
+    sys.argv = ["cpmp"]  # as the console script runs: a module must not act on it either
+    package = pathlib.Path(importlib.util.find_spec("cpmp_cli").submodule_search_locations[0])
+
+    # The libraries cpmp's modules import at their top, imported first: what a library does on
+    # its own import (numpy's and scipy's warning filters) is not cpmp's doing.
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.parse(path.read_text()).body:
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else (
+                [node.module] if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module else [])
+            for library in (n for n in names if not n.startswith("cpmp_cli")):
+                try:
+                    importlib.import_module(library)
+                except ImportError:
+                    pass
+
+    def state():
+        handlers = {s: signal.getsignal(s) for s in signal.valid_signals() if s not in (signal.SIGKILL, signal.SIGSTOP)}
+        loggers = {name: (l.level, list(l.handlers)) for name, l in logging.root.manager.loggerDict.items()
+                   if isinstance(l, logging.Logger) and (l.level, l.handlers) != (logging.NOTSET, [])}
+        return {"environ": dict(os.environ), "signals": handlers, "root": (logging.root.level, list(logging.root.handlers)),
+                "loggers": loggers, "warnings": list(warnings.filters), "path": list(sys.path), "cwd": os.getcwd(),
+                "ompl": ou.getLogLevel()}
+
+    # Module names from the files (pkgutil.walk_packages would import the packages before they are checked).
+    names = sorted(".".join(("cpmp_cli", *p.relative_to(package).with_suffix("").parts)).removesuffix(".__init__")
+                   for p in package.rglob("*.py"))
+    for name in names:
+        before = state()
+        out, err = sys.stdout, sys.stderr
+        sys.stdout, sys.stderr = io.StringIO(), io.StringIO()
+        try:
+            importlib.import_module(name)
+        finally:
+            printed = sys.stdout.getvalue() + sys.stderr.getvalue()
+            sys.stdout, sys.stderr = out, err
+        changed = [key for key, value in state().items() if before[key] != value]
+        if changed or printed:
+            print(f"{name}: changed {changed} printed {printed!r}")
+    print(f"imported {len(names)} modules")
+""")
+
+
+def test_importing_any_cpmp_module_changes_nothing_in_the_process():
+    """No module does work on import: environment, signal handlers, logging, warnings, sys.path, OMPL's log level, output."""
+    done = subprocess.run([sys.executable, "-c", IMPORT_EVERY_MODULE], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.strip().splitlines()
+    assert lines[-1].startswith("imported ") and int(lines[-1].split()[1]) > 40, done.stdout
+    assert lines[:-1] == [], done.stdout
 
 
 def test_unknown_command_is_a_usage_error():

@@ -1,4 +1,4 @@
-"""cpmp render and cpmp picture on real runs: images that show something, change when the robot moves,
+"""cpmp render and cpmp picture (exploration, partition) on real runs: images that show something, change when the robot moves,
 one key frame per plan step, one exploration panel per mode, doors along their sweeps, same bytes twice.
 
 Renders are small (160x120, a few dozen frames) and go through the ``cpmp``
@@ -183,7 +183,7 @@ def test_render_refuses_bad_input_with_one_line(phone_run, tmp_path):
 
 def test_the_exploration_has_one_panel_per_mode_with_the_path_on_top(glasshouse, tmp_path):
     target = tmp_path / "exploration.png"
-    run_cpmp("picture", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
+    run_cpmp("picture", "exploration", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
              "--path", glasshouse / "water_and_light" / "path.json", "--out", target)
     explore = json.loads((glasshouse / "explore.json").read_text())
     panels = _panels(target)
@@ -193,31 +193,31 @@ def test_the_exploration_has_one_panel_per_mode_with_the_path_on_top(glasshouse,
     assert sum(p["states"] for p in panels) == explore["vertices"]
     assert all(crop.std() > 10 for crop in _crops(target))
     again = tmp_path / "again.png"
-    run_cpmp("picture", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
+    run_cpmp("picture", "exploration", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
              "--path", glasshouse / "water_and_light" / "path.json", "--out", again)
     assert again.read_bytes() == target.read_bytes()
 
 
 def test_the_phone_exploration_is_one_panel_on_the_wall_plane(phone_run, tmp_path):
-    done = run_cpmp("picture", phone_run / "tree.npz", "--scene", PHONE_SCENE, "--out", tmp_path / "e.png")
+    done = run_cpmp("picture", "exploration", phone_run / "tree.npz", "--scene", PHONE_SCENE, "--out", tmp_path / "e.png")
     assert [p["title"] for p in _panels(tmp_path / "e.png")] == ["initial"]
     assert "1 mode panel" in done.stderr
 
 
 def test_picture_refuses_bad_input_with_one_line(phone_run, glasshouse, tmp_path):
-    done = run_cpmp("picture", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
+    done = run_cpmp("picture", "exploration", glasshouse / "tree.npz", "--scene", GLASSHOUSE_SCENE,
                     "--path", phone_run / "call_all" / "path.json", "--out", tmp_path / "x.png", check=False)
     assert done.returncode == 3
     _one_error_line(done, "path.json", "another tree.npz")
-    done = run_cpmp("picture", phone_run / "tree.npz", "--scene", GLASSHOUSE_SCENE, "--out", tmp_path / "x.png", check=False)
+    done = run_cpmp("picture", "exploration", phone_run / "tree.npz", "--scene", GLASSHOUSE_SCENE, "--out", tmp_path / "x.png", check=False)
     assert done.returncode == 3
     _one_error_line(done, "scene.yaml")
-    done = run_cpmp("picture", phone_run / "tree.npz", "--out", tmp_path / "x.png", check=False)
+    done = run_cpmp("picture", "exploration", phone_run / "tree.npz", "--out", tmp_path / "x.png", check=False)
     assert done.returncode == 2 and "--scene" in done.stderr
     broken = json.loads(FIXTURE_PARTITION.read_text())
     broken["edges"].append({"child": "n1", "parent": "n3", "shared": []})
     (tmp_path / "partition.json").write_text(json.dumps(broken))
-    done = run_cpmp("picture", tmp_path / "partition.json", check=False)
+    done = run_cpmp("picture", "partition", tmp_path / "partition.json", check=False)
     assert done.returncode == 3
     _one_error_line(done, "partition.json", "edges", "not a tree")
     assert not list(tmp_path.glob("*.png"))
@@ -229,7 +229,7 @@ def test_the_decomposition_is_drawn_without_graphviz_too(tmp_path):
     [panel] = _panels(target)
     assert panel["nodes"] == 4
     assert _crops(target)[0].std() > 2  # a few nodes on white
-    done = run_cpmp("picture", FIXTURE_PARTITION, "--out", tmp_path / "auto.png")
+    done = run_cpmp("picture", "partition", FIXTURE_PARTITION, "--out", tmp_path / "auto.png")
     drawer = "graphviz dot" if shutil.which("dot") else "matplotlib"
     assert f"drawn with {drawer}" in done.stderr
     assert Image.open(tmp_path / "auto.png").size[0] > 100
@@ -237,6 +237,6 @@ def test_the_decomposition_is_drawn_without_graphviz_too(tmp_path):
 
 def test_the_phone_partition_is_drawn(phone_run, tmp_path):
     run_cpmp("partition", phone_run / "call_all" / "domain.pddl", "--out", tmp_path)
-    run_cpmp("picture", tmp_path / "partition.json", "--drawer", "matplotlib")
+    run_cpmp("picture", "partition", tmp_path / "partition.json", "--drawer", "matplotlib")
     nodes = json.loads((tmp_path / "partition.json").read_text())["counts"]["nodes"]
     assert _panels(tmp_path / "decomposition.png")[0]["nodes"] == nodes

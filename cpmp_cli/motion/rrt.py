@@ -15,8 +15,6 @@ from ompl import base as ob
 from ompl import geometric as og
 from ompl import util as ou
 
-ou.setLogLevel(ou.LOG_WARN)
-
 
 def reseed(seed: int) -> None:
     """Seed OMPL's generator of seeds before a task creates its planners.
@@ -269,8 +267,11 @@ def joint_space_information(sim, step: float, is_valid):
     """OMPL's SpaceInformation over the robot's joint ranges with ``is_valid`` as its checker.
 
     ``is_valid`` must return a Python bool. Motions are checked every ``step``
-    radians: OMPL's resolution is a fraction of the space's extent.
+    radians: OMPL's resolution is a fraction of the space's extent. OMPL's
+    info lines are silenced here, where every OMPL object of cpmp starts (not on
+    import: a program importing this module keeps its own log level).
     """
+    ou.setLogLevel(ou.LOG_WARN)
     dimension = len(sim.lower)
     space = ob.RealVectorStateSpace(dimension)
     bounds = ob.RealVectorBounds(dimension)

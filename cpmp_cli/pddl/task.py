@@ -25,7 +25,6 @@ from cpmp_cli.artifacts.files import write_text_atomic
 from cpmp_cli.pddl.formula import Formula
 
 PDDL_NAME_RE = re.compile(r"[a-z][a-z0-9_-]*\Z")
-FLAVOURS = ("strips", "adl")
 
 
 def _check_names(names: Iterable[str], what: str) -> None:

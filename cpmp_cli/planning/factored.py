@@ -65,8 +65,8 @@ from typing import Iterable, Sequence
 
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, UnsolvableError
 from cpmp_cli.pddl.task import StripsAction, StripsTask, relaxed_reachability
+from cpmp_cli.planning import DEFAULT_DEPTH
 
-DEFAULT_DEPTH = 8
 # Beyond these a node is too wide to search: the outcome is "no plan within the limits" (exit 5).
 MAX_SEPARATOR_VALUES = 1 << 16
 MAX_LOCAL_STATES = 2_000_000

@@ -30,21 +30,21 @@ import subprocess
 from collections import Counter, defaultdict, deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Mapping
+from typing import Callable, Mapping
+
+import networkx as nx
+from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic
 
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.artifacts.files import (
     OutputSet, artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic,
 )
 from cpmp_cli.errors import InputError
+from cpmp_cli.planning import HEURISTICS
 from cpmp_cli.pddl.task import StripsAction, StripsTask
-
-if TYPE_CHECKING:  # networkx is imported where a graph is built: the command line lists HEURISTICS for free
-    import networkx as nx
 
 log = logging.getLogger(__name__)
 
-HEURISTICS = ("min-fill", "min-degree")
 PARTITION_FILE = "partition.json"
 DOT_FILE = "partition.dot"
 PNG_FILE = "partition.png"
@@ -60,8 +60,6 @@ def action_atoms(action: StripsAction) -> frozenset[str]:
 
 def interaction_graph(task: StripsTask) -> nx.Graph:
     """Propositions (and derived predicates) as nodes, adjacent when an action or axiom joins them."""
-    import networkx as nx
-
     graph = nx.Graph()
     graph.add_nodes_from(sorted(task.propositions + task.derived_names))
     for action in task.actions:
@@ -402,8 +400,6 @@ def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Place
 
 
 def _networkx_min_degree() -> Heuristic:
-    from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic
-
     state: dict[str, MinDegreeHeuristic] = {}
 
     def pick(graph: dict[int, set[int]]) -> int | None:
@@ -461,8 +457,6 @@ def _assemble(
 
 def check_partition(partition: Partition, task: StripsTask, where: str) -> None:
     """Raise InputError unless ``partition`` is a tree decomposition of ``task`` covering its actions."""
-    import networkx as nx
-
     ids = [n.id for n in partition.nodes]
     if not ids or len(set(ids)) != len(ids):
         raise InputError(f"{where}: nodes", "expected at least one node and unique node ids")

@@ -50,6 +50,7 @@ from typing import Callable, Iterator
 from cpmp_cli.artifacts.files import write_text_atomic
 from cpmp_cli.artifacts.plan_file import PLAN_FILE_NAME, format_plan, parse_plan_text, provenance_line
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, ToolFailedError, UnsolvableError
+from cpmp_cli.planning import VALIDATORS
 
 log = logging.getLogger(__name__)
 
@@ -158,7 +159,6 @@ def process_start() -> float | None:
 
 # --------------------------------------------------------------------------- validation
 
-VALIDATORS = ("auto", "cpmp", "fd", "up")
 FailureOf = Callable[[tuple[str, ...]], "str | None"]  # why a plan fails, or None
 
 

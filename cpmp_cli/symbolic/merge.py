@@ -26,8 +26,9 @@ from cpmp_cli.errors import InputError
 from cpmp_cli.pddl.formula import Formula
 from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
 from cpmp_cli.symbolic.kb import KnowledgeBase, Rule, Task, load_kb, load_tasks, select_task
+from cpmp_cli.pddl import FLAVOURS
 from cpmp_cli.pddl.task import (
-    FLAVOURS, StripsAction, StripsTask, at_region, domain_text, problem_text, reachable_states,
+    StripsAction, StripsTask, at_region, domain_text, problem_text, reachable_states,
     relaxed_reachability,
 )
 

@@ -1,4 +1,4 @@
-stage: picture
+stage: picture exploration
 about: --path names a file that is not JSON
 copy: [tree.npz]
 files:

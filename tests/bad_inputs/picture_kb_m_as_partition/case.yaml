@@ -1,4 +1,4 @@
-stage: picture
+stage: picture partition
 about: kb_m.json given where partition.json belongs
 copy: [kb_m.json]
 files: []

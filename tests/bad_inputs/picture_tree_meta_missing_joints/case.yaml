@@ -1,4 +1,4 @@
-stage: picture
+stage: picture exploration
 about: tree.npz whose meta member lacks the joint names
 copy: [tree.npz]
 files:

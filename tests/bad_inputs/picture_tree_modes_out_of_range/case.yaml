@@ -1,4 +1,4 @@
-stage: picture
+stage: picture exploration
 about: tree.npz whose vertex modes index no mode state
 copy: [tree.npz]
 files:

@@ -1,4 +1,4 @@
-stage: picture
+stage: picture exploration
 about: tree.npz cut in half
 copy: [tree.npz]
 files:

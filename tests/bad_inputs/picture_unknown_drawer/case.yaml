@@ -1,4 +1,4 @@
-stage: picture
+stage: picture partition
 about: --drawer bogus
 copy: []
 files: []

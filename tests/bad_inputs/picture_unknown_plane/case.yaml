@@ -1,4 +1,4 @@
-stage: picture
+stage: picture exploration
 about: --plane diag for an exploration
 copy: [tree.npz]
 files: []

@@ -222,7 +222,7 @@ def explore(
         Sampling(EXPLORE.sampling), help="uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in zones not touched yet."
     ),
     window: Optional[int] = typer.Option(
-        None, help="States without a new label that end a mode's growth (none given: derived from --budget and "
+        None, help="States without a new label that end a mode's growth (default: derived from --budget and "
                    "--sampling, budget/4 uniform, budget/10 adaptive)."
     ),
     space: Space = typer.Option(Space(EXPLORE.space), help="c: grow a tree in C-space; ef: grow a graph over end-effector cells (paper §5)."),
@@ -235,7 +235,7 @@ def explore(
     strict: bool = typer.Option(
         False, "--strict", help="Exit 8 when the completeness audit has findings (the artifacts are still written)."),
     time_limit: Optional[float] = typer.Option(
-        None, help="Wall-clock seconds for the whole exploration (none given: no limit); past it every phase stops and "
+        None, help="Wall-clock seconds for the whole exploration (default: no limit); past it every phase stops and "
                    "explore saves what it has, stopped_by: time."),
 ) -> None:
     """Explore the scene's C-space (OMPL's RRT) or EF-Space with MuJoCo collision checking; label every vertex."""
@@ -289,14 +289,14 @@ def merge(
     kb_m: Path = typer.Argument(..., help="kb_m.json written by extract."),
     kb: Path = typer.Option(..., "--kb", help="Knowledge base of objects (KB_O), e.g. kb/phone.yaml."),
     task: str = typer.Option(..., "--task", help="Task name in the tasks file."),
-    tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (none given: the KB's path with .tasks.yaml)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json (none given: kb_m.json's)."),
+    tasks: Optional[Path] = typer.Option(None, "--tasks", help="Tasks file (default: the KB's path with .tasks.yaml)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for domain.pddl, problem.pddl, merge.json (default: kb_m.json's)."),
     flavour: Flavour = typer.Option(Flavour("strips"), help="strips (every planner reads it) or adl (:derived, negative preconditions)."),
     naive: bool = typer.Option(
         False, "--naive", help="The naive hierarchical encoding: KB_O alone, every object assumed reachable (no KB_M motions)."
     ),
     time_limit: Optional[float] = typer.Option(
-        None, help="Wall-clock limit in seconds (none given: no limit); when it runs out: exit 5, nothing written."
+        None, help="Wall-clock limit in seconds (default: no limit); when it runs out: exit 5, nothing written."
     ),
     prune: bool = typer.Option(
         False, "--prune", help="Drop actions no reachable state can use (exact search when small, else delete relaxation)."
@@ -430,7 +430,7 @@ def decode(
     tree: Optional[Path] = typer.Option(None, "--tree", help="tree.npz (default: beside kb_m.json)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Folder for path.json and replay.json (default: the plan's)."),
     time_limit: Optional[float] = typer.Option(
-        None, help="Wall-clock limit in seconds (default: none); when it runs out: exit 5, nothing written."
+        None, help="Wall-clock limit in seconds (default: no limit); when it runs out: exit 5, nothing written."
     ),
 ) -> None:
     """Turn the plan into a joint-space path on the graph, smooth and time it, and replay it in MuJoCo."""
@@ -493,11 +493,11 @@ def render(
     rate: float = typer.Option(1.0, min=0.01, help="Playback rate of the path's timed trajectory (2: twice as fast)."),
     speed: float = typer.Option(3.0, min=0.01, help="A path without a timed trajectory: joint-space speed, rad/s (door joints included)."),
     hold: float = typer.Option(0.5, min=0.0, help="Seconds the video holds the pose at each step's end."),
-    plane: Optional[Plane] = typer.Option(None, help="The scene's main plane: xy (seen top-down), yz or xz (none given: chosen from the zones)."),
+    plane: Optional[Plane] = typer.Option(None, help="The scene's main plane: xy (seen top-down), yz or xz (default: chosen from the zones)."),
     azimuth: Optional[float] = typer.Option(None, help="Camera azimuth, degrees (default: chosen from the scene)."),
-    elevation: Optional[float] = typer.Option(None, help="Camera elevation, degrees (negative looks down)."),
-    distance: Optional[float] = typer.Option(None, min=0.01, help="Camera distance from the point it looks at, m."),
-    lookat: Optional[str] = typer.Option(None, help="The point the camera looks at, x,y,z in m."),
+    elevation: Optional[float] = typer.Option(None, help="Camera elevation, degrees, negative looks down (default: chosen from the scene)."),
+    distance: Optional[float] = typer.Option(None, min=0.01, help="Camera distance from the point it looks at, m (default: chosen from the scene)."),
+    lookat: Optional[str] = typer.Option(None, help="The point the camera looks at, x,y,z in m (default: chosen from the scene)."),
 ) -> None:
     """Render the decoded path in MuJoCo (offscreen, EGL or OSMesa): replay.mp4 and keyframes.png."""
     from cpmp_cli.pictures import gl
@@ -527,9 +527,9 @@ def picture_exploration(
     tree: Path = typer.Argument(..., metavar="TREE", help="tree.npz written by explore."),
     scene: Path = typer.Option(..., "--scene", help="The scene folder explore was run on."),
     path_file: Optional[Path] = typer.Option(None, "--path", help="A decoded path.json to draw on top."),
-    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json to check regions against (none given: beside the tree, if there)."),
-    plane: Optional[Plane] = typer.Option(None, help="The plane to project onto, xy, yz or xz (none given: chosen from the zones)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (none given: exploration.png beside the tree)."),
+    kb_m: Optional[Path] = typer.Option(None, "--kb-m", help="kb_m.json to check regions against (default: beside the tree, if there)."),
+    plane: Optional[Plane] = typer.Option(None, help="The plane to project onto, xy, yz or xz (default: chosen from the zones)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (default: exploration.png beside the tree)."),
 ) -> None:
     """The exploration as a PNG, one panel per mode: the graph's vertices coloured by region, the path on top."""
     from cpmp_cli.pictures import figures
@@ -551,7 +551,7 @@ def picture_partition(
     ctx: typer.Context,
     partition: Path = typer.Argument(..., metavar="PARTITION", help="partition.json written by partition."),
     drawer: Drawer = typer.Option(Drawer("auto"), help="dot, matplotlib, or auto (dot for small trees when installed)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (none given: decomposition.png beside the partition)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="The PNG to write (default: decomposition.png beside the partition)."),
 ) -> None:
     """The partition's tree decomposition as a PNG (Fig. 2): its nodes, their propositions and actions."""
     from cpmp_cli.pictures import figures

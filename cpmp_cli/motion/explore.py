@@ -22,7 +22,6 @@ line, not a dead command.
 from __future__ import annotations
 
 import hashlib
-import math
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -33,98 +32,9 @@ import numpy as np
 from cpmp_cli.artifacts import files
 from cpmp_cli.motion import audit
 from cpmp_cli import processes
-from cpmp_cli.errors import InputError
 from cpmp_cli.artifacts.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_SWITCH, EDGE_TREE, Tree, key_pieces, mode_name, write_tree
-from cpmp_cli.motion.explorers import EXPLORERS
+from cpmp_cli.motion.explorers import ExploreSettings  # beside the explorers: the command line reads them cheaply
 from cpmp_cli.motion.segments import sweep_values
-
-# The saturation rule: a mode's tree stops growing once no new label has
-# appeared for a window of states (by default a quarter of the budget); the
-# exploration is saturated when every mode's tree stopped that way and no
-# reachable mode was left unexplored.
-SATURATION_WINDOW_FRACTION = 0.25
-# Adaptive growth seeks every zone with IK goals first and only then counts the
-# window, so a shorter one suffices: the zones were sought, not waited for.
-ADAPTIVE_WINDOW_FRACTION = 0.1
-SAMPLINGS = ("uniform", "adaptive")
-SPACES = tuple(EXPLORERS)  # --space
-
-
-@dataclass(frozen=True)
-class ExploreSettings:
-    """What the user may set for one exploration."""
-
-    budget: int = 20000  # tree states OMPL grows in each mode (the paper used 80000)
-    seed: int = 1
-    range: float = 0.3  # RRT's maximum extension, radians in joint space
-    step: float = 0.02  # collision/label sampling step along motions, radians
-    closure_neighbors: int = 8  # near vertices tried when joining pieces of a label
-    connect_checks: int = 20000  # validity checks per RRTConnect query that joins pieces or lands a switch
-    switch_tries: int = 4  # per switch: zone configurations tried per piece, and join targets tried per kind
-    max_modes: int = 64  # modes explored at most
-    window: int | None = None  # states without a new label that end a mode's growth (None: budget / 4)
-    probe_tries: int = 200  # random starts of the IK search for goals in a zone a mode has not touched
-    probe_goals: int = 3  # IK goals tried with OMPL per such zone
-    sampling: str = "uniform"  # uniform: OMPL's RRT as it is; adaptive: RRT biased toward IK goals in untouched zones
-    zone_bias: float = 0.2  # adaptive: the share of RRT's samples that are zone goals
-    space: str = "c"  # c: grow in C-space (RRT); ef: grow over end-effector cells (paper section 5)
-    resolution: float = 0.05  # ef: edge of a workspace cell, metres
-    workers: int = 1  # processes that explore modes side by side (artifacts do not depend on it)
-    time_limit: float | None = None  # wall-clock seconds for the whole exploration (None: no limit)
-    deadline: float | None = None  # time.time() past which every phase stops (run_explore sets it)
-    progress: bool = False
-
-    def out_of_time(self) -> bool:
-        """True once the wall-clock limit has passed: every phase then stops and explore saves what it has."""
-        return self.deadline is not None and time.time() >= self.deadline
-
-    @property
-    def uniform_window(self) -> int:
-        """The uniform explorer's window (adaptive growth falls back to it for a zone it gave up)."""
-        return self.window if self.window is not None else max(1, int(self.budget * SATURATION_WINDOW_FRACTION))
-
-    @property
-    def saturation_window(self) -> int:
-        if self.window is not None:
-            return self.window
-        fraction = ADAPTIVE_WINDOW_FRACTION if self.sampling == "adaptive" else SATURATION_WINDOW_FRACTION
-        return max(1, int(self.budget * fraction))
-
-    def check(self) -> None:
-        """Refuse settings the explorer cannot use, naming the option (NaN fails every comparison)."""
-        from cpmp_cli.cores import WORKERS_PER_CORE, max_workers, usable_cores
-
-        if self.budget < 2:
-            raise InputError("--budget", f"must be at least 2 states, got {self.budget}")
-        if not 0 < self.range < math.inf:  # first: --step is checked against it
-            raise InputError("--range", f"must be a positive finite angle in radians, got {self.range}")
-        if not 0 < self.step <= self.range:
-            raise InputError("--step", f"must be in (0, range={self.range}], got {self.step}")
-        if self.seed < 0:
-            raise InputError("--seed", f"must be a non-negative integer, got {self.seed}")
-        if self.max_modes < 1:
-            raise InputError("--max-modes", f"must be at least 1, got {self.max_modes}")
-        if self.window is not None and self.window < 1:
-            raise InputError("--window", f"must be at least 1 state, got {self.window}")
-        if self.sampling not in SAMPLINGS:
-            raise InputError("--sampling", f"must be one of {', '.join(SAMPLINGS)}, got {self.sampling!r}")
-        if not 0 < self.zone_bias < 1:
-            raise InputError("--zone-bias", f"must be in (0, 1), got {self.zone_bias}")
-        if self.space not in SPACES:
-            raise InputError("--space", f"must be one of {', '.join(SPACES)}, got {self.space!r}")
-        if not 0 < self.resolution < math.inf:
-            raise InputError("--resolution", f"must be a positive finite length in metres, got {self.resolution}")
-        if self.workers < 1:
-            raise InputError("--workers", f"must be at least 1, got {self.workers}")
-        if self.connect_checks < 1:
-            raise InputError("--connect-checks", f"must be at least 1, got {self.connect_checks}")
-        if self.switch_tries < 1:
-            raise InputError("--switch-tries", f"must be at least 1, got {self.switch_tries}")
-        if self.time_limit is not None and not (math.isfinite(self.time_limit) and self.time_limit > 0):
-            raise InputError("--time-limit", f"must be a positive number of seconds, got {self.time_limit}")
-        if self.workers > max_workers():
-            raise InputError("--workers", f"must be at most {max_workers()} ({WORKERS_PER_CORE} per core of the "
-                             f"{usable_cores()} this process may use), got {self.workers}")
 
 
 @dataclass(frozen=True)

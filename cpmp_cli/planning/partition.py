@@ -40,11 +40,11 @@ from cpmp_cli.artifacts.files import (
     OutputSet, artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic,
 )
 from cpmp_cli.errors import InputError
+from cpmp_cli.planning import HEURISTICS
 from cpmp_cli.pddl.task import StripsAction, StripsTask
 
 log = logging.getLogger(__name__)
 
-HEURISTICS = ("min-fill", "min-degree")
 PARTITION_FILE = "partition.json"
 DOT_FILE = "partition.dot"
 PNG_FILE = "partition.png"

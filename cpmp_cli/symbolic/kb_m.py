@@ -1,7 +1,10 @@
-"""KB_M as merge, why-not and the naive baseline read it: kb_m.json's regions and moves, checked.
+"""KB_M as every stage reads it: kb_m.json's regions and moves, checked.
 
-extract writes kb_m.json; this module reads it back into typed records
-(``KbM``, ``Move``), naming the item when a hand-edited file has the wrong shape.
+extract writes kb_m.json; this module is its one reader (merge, why-not, the
+naive baseline, partition's places, decode, show, the pictures): typed records
+(``KbM``, ``Region``, ``Move``), naming the item when a hand-edited file has
+the wrong shape. It sits in the symbolic layer because it checks PDDL names;
+its header and audit are cpmp_cli/artifacts/records.py's.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from cpmp_cli.artifacts.files import read_json
+from cpmp_cli.artifacts.records import Audit, Header, header_of, read_audit
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl.task import PDDL_NAME_RE
 
@@ -24,11 +28,24 @@ class Move:
     target: str
     events: tuple[str, ...]
     sets: tuple[tuple[str, str], ...] = ()  # (articulated object, new state): a mode switch
+    edges: tuple[tuple[int, bool], ...] = ()  # (tree.npz edge, crossed forward) it was extracted from
+
+
+@dataclass(frozen=True)
+class Region:
+    """One KB_M region: a connected piece of C-space under one label set, in one mode."""
+
+    name: str
+    labels: tuple[str, ...]  # e.g. touching(key1), in(room1); none: free space
+    mode: str | None
+    state: Mapping[str, str]  # articulated object -> its state in the region's mode
+    vertices: int | None  # tree vertices in it
+    pieces: int  # pieces of the graph joined into it
 
 
 @dataclass(frozen=True)
 class KbM:
-    """The parts of kb_m.json that merge reads."""
+    """kb_m.json, checked: what merge compiles, and what decode, show and the pictures read."""
 
     path: str
     scene: str
@@ -39,6 +56,17 @@ class KbM:
     moves: tuple[Move, ...]  # sorted by name
     articulated: tuple[tuple[str, tuple[str, ...]], ...] = ()  # (object, its states)
     home_state: tuple[tuple[str, str], ...] = ()  # (object, state) where the robot starts
+    header: Header | None = None  # the file and the tree.npz it was made from (None: built, not read)
+    region_records: tuple[Region, ...] = ()  # in file order
+    touched: tuple[str, ...] = ()
+    label_changing_edges: int | None = None
+    audit: Audit | None = None
+
+    def region(self, name: str) -> Region:
+        return next(r for r in self.region_records if r.name == name)
+
+    def move(self, name: str) -> Move | None:
+        return next((m for m in self.moves if m.name == name), None)
 
     def state_atom(self, obj: str, state: str) -> str:
         """The KB_M proposition that an articulated object is in a state: ``door1_open``."""
@@ -90,7 +118,26 @@ def _move(data: Any, where: str, regions: set[str]) -> Move:
     sets = data.get("sets", {})
     if not isinstance(sets, dict) or not all(isinstance(v, str) for v in sets.values()):
         raise InputError(f"{where}.sets", f"expected a mapping object -> state, found {sets!r}")
-    return Move(name, ends[0], ends[1], tuple(sorted(set(events))), tuple(sorted(sets.items())))
+    return Move(name, ends[0], ends[1], tuple(sorted(set(events))), tuple(sorted(sets.items())),
+                _edges(data.get("edges", []), f"{where}.edges"))
+
+
+def _edges(value: Any, where: str) -> tuple[tuple[int, bool], ...]:
+    ok = isinstance(value, list) and all(
+        isinstance(e, list) and len(e) == 2 and isinstance(e[0], int) and not isinstance(e[0], bool) for e in value
+    )
+    if not ok:
+        raise InputError(where, f"expected a list of [edge, forward] pairs, found {str(value)[:60]}")
+    return tuple((e[0], bool(e[1])) for e in value)
+
+
+def _region(data: dict, where: str) -> Region:
+    labels = _string_list(data.get("labels", []), f"{where}.labels")
+    mode = data.get("mode")
+    vertices, pieces = data.get("vertices"), data.get("pieces", 1)
+    if not (mode is None or isinstance(mode, str)) or not (vertices is None or isinstance(vertices, int)) or not isinstance(pieces, int):
+        raise InputError(where, "expected a mode name and whole numbers of vertices and pieces")
+    return Region(data["name"], labels, mode, dict(data.get("state", {})), vertices, pieces)
 
 
 def load_kb_m(path: Path) -> KbM:
@@ -119,12 +166,13 @@ def _check_kb_m_shape(data: dict, where: str) -> None:
 def _kb_m_from(data: dict, where: str) -> KbM:
     _check_kb_m_shape(data, where)
     objects = _string_list(_field(data, "objects", where), f"{where}: objects")
-    regions = []
+    regions, records = [], []
     for i, region in enumerate(_field(data, "regions", where)):
         name = region.get("name") if isinstance(region, dict) else None
         if not isinstance(name, str) or not PDDL_NAME_RE.match(name):
             raise InputError(f"{where}: regions[{i}].name", f"expected a PDDL name, found {name!r}")
         regions.append(name)
+        records.append(_region(region, f"{where}: regions[{i}]"))
     if len(set(regions)) != len(regions):
         raise InputError(f"{where}: regions", "region names repeat")
     home = _field(data, "home_region", where)
@@ -142,10 +190,14 @@ def _kb_m_from(data: dict, where: str) -> KbM:
     articulated = data.get("articulated", {})
     if not isinstance(articulated, dict):
         raise InputError(f"{where}: articulated", "expected a mapping object -> {states, initial}")
-    home_record = next(r for r in data["regions"] if r["name"] == home)
+    home_record = next(r for r in records if r.name == home)
+    changing = data.get("label_changing_edges")
     return KbM(
         where, str(data.get("scene", "")), objects, frozenset(unreachable), home,
         tuple(regions), tuple(sorted(moves, key=lambda m: m.name)),
         tuple(sorted((o, tuple(info["states"])) for o, info in articulated.items())),
-        tuple(sorted(home_record.get("state", {}).items())),
+        tuple(sorted(home_record.state.items())),
+        header_of(Path(where), "kb_m", data), tuple(records),
+        _string_list(data.get("touched", []), f"{where}: touched"),
+        changing if isinstance(changing, int) else None, read_audit(data, where),
     )

@@ -11,6 +11,7 @@ import numpy as np
 from conftest import ROOT, run_cpmp
 from cpmp_cli.replay.decode import _kb_and_task, add_trajectory, replay
 from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.artifacts.records import read_merge
 from cpmp_cli.motion.scene import Simulator, load_scene
 from cpmp_cli.replay.trajectory import scene_limits
 
@@ -19,8 +20,7 @@ SCENE = ROOT / "scenes" / "phone"
 
 def _load(run: Path):
     path = json.loads((run / "call_all" / "path.json").read_text())
-    merge = json.loads((run / "call_all" / "merge.json").read_text())
-    kb, task = _kb_and_task(merge, "merge.json")
+    kb, task = _kb_and_task(read_merge(run / "call_all" / "merge.json"), "merge.json")
     return path, kb, task
 
 

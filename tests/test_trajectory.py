@@ -15,6 +15,7 @@ from cpmp_cli.replay import trajectory as tj
 from cpmp_cli.replay.decode import _kb_and_task, add_trajectory, replay
 from cpmp_cli.errors import InputError
 from cpmp_cli.artifacts.graph import read_tree
+from cpmp_cli.artifacts.records import read_merge
 from cpmp_cli.motion.scene import Simulator, load_scene
 
 PHONE = ROOT / "scenes" / "phone"
@@ -97,7 +98,7 @@ def _velocities_and_accelerations(samples: list[dict]) -> tuple[np.ndarray, np.n
 def test_smoothing_keeps_the_events_of_every_step(run):
     task, scene = run
     path = _json(task / "path.json")
-    kb, goal = _kb_and_task(_json(task / "merge.json"), "merge.json")
+    kb, goal = _kb_and_task(read_merge(task / "merge.json"), "merge.json")
     sim = Simulator(load_scene(scene))
     smoothed = _json(task / "replay.json")
     unsmoothed = replay(_retimed(_graph_walk(path), sim), sim, kb, goal)
@@ -215,7 +216,7 @@ def test_a_door_sweep_takes_its_declared_time_while_the_robot_holds_still(glassh
     speed = 0.75
     spec = load_scene(_scene_copy(GLASSHOUSE, tmp_path, f"  operate_speed: {speed}\n"))
     sim = Simulator(spec)
-    kb, goal = _kb_and_task(_json(glasshouse_task / "merge.json"), "merge.json")
+    kb, goal = _kb_and_task(read_merge(glasshouse_task / "merge.json"), "merge.json")
     path = add_trajectory(_json(glasshouse_task / "path.json"), spec, tj.scene_limits(spec, sim.lower, sim.upper))
     replayed = replay(path, sim, kb, goal)
     assert replayed["ok"] and path["limits"]["declared"] == ["operate_speed"]
@@ -241,7 +242,7 @@ def test_a_door_sweep_takes_its_declared_time_while_the_robot_holds_still(glassh
 def test_replay_rejects_a_trajectory_too_fast_or_too_sparse(phone_run):
     task = phone_run / "call_all"
     path = _json(task / "path.json")
-    kb, goal = _kb_and_task(_json(task / "merge.json"), "merge.json")
+    kb, goal = _kb_and_task(read_merge(task / "merge.json"), "merge.json")
     sim = Simulator(load_scene(PHONE))
     fast = copy.deepcopy(path)
     for sample in fast["trajectory"]["samples"]:

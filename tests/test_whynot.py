@@ -11,7 +11,9 @@ from pathlib import Path
 import pytest
 
 from conftest import PHONE_KB, ROOT, run_cpmp
+from cpmp_cli.artifacts.records import read_merge
 from cpmp_cli.planning import relax
+from cpmp_cli.symbolic.kb_m import load_kb_m
 from cpmp_cli.symbolic.merge import run_merge
 from cpmp_cli.pddl.task import StripsAction, StripsTask, simulate
 from cpmp_cli.pddl.reader import read_task
@@ -279,7 +281,7 @@ def test_a_switch_the_audit_adds_opens_the_door_in_the_plan(tmp_path):
     kb_m = door_graph(tmp_path / "kb_m.json", audit)
     domain = merged_task(tmp_path, PRESS_KB, PRESS_TASKS, "press", kb_m)
     merge_json = domain.with_name("merge.json")
-    merged = relax.merged_from(json.loads(merge_json.read_text()), merge_json, kb_m, json.loads(kb_m.read_text()))
+    merged = relax.merged_from(read_merge(merge_json), load_kb_m(kb_m))
     (change,) = [c for c in relax.candidates(merged) if c.kind == "connection"]
     assert {(m.source, m.target, m.events, m.sets) for m in change.moves} == {
         ("touch_door1", "door1_open__touch_door1", ("open(door1)",), (("door1", "open"),)),
@@ -392,7 +394,7 @@ def test_a_hypothetical_switch_causes_the_label_events_of_the_regions_it_joins(t
                        {"door1": {"states": ["closed", "open"], "initial": "closed"}})
     domain = merged_task(tmp_path, PRESS_KB, PRESS_TASKS, "press", kb_m)
     merge_json = domain.with_name("merge.json")
-    merged = relax.merged_from(json.loads(merge_json.read_text()), merge_json, kb_m, json.loads(kb_m.read_text()))
+    merged = relax.merged_from(read_merge(merge_json), load_kb_m(kb_m))
     (change,) = [c for c in relax.candidates(merged) if c.kind == "connection"]
     assert sorted(m.events for m in change.moves) == [("closed(door1)", "released(h)"), ("open(door1)", "touching(h)")]
     assert causes(explain(domain, domain.with_name("problem.pddl"))) == [
@@ -481,7 +483,7 @@ def test_the_causes_are_exactly_the_changes_pyperplan_can_solve(tmp_path):
         except InputError:
             continue  # rules that disagree, a broken initial state, a contradictory goal
         merge_json = domain.with_name("merge.json")
-        merged = relax.merged_from(json.loads(merge_json.read_text()), merge_json, kb_m, json.loads(kb_m.read_text()))
+        merged = relax.merged_from(read_merge(merge_json), load_kb_m(kb_m))
         if _pyperplan_solves(relax.compile_variant(merged, ()), folder / "base"):
             continue
         found = relax.attribute(merged, budget=60, per_variant=10, pairs=False)

@@ -68,6 +68,14 @@ def require_input(record_or_header: Any, name: str, source: Path | str, rerun: s
         raise InputError(header.path, f"was {made} another {name} than {source}; {rerun}")
 
 
+def read_plan_header(path: Path) -> Header | None:
+    """The header of a plan cpmp wrote: the PDDL files it was planned for (None: another tool's plan)."""
+    from cpmp_cli.artifacts.plan_file import read_provenance
+
+    planned = read_provenance(path)
+    return None if planned is None else Header(Path(path), "plan", planned)
+
+
 # --------------------------------------------------------------------------- checked fields
 
 _MISSING = object()

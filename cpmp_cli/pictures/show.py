@@ -16,6 +16,9 @@ from pathlib import Path
 from typing import Callable
 
 from cpmp_cli.artifacts import files
+from cpmp_cli.artifacts.records import (
+    Audit, MergeRecord, made_from, read_explore, read_merge, read_partition, read_replay,
+)
 from cpmp_cli.errors import InputError
 
 JSON_KINDS = ("explore", "kb_m", "merge", "partition", "path", "replay")
@@ -121,56 +124,55 @@ def _tree(path: Path, report: Report) -> None:
 
 
 def _explore(path: Path, report: Report) -> None:
-    data = files.read_json(path, "explore")
-    report.line(f"exploration of scene {data['scene']} (seed {data['seed']}): {data['states']} tree states, "
-                f"{data['edges']} edges ({data['label_changing_edges']} change labels) in {data['seconds']:.1f} s")
-    report.line(f"stopped by {data['stopped_by']}; saturated: {str(data['saturated']).lower()}; "
-                f"{len(data.get('grafts', []))} graft(s), {len(data.get('switches', []))} mode switch(es)")
-    report.line(f"touched: {_join(data['touched'])}; never touched: {_join(data['unreachable'], 'none')}")
-    phases = data.get("seconds_by_phase") or {}
-    if phases:
-        report.line("seconds by phase: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(phases.items())))
+    data = read_explore(path)
+    report.line(f"exploration of scene {data.scene} (seed {data.seed}): {data.states} tree states, "
+                f"{data.edges} edges ({data.label_changing_edges} change labels) in {data.seconds:.1f} s")
+    report.line(f"stopped by {data.stopped_by}; saturated: {str(data.saturated).lower()}; "
+                f"{data.grafts} graft(s), {data.switches} mode switch(es)")
+    report.line(f"touched: {_join(data.touched)}; never touched: {_join(data.unreachable, 'none')}")
+    if data.seconds_by_phase:
+        report.line("seconds by phase: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(data.seconds_by_phase.items())))
     rows = [
-        (m["name"], _join(f"{o} {s}" for o, s in sorted(m.get("objects", {}).items())), m.get("states", "-"),
-         m.get("stopped_by", "-"), _join(m.get("reachable", [])))
-        for m in data.get("modes", [])
+        (m.name, _join(f"{o} {s}" for o, s in m.objects), "-" if m.states is None else m.states,
+         m.stopped_by or "-", _join(m.reachable))
+        for m in data.modes
     ]
     report.table("modes", ("mode", "objects", "states", "stopped by", "reachable from home"), rows)
-    _audit(data.get("audit"), report)
-    attempts = data.get("switch_attempts") or []
-    if attempts:
+    _audit(data.audit, report)
+    if data.switch_attempts:
         report.table("mode switches sought (one row per piece of a handle zone)",
                      ("object", "from", "to", "candidates", "sweep blocked", "label joins", "other joins", "result"),
-                     [(a["object"], a["from"], a["to"], a["candidates"], a["sweep_blocked"], a["label_joins_tried"],
-                       a["free_joins_tried"], a["result"]) for a in attempts])
+                     [(a.object, a.source, a.target, a.candidates, a.sweep_blocked, a.label_joins_tried,
+                       a.free_joins_tried, a.result) for a in data.switch_attempts])
 
 
-def _audit(audit: dict | None, report: Report) -> None:
+def _audit(audit: Audit | None, report: Report) -> None:
     """The completeness audit: what the graph may miss (cpmp_cli/motion/audit.py), one row per finding."""
     if audit is None:
         report.line("completeness audit: none (explored before audits: explore it again)")
-    elif audit["complete"]:
+    elif audit.complete:
         report.line("completeness audit: no findings")
     else:
         report.table("completeness audit: the graph may miss actions", ("finding", "what"),
-                     [(f["kind"], f["message"]) for f in audit["findings"]])
+                     [(f["kind"], f["message"]) for f in audit.findings])
 
 
 def _kb_m(path: Path, report: Report) -> None:
-    data = files.read_json(path, "kb_m")
-    regions, actions = data["regions"], data["actions"]
-    switches = [a for a in actions if a.get("sets")]
-    report.line(f"KB_M of scene {data['scene']}: {len(regions)} regions, {len(actions)} actions "
-                f"({len(switches)} operate objects), {data.get('label_changing_edges', '-')} label-changing edges")
-    report.line(f"home region: {data['home_region']}; touched: {_join(data['touched'])}; "
-                f"unreachable: {_join(data['unreachable'], 'none')}")
+    from cpmp_cli.symbolic.kb_m import load_kb_m
+
+    kb_m = load_kb_m(path)
+    switches = [m for m in kb_m.moves if m.sets]
+    changing = "-" if kb_m.label_changing_edges is None else kb_m.label_changing_edges
+    report.line(f"KB_M of scene {kb_m.scene}: {len(kb_m.regions)} regions, {len(kb_m.moves)} actions "
+                f"({len(switches)} operate objects), {changing} label-changing edges")
+    report.line(f"home region: {kb_m.home_region}; touched: {_join(kb_m.touched)}; "
+                f"unreachable: {_join(sorted(kb_m.unreachable), 'none')}")
     report.table("regions", ("region", "mode", "labels", "vertices", "pieces"),
-                 [(r["name"], r.get("mode", "-"), _join(r["labels"], "free"), r["vertices"], r.get("pieces", 1))
-                  for r in regions])
+                 [(r.name, r.mode or "-", _join(r.labels, "free"), r.vertices, r.pieces) for r in kb_m.region_records])
     report.table("actions", ("action", "from", "to", "events", "edges"),
-                 [(a["name"], a["from"], a["to"], _join(a["events"]), len(a["edges"])) for a in actions])
-    if "audit" in data:
-        _audit(data["audit"], report)
+                 [(m.name, m.source, m.target, _join(m.events), len(m.edges)) for m in kb_m.moves])
+    if kb_m.audit is not None:
+        _audit(kb_m.audit, report)
 
 
 def _domain(path: Path, report: Report) -> None:
@@ -198,32 +200,18 @@ def _problem(path: Path, report: Report) -> None:
 
 
 def _merge(path: Path, report: Report) -> None:
-    data = files.read_json(path, "merge")
-    counts = data["counts"]
-    report.line(f"merged task {data['task']} of scene {data['scene']} ({data['encoding']} encoding, {data['flavour']}): "
+    merge = read_merge(path)
+    counts = merge.counts
+    report.line(f"merged task {merge.task} of scene {merge.scene} ({merge.encoding} encoding, {merge.flavour}): "
                 f"{counts['actions']} actions, {counts['propositions']} propositions, "
                 f"{counts['rules_kept']} rules kept, {counts['rules_dropped']} dropped")
-    task_def = data.get("task_def", {})
-    report.line(f"goal: {task_def.get('goal', '-')}; initially true: {_join(task_def.get('init', []), 'nothing')}")
-    kb = data.get("kb", {})
-    report.table("propositions", ("proposition", "meaning"), sorted(kb.get("propositions", {}).items()))
+    report.line(f"goal: {merge.task_def.goal}; initially true: {_join(merge.task_def.init, 'nothing')}")
+    report.table("propositions", ("proposition", "meaning"), sorted(merge.kb.get("propositions", {}).items()))
     report.table("rules", ("rule", "on", "pre", "effect", "status", "actions", "reason"), [
-        (r["name"], r["on"], _rule_pre(kb, r["name"]), _effects(_rule_eff(kb, r["name"])), r["status"],
-         len(r.get("actions", [])), r.get("reason") or "-")
-        for r in data["rules"]
+        (r.name, r.on, str(merge.kb_rule(r.name).get("pre", "-")), _effects(merge.rule_effects(r.name)), r.status,
+         len(r.actions), r.reason or "-")
+        for r in merge.rules
     ])
-
-
-def _rule(kb: dict, name: str) -> dict:
-    return next((r for r in kb.get("rules", []) if r.get("name") == name), {})
-
-
-def _rule_pre(kb: dict, name: str) -> str:
-    return str(_rule(kb, name).get("pre", "-"))
-
-
-def _rule_eff(kb: dict, name: str) -> dict:
-    return dict(_rule(kb, name).get("eff", {}))
 
 
 def _effects(eff: dict) -> str:
@@ -231,23 +219,18 @@ def _effects(eff: dict) -> str:
 
 
 def _partition(path: Path, report: Report) -> None:
-    from cpmp_cli.pictures.figures import read_partition_tree
-
-    tree = read_partition_tree(path)
-    actions = sum(len(n["actions"]) for n in tree.nodes)
-    propositions = {p for n in tree.nodes for p in n["propositions"]}
+    tree = read_partition(path).partition
+    actions = sum(len(n.actions) for n in tree.nodes)
+    propositions = {p for n in tree.nodes for p in n.propositions}
     report.line(f"partition ({tree.heuristic}): {len(tree.nodes)} nodes, width {tree.width}, "
-                f"{len(propositions)} propositions, {actions} actions assigned; root {tree.nodes[0]['id']}")
-    by_id = {n["id"]: n for n in tree.nodes}
+                f"{len(propositions)} propositions, {actions} actions assigned; root {tree.root}")
     parent = {c: p for p, c in tree.edges}
     report.table("nodes", ("node", "parent", "place", "propositions", "actions", "bag"), [
-        (n["id"], parent.get(n["id"], "-"), n.get("place") or "-", len(n["propositions"]), len(n["actions"]),
-         _join(n["propositions"][:4]) + (" ..." if len(n["propositions"]) > 4 else ""))
+        (n.id, parent.get(n.id, "-"), n.place or "-", len(n.propositions), len(n.actions),
+         _join(n.propositions[:4]) + (" ..." if len(n.propositions) > 4 else ""))
         for n in tree.nodes
     ])
-    report.table("edges", ("parent", "child", "shared"), [
-        (p, c, _join(sorted(set(by_id[p]["propositions"]) & set(by_id[c]["propositions"])))) for p, c in tree.edges
-    ])
+    report.table("edges", ("parent", "child", "shared"), [(p, c, _join(tree.shared(p, c))) for p, c in tree.edges])
 
 
 def _plan(path: Path, report: Report) -> None:
@@ -259,37 +242,35 @@ def _plan(path: Path, report: Report) -> None:
         report.line(f"plan of {len(steps)} steps (no merge.json beside it to say what they do)")
         report.table("steps", ("step", "action"), [(i, s) for i, s in enumerate(steps, start=1)])
         return
-    merge = files.read_json(merge_path, "merge")
-    kb_m = _kb_m_of(merge, merge_path)
-    moves = {a["name"]: a for a in kb_m["actions"]} if kb_m else {}
-    kb = merge.get("kb", {})
+    merge = read_merge(merge_path)
+    kb_m = _kb_m_of(merge)
     rows, touched = [], set()
     for number, name in enumerate(steps, start=1):
-        entry = merge["actions"].get(name)
+        entry = merge.actions.get(name)
         if entry is None:
             raise InputError(f"{path}, step {number}", f"action {name!r} is not in {merge_path}")
-        move = moves.get(entry["kb_m_action"] or "", {})
-        eff = {}
-        for obj, state in sorted((move.get("sets") or {}).items()):
-            eff[f"{obj}_{state}"] = True
-        for rule in entry.get("rules", []):
-            eff.update(_rule_eff(kb, rule))
+        move = kb_m.move(entry.kb_m_action or "") if kb_m else None
+        eff = {kb_m.state_atom(obj, state): True for obj, state in move.sets} if move else {}
+        for rule in entry.rules:
+            eff.update(merge.rule_effects(rule))
         touched.update(eff)
-        where = f"{move['from']} -> {move['to']}" if move else (entry["kb_m_action"] or "no motion")
-        rows.append((number, name, where, _join(move.get("events", [])), _join(entry.get("rules", [])), _effects(eff)))
-    report.line(f"plan of {len(steps)} steps for task {merge['task']} ({merge['encoding']} encoding); "
+        where = f"{move.source} -> {move.target}" if move else (entry.kb_m_action or "no motion")
+        rows.append((number, name, where, _join(move.events if move else ()), _join(entry.rules), _effects(eff)))
+    report.line(f"plan of {len(steps)} steps for task {merge.task} ({merge.encoding} encoding); "
                 f"it changes {_join(sorted(touched), 'no proposition')}")
     if not kb_m:
         report.line("(no kb_m.json made the merge beside it or one folder up: moves are shown by name)")
     report.table("steps", ("step", "action", "move", "events", "rules fired", "effects"), rows)
 
 
-def _kb_m_of(merge: dict, merge_path: Path) -> dict | None:
-    """kb_m.json beside merge.json or one folder up, if it is the one merge was made from."""
-    want = merge.get("inputs", {}).get("kb_m.json")
+def _kb_m_of(merge: MergeRecord):
+    """kb_m.json beside merge.json or one folder up, if it is the one merge was made from (else None)."""
+    from cpmp_cli.symbolic.kb_m import load_kb_m
+
+    merge_path = merge.header.path
     for candidate in (merge_path.with_name("kb_m.json"), merge_path.parent.parent / "kb_m.json"):
-        if candidate.is_file() and files.sha256_file(candidate) == want:
-            return files.read_json(candidate, "kb_m")
+        if candidate.is_file() and made_from(merge, "kb_m.json", candidate):
+            return load_kb_m(candidate)
     return None
 
 
@@ -320,18 +301,17 @@ def _path(path: Path, report: Report) -> None:
 
 
 def _replay(path: Path, report: Report) -> None:
-    data = files.read_json(path, "replay")
-    report.line(f"replay: ok {str(data['ok']).lower()}; {data['states_checked']} states checked, "
-                f"{data['collisions']} collisions; events match: {str(data['events_match']).lower()}; "
-                f"goal reached: {str(data['goal_reached']).lower()}")
-    report.line(f"final state: {_join(data['final_state'], 'nothing true')}; "
-                f"invariants broken: {len(data.get('invariants_broken', []))}")
+    data = read_replay(path)
+    report.line(f"replay: ok {str(data.ok).lower()}; {data.states_checked} states checked, "
+                f"{data.collisions} collisions; events match: {str(data.events_match).lower()}; "
+                f"goal reached: {str(data.goal_reached).lower()}")
+    report.line(f"final state: {_join(data.final_state, 'nothing true')}; "
+                f"invariants broken: {len(data.invariants_broken or ())}")
     report.table("steps", ("step", "events seen", "rules fired"),
-                 [(r["step"], _join(r["events"]), _join(r["fired"])) for r in data.get("rules_fired", [])])
-    operated = data.get("operated", [])
-    if operated:
+                 [(r.step, _join(r.events), _join(r.fired)) for r in data.rules_fired])
+    if data.operated:
         report.table("objects operated", ("step", "object", "from", "to", "joint"), [
-            (o["step"], o["object"], o["from"], o["to"], f"{o['joint_from']:+.2f} -> {o['joint_to']:+.2f} rad") for o in operated
+            (o.step, o.object, o.source, o.target, f"{o.joint_from:+.2f} -> {o.joint_to:+.2f} rad") for o in data.operated
         ])
 
 

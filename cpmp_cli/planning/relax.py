@@ -31,7 +31,8 @@ from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.symbolic.kb import KnowledgeBase, Task
 from cpmp_cli.symbolic.merge import compile_merge
-from cpmp_cli.symbolic.kb_m import KbM, Move
+from cpmp_cli.artifacts.records import MergeRecord
+from cpmp_cli.symbolic.kb_m import KbM, Move, Region
 from cpmp_cli.pddl.task import StripsTask
 from cpmp_cli.planning.solvable import decide
 
@@ -61,7 +62,7 @@ class Merged:
     where: str  # merge.json, for messages
     kept_rules: tuple[str, ...]  # the rules merge kept (the others never fire)
     findings: tuple[Mapping[str, Any], ...] = ()  # kb_m.json audit findings (cpmp encoding only)
-    regions: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)  # kb_m.json region records
+    regions: Mapping[str, Region] = field(default_factory=dict)  # kb_m.json's regions by name
     naive: bool = False  # merge --naive: compiled the same way (its own domain name, no no-op actions)
 
 
@@ -146,15 +147,15 @@ def _switch_moves(merged: Merged, finding: Mapping[str, Any]) -> list[tuple[str,
     moves = []
     for a, b in itertools.product(*ends):
         for source, target in ((a, b), (b, a)):
-            state = merged.regions[target].get("state", {}).get(obj)
+            state = merged.regions[target].state.get(obj)
             if state is not None:
                 moves.append((source, target, ((obj, state),)))
     return moves
 
 
-def _label_events(source: Mapping[str, Any], target: Mapping[str, Any]) -> list[str]:
+def _label_events(source: Region, target: Region) -> list[str]:
     """touching(o) for each label the move enters, released(o) for each it leaves (extract's events)."""
-    before, after = set(source.get("labels", [])), set(target.get("labels", []))
+    before, after = set(source.labels), set(target.labels)
     left = [label.replace("touching(", "released(", 1) for label in before - after]
     return sorted(after - before) + left
 
@@ -280,39 +281,33 @@ def _try_pairs(merged: Merged, singles: list[Change], clock: _Clock, result: Att
 # --------------------------------------------------------------------------- from the artifacts
 
 
-def merged_from(merge: Mapping[str, Any], merge_path: Path, kb_m_path: Path, kb_m_record: Mapping[str, Any]) -> Merged:
+def merged_from(merge: MergeRecord, kb_m: KbM) -> Merged:
     """Rebuild what merge compiled from merge.json and the kb_m.json it read; InputError if malformed."""
     from cpmp_cli.symbolic.kb import kb_from_json
-    from cpmp_cli.symbolic.kb_m import load_kb_m
 
-    where = str(merge_path)
+    where = str(merge.header.path)
     try:
-        kb = kb_from_json(merge["kb"], where)
-        task_def = merge["task_def"]
-        task = Task(str(merge["task"]), str(task_def.get("description", "")), tuple(sorted(task_def["init"])),
-                    fm.parse(task_def["goal"], f"{where}: task_def.goal"))
-        kept = tuple(r["name"] for r in merge["rules"] if r["status"] == "kept")
+        kb = kb_from_json(merge.kb, where)
     except (KeyError, TypeError, AttributeError) as exc:
         raise InputError(where, f"malformed merge.json ({exc!r}); rerun merge") from None
-    kb_m = load_kb_m(kb_m_path)
-    if merge.get("encoding") == "naive":
+    task = Task(merge.task, merge.task_def.description, tuple(sorted(merge.task_def.init)),
+                fm.parse(merge.task_def.goal, f"{where}: task_def.goal"))
+    kept = tuple(r.name for r in merge.rules if r.status == "kept")
+    if merge.encoding == "naive":
         from cpmp_cli.symbolic.naive import naive_kb_m
 
         return Merged(kb, naive_kb_m(kb_m), task, where, kept, naive=True)  # no motions: no connections to add
-    audit = kb_m_record.get("audit") or {}
-    findings = tuple(f for f in audit.get("findings", []) if isinstance(f, dict))
-    regions = {r["name"]: r for r in kb_m_record.get("regions", []) if isinstance(r, dict) and "name" in r}
-    return Merged(kb, kb_m, task, where, kept, findings, regions)
+    findings = kb_m.audit.findings if kb_m.audit else ()
+    return Merged(kb, kb_m, task, where, kept, findings, {r.name: r for r in kb_m.region_records})
 
 
-def reproduces(merged: Merged, merge: Mapping[str, Any]) -> bool:
+def reproduces(merged: Merged, merge: MergeRecord) -> bool:
     """True if compiling ``merged`` unchanged gives the PDDL files merge.json says it wrote."""
     import hashlib
 
     from cpmp_cli.pddl.task import domain_text, problem_text
 
-    strips = compile_merge(merged.kb_m, merged.kb, merged.task, merged.where, str(merge.get("flavour", "strips")),
-                           naive=merged.naive).strips
-    outputs = merge.get("outputs", {})
+    strips = compile_merge(merged.kb_m, merged.kb, merged.task, merged.where, merge.flavour, naive=merged.naive).strips
+    outputs = merge.outputs or {}
     digest = lambda text: hashlib.sha256(text.encode("utf-8")).hexdigest()  # noqa: E731
     return outputs.get("domain.pddl") == digest(domain_text(strips)) and outputs.get("problem.pddl") == digest(problem_text(strips))

@@ -17,11 +17,12 @@ removal (or addition) makes the task solvable, within a time budget.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
+from typing import Callable, TypeVar
 
-from cpmp_cli.artifacts.files import sha256_file
+from cpmp_cli.artifacts.records import ExploreRecord, MergeRecord, made_from, read_explore, read_merge
 from cpmp_cli.errors import CpmpError
+from cpmp_cli.symbolic.kb_m import KbM, load_kb_m
 from cpmp_cli.pddl.task import reachable_atoms  # the one relaxed fixpoint, in the pddl layer
 from cpmp_cli.pddl.reader import read_task
 
@@ -34,10 +35,14 @@ def _beside(domain: Path, name: str) -> Path | None:
     return None
 
 
-def _load(path: Path | None) -> dict | None:
+Record = TypeVar("Record")
+
+
+def _load(read: Callable[[Path], Record], path: Path | None) -> Record | None:
+    """The artifact's record, or None when it is not there or not readable: the reasons are only extra lines."""
     try:
-        return json.loads(path.read_text()) if path else None
-    except (OSError, json.JSONDecodeError):
+        return read(path) if path else None
+    except (OSError, CpmpError):
         return None
 
 
@@ -54,12 +59,12 @@ def explain(domain: Path, problem: Path, budget: float | None = None, per_varian
     reached = reachable_atoms(task)
     missing = sorted(set(task.goal) - reached)
     merge_path = _beside(Path(domain), "merge.json")
-    merge = _load(merge_path)
+    merge = _load(read_merge, merge_path)
     kb_m_path = _beside(Path(domain), "kb_m.json")
-    kb_m = _load(kb_m_path)
-    if merge and kb_m_path and merge.get("inputs", {}).get("kb_m.json") != sha256_file(kb_m_path):
+    kb_m = _load(load_kb_m, kb_m_path)
+    if merge and kb_m_path and not made_from(merge, "kb_m.json", kb_m_path):
         kb_m = None  # another exploration's: its facts would mislead
-    explore = _load(kb_m_path.with_name("explore.json")) if kb_m_path else None
+    explore = _load(read_explore, kb_m_path.with_name("explore.json")) if kb_m_path else None
     lines = _audit_lines(kb_m)
     if missing:
         lines.append(f"no action can make {', '.join(missing)} true, even ignoring every delete effect")
@@ -68,22 +73,20 @@ def explain(domain: Path, problem: Path, budget: float | None = None, per_varian
         lines.append("every goal proposition can be made true on its own (ignoring delete effects), "
                      "but no plan makes the whole goal true")
     if merge and kb_m:
-        lines += _relaxation_lines(Path(domain), Path(problem), merge, merge_path, kb_m_path, kb_m, budget, per_variant)
-    if kb_m and kb_m.get("unreachable"):
-        lines.append(f"objects never reached during exploration: {', '.join(kb_m['unreachable'])}")
+        lines += _relaxation_lines(Path(domain), Path(problem), merge, kb_m, budget, per_variant)
+    if kb_m and kb_m.unreachable:
+        lines.append(f"objects never reached during exploration: {', '.join(sorted(kb_m.unreachable))}")
     return lines
 
 
-def _audit_lines(kb_m: dict | None) -> list[str]:
+def _audit_lines(kb_m: KbM | None) -> list[str]:
     """Exploration's completeness audit (kb_m.json "audit"), one line per finding."""
-    audit = (kb_m or {}).get("audit") or {}
-    findings = [f for f in audit.get("findings", []) if isinstance(f, dict)]
-    return [f"exploration's audit: {f.get('message') or f.get('kind')}" for f in findings]
+    messages = kb_m.audit.messages if kb_m and kb_m.audit else ()
+    return [f"exploration's audit: {message}" for message in messages]
 
 
 def _relaxation_lines(
-    domain: Path, problem: Path, merge: dict, merge_path: Path, kb_m_path: Path, kb_m: dict,
-    budget: float | None, per_variant: float | None,
+    domain: Path, problem: Path, merge: MergeRecord, kb_m: KbM, budget: float | None, per_variant: float | None,
 ) -> list[str]:
     """The causes relaxation finds (cpmp_cli/planning/relax.py), or why it was not tried."""
     from cpmp_cli.planning import relax
@@ -92,11 +95,10 @@ def _relaxation_lines(
     per_variant = relax.VARIANT_LIMIT if per_variant is None else per_variant
     if budget <= 0:
         return []
-    outputs = merge.get("outputs", {})
-    if outputs.get("domain.pddl") != sha256_file(domain) or outputs.get("problem.pddl") != sha256_file(problem):
+    if not merge.wrote("domain.pddl", domain) or not merge.wrote("problem.pddl", problem):
         return ["merge.json does not describe these PDDL files (merged again since?): no relaxation tried"]
     try:
-        merged = relax.merged_from(merge, merge_path, kb_m_path, kb_m)
+        merged = relax.merged_from(merge, kb_m)
         if not relax.reproduces(merged, merge):
             return ["re-merging merge.json's KB and task with kb_m.json does not give these PDDL files: "
                     "no relaxation tried"]
@@ -137,24 +139,23 @@ def _attribution_lines(found, budget: float, per_variant: float) -> list[str]:
     return lines
 
 
-def _rule_reasons(missing: list[str], merge: dict | None, explore: dict | None) -> list[str]:
+def _rule_reasons(missing: list[str], merge: MergeRecord | None, explore: ExploreRecord | None) -> list[str]:
     if not merge:
         return []
     size = ""
     if explore:
-        modes = len(explore.get("modes", [])) or 1
-        size = f" in {explore['states']} states of {modes} mode{'s' if modes != 1 else ''}"
-    effects = {r["name"]: r["eff"] for r in merge["kb"]["rules"]}
+        modes = len(explore.modes) or 1
+        size = f" in {explore.states} states of {modes} mode{'s' if modes != 1 else ''}"
     lines = []
-    for rule in merge["rules"]:
-        makes = sorted(p for p, v in effects.get(rule["name"], {}).items() if v and p in missing)
+    for rule in merge.rules:
+        makes = sorted(p for p, v in merge.rule_effects(rule.name).items() if v and p in missing)
         if not makes:
             continue
-        if rule["status"] == "dropped":
-            reason = rule["reason"]
+        if rule.status == "dropped":
+            reason = rule.reason
             if reason.endswith("never touched during exploration"):
                 reason = reason.replace("during exploration", f"during exploration{size}")
-            lines.append(f"rule {rule['name']} ({rule['on']}) would make {', '.join(makes)} true, but {reason}")
+            lines.append(f"rule {rule.name} ({rule.on}) would make {', '.join(makes)} true, but {reason}")
         else:
-            lines.append(f"rule {rule['name']} ({rule['on']}) would make {', '.join(makes)} true, but none of its actions is ever applicable")
+            lines.append(f"rule {rule.name} ({rule.on}) would make {', '.join(makes)} true, but none of its actions is ever applicable")
     return lines

@@ -40,6 +40,8 @@ from cpmp_cli.errors import InputError, ReplayFailedError
 from cpmp_cli.symbolic.extract import events_between, find_regions
 from cpmp_cli.artifacts.graph import Tree, read_tree
 from cpmp_cli.artifacts.plan_file import read_plan
+from cpmp_cli.artifacts.records import Header, MergeRecord, header_of, made_from, read_merge, require_input
+from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
 from cpmp_cli.motion.scene import SceneSpec, Simulator, load_scene
 from cpmp_cli.replay.smooth import Walk, certify, motion_points, simplify_walks
 
@@ -91,44 +93,43 @@ class _RegionWalker:
         return walk[::-1] + [w]
 
 
-def _crossings(action: dict, tree: Tree, where: Path) -> list[tuple[int, int]]:
+def _crossings(action: Move, tree: Tree, where: Path) -> list[tuple[int, int]]:
     """(source vertex, target vertex) of each edge the KB_M action was extracted from."""
     out = []
-    for edge_id, forward in action["edges"]:
+    for edge_id, forward in action.edges:
         if not 0 <= int(edge_id) < len(tree.edges):
-            raise InputError(where, f"action '{action['name']}' names edge {edge_id}; the tree has {len(tree.edges)}")
+            raise InputError(where, f"action '{action.name}' names edge {edge_id}; the tree has {len(tree.edges)}")
         a, b = (int(v) for v in tree.edges[edge_id])
         out.append((a, b) if forward else (b, a))
     return sorted(out)
 
 
-def decode_plan(plan: tuple[str, ...], merge: dict, kb_m: dict, tree: Tree, inputs: "DecodeInputs") -> list[Step]:
+def decode_plan(plan: tuple[str, ...], merge: MergeRecord, kb_m: KbM, tree: Tree, inputs: "DecodeInputs") -> list[Step]:
     """Map every plan step to a walk on the graph, starting at home (vertex 0)."""
     regions, region_of = find_regions(tree)
     names = [r.name for r in regions]
-    if sorted(names) != sorted(r["name"] for r in kb_m["regions"]):
+    if sorted(names) != sorted(kb_m.regions):
         raise InputError(inputs.kb_m, "its regions differ from the tree's: extract it again")
-    kb_m_actions = {a["name"]: a for a in kb_m["actions"]}
     walker = _RegionWalker(tree, region_of)
     plan_path = inputs.plan
     current, steps = 0, []
     for index, name in enumerate(plan):
-        if name not in merge["actions"]:
+        if name not in merge.actions:
             raise InputError(plan_path, f"step {index + 1}: unknown action '{name}' (not in merge.json)")
-        kb_m_name = merge["actions"][name]["kb_m_action"]
+        kb_m_name = merge.actions[name].kb_m_action
         if kb_m_name is None:
             steps.append(Step(index, name, None, None, None, (), (current,)))
             continue
-        if kb_m_name not in kb_m_actions:
+        action = kb_m.move(kb_m_name)
+        if action is None:
             raise InputError(inputs.merge, f"action '{name}' refers to '{kb_m_name}', which {inputs.kb_m} does not have")
-        action = kb_m_actions[kb_m_name]
         here = names[region_of[current]]
-        if here != action["from"]:
-            raise InputError(plan_path, f"step {index + 1}: '{name}' starts in {action['from']} but the robot is in {here}")
+        if here != action.source:
+            raise InputError(plan_path, f"step {index + 1}: '{name}' starts in {action.source} but the robot is in {here}")
         walk = walker.to_transition(current, _crossings(action, tree, inputs.kb_m))
         if not walk:
             raise InputError(plan_path, f"step {index + 1}: no graph path inside {here} reaches '{kb_m_name}'")
-        steps.append(Step(index, name, kb_m_name, action["from"], action["to"], tuple(action["events"]), tuple(walk)))
+        steps.append(Step(index, name, kb_m_name, action.source, action.target, action.events, tuple(walk)))
         current = walk[-1]
     return steps
 
@@ -470,19 +471,19 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     """
     out_dir = Path(out_dir)
     plan = read_plan(inputs.plan)
-    merge = files.read_json(inputs.merge, "merge")
-    kb_m = files.read_json(inputs.kb_m, "kb_m")
+    merge = read_merge(inputs.merge)
+    kb_m = load_kb_m(inputs.kb_m)
     tree, meta = read_tree(inputs.tree)
-    _check_merge_shape(merge, inputs.merge)
-    _check_provenance(inputs, kb_m, merge)
+    require_input(kb_m, "tree.npz", inputs.tree, "rerun the stages after it")
+    require_input(merge, "kb_m.json", inputs.kb_m, "rerun the stages after it")
     unchecked = _check_plan_provenance(inputs, merge)
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
-    _check_scene(spec, meta, inputs.tree)
+    _check_scene(spec, header_of(inputs.tree, "tree", meta))
     kb, task = _kb_and_task(merge, str(inputs.merge))
 
-    if merge.get("encoding") == "naive":
+    if merge.encoding == "naive":
         plan, merge = _refine_naive(plan, merge, kb_m, inputs)
     steps = decode_plan(plan, merge, kb_m, tree, inputs)
     sim = Simulator(spec)
@@ -503,91 +504,74 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     return DecodeResult(result, path["smoothing"])
 
 
-def _refine_naive(plan: tuple[str, ...], merge: dict, kb_m: dict, inputs: DecodeInputs) -> tuple[tuple[str, ...], dict]:
-    """A naive plan as KB_M actions, or ReplayFailedError naming its first step without motion."""
+def _refine_naive(plan: tuple[str, ...], merge: MergeRecord, kb_m: KbM, inputs: DecodeInputs) -> tuple[tuple[str, ...], MergeRecord]:
+    """A naive plan as KB_M actions (and a merge record whose actions are those), or ReplayFailedError naming its first step without motion."""
+    from dataclasses import replace
+
+    from cpmp_cli.artifacts.records import MergedAction
     from cpmp_cli.symbolic.naive import refine
 
     moves, names = [], []
     for number, name in enumerate(plan, start=1):
-        if name not in merge["actions"]:
+        if name not in merge.actions:
             raise InputError(inputs.plan, f"step {number}: unknown action '{name}' (not in merge.json)")
-        if merge["actions"][name]["kb_m_action"] is not None:
-            moves.append(merge["actions"][name]["kb_m_action"])
+        if merge.actions[name].kb_m_action is not None:
+            moves.append(merge.actions[name].kb_m_action)
             names.append(name)
-    rule_events = {r["on"] for r in merge["rules"] if r["status"] == "kept"}
-    realised, failure = refine(moves, merge["naive_moves"], kb_m, rule_events)
+    realised, failure = refine(moves, merge.naive_moves, kb_m, merge.kept_events)
     if failure is not None:
         number, move, region = failure
-        mode = next(r for r in kb_m["regions"] if r["name"] == region)["state"]
+        mode = kb_m.region(region).state
         where = ", ".join(f"{o} {s}" for o, s in sorted(mode.items())) or "the initial mode"
         raise ReplayFailedError(
             f"{inputs.plan}: step {number} ({names[number - 1]}) has no motion: from region {region} ({where}) "
-            f"no KB_M path causes {merge['naive_moves'][move]} without other effects, so the naive plan has "
+            f"no KB_M path causes {merge.naive_moves[move]} without other effects, so the naive plan has "
             "no downward refinement"
         )
-    as_kb_m = {"actions": {a: {"kb_m_action": a, "rules": []} for a in realised}}
-    return tuple(realised), as_kb_m
+    return tuple(realised), replace(merge, actions={a: MergedAction(a, ()) for a in realised})
 
 
-def _kb_and_task(merge: dict, where: str) -> tuple[kbo.KnowledgeBase, kbo.Task]:
+def _kb_and_task(merge: MergeRecord, where: str) -> tuple[kbo.KnowledgeBase, kbo.Task]:
     """The knowledge base and task merge used, as merge.json records them."""
-    kb = kbo.kb_from_json(merge["kb"], where)
-    task_def = merge["task_def"]
-    goal = fm.parse(task_def["goal"], f"{where}: task_def.goal")
+    kb = kbo.kb_from_json(merge.kb, where)
+    task_def = merge.task_def
+    goal = fm.parse(task_def.goal, f"{where}: task_def.goal")
     known = set(kb.proposition_names) | set(kb.derived_names)
-    unknown = sorted(fm.props(goal) - known) + sorted(set(task_def["init"]) - set(kb.proposition_names))
+    unknown = sorted(fm.props(goal) - known) + sorted(set(task_def.init) - set(kb.proposition_names))
     if unknown:
         raise InputError(f"{where}: task_def", f"names {unknown[0]!r}, which the recorded kb does not have; merge again")
-    return kb, kbo.Task(merge["task"], task_def.get("description", ""), tuple(sorted(task_def["init"])), goal)
+    return kb, kbo.Task(merge.task, task_def.description, tuple(sorted(task_def.init)), goal)
 
 
-def _check_merge_shape(merge: dict, where: Path) -> None:
-    """The parts of merge.json decode reads, each of the type it expects."""
-    for key, kind in (("inputs", dict), ("kb", dict), ("actions", dict), ("rules", list), ("task_def", dict), ("task", str)):
-        if not isinstance(merge.get(key), kind):
-            found = type(merge[key]).__name__ if key in merge else "nothing"
-            raise InputError(where, f"'{key}' must be a {kind.__name__}, found {found}; merge again")
-
-
-def _check_scene(spec, meta: dict, tree_path: Path) -> None:
+def _check_scene(spec, tree: Header) -> None:
     """Refuse an MJCF (or a mesh it loads) changed since exploration: the graph's collision certificates would not hold.
 
     scene.yaml may change (e.g. its velocity limits); what decode needs of it,
-    the joints and objects, is compared with the tree's separately.
+    the joints and objects, is compared with the tree's separately. The file
+    changed is named (not the tree), so this is not ``require_input``.
     """
-    recorded = meta.get("inputs", {})
     for name, path in spec.input_files.items():
         geometry = name != "scene.yaml"  # scene.xml and the meshes it loads
-        if geometry and name in recorded and recorded[name] != files.sha256_file(path):
-            raise InputError(path, f"changed since {tree_path} was explored (its {name} hash differs); explore again")
+        if geometry and name in tree.inputs and not made_from(tree, name, path):
+            raise InputError(path, f"changed since {tree.path} was explored (its {name} hash differs); explore again")
 
 
-def _check_plan_provenance(inputs: DecodeInputs, merge: dict) -> str | None:
+def _check_plan_provenance(inputs: DecodeInputs, merge: MergeRecord) -> str | None:
     """A plan cpmp wrote names the PDDL files it solves; they must be the ones this merge.json made.
 
     Returns a warning for a plan without that line (nothing to check), else None.
     """
-    from cpmp_cli.artifacts.plan_file import read_provenance
+    from cpmp_cli.artifacts.records import read_plan_header
 
-    planned = read_provenance(inputs.plan)
-    made = merge.get("outputs")
+    planned = read_plan_header(inputs.plan)
     if planned is None:  # another planner's plan, or a line deleted: decoded, but the user is told
         return (f"{inputs.plan}: no '; cpmp: planned for ...' line, so nothing shows it was planned for the "
                 f"domain.pddl and problem.pddl that {inputs.merge} made; decoding it as it is")
-    if not isinstance(made, dict):
+    if merge.outputs is None:
         return None  # an older merge.json: nothing to compare
     for name in ("domain.pddl", "problem.pddl"):
-        if planned[name] != made.get(name):
-            raise InputError(inputs.plan, f"was planned for another {name} than the one {inputs.merge} made; plan again")
+        require_input(planned, name, f"the one {inputs.merge} made", "plan again", digest=merge.outputs.get(name))
     return None
-
-
-def _check_provenance(inputs: DecodeInputs, kb_m: dict, merge: dict) -> None:
-    """Refuse artifacts that were made from other inputs than the ones given."""
-    pairs = [(kb_m, "tree.npz", inputs.tree, inputs.kb_m), (merge, "kb_m.json", inputs.kb_m, inputs.merge)]
-    for record, name, path, holder in pairs:
-        if record["inputs"].get(name) != files.sha256_file(path):
-            raise InputError(holder, f"was made from another {name} than {path}; rerun the stages after it")
 
 
 def _failure_line(result: dict, where: Path) -> str:

@@ -177,7 +177,7 @@ def _kb_m_from(data: dict, where: str) -> KbM:
         raise InputError(f"{where}: regions", "region names repeat")
     home = _field(data, "home_region", where)
     if home not in regions:
-        raise InputError(f"{where}: home_region", f"unknown region {home!r}")
+        raise InputError(f"{where}: home_region", f"unknown region {home!r} (not one of the regions)")
     actions = _field(data, "actions", where)
     if not isinstance(actions, list):
         raise InputError(f"{where}: actions", "expected a list of actions")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import replace
+from typing import Mapping
 
 from cpmp_cli.symbolic.kb_m import KbM, Move
 
@@ -44,48 +45,48 @@ def target_events(kb_m: KbM) -> dict[str, str]:
 
 
 def refine(
-    plan_moves: list[str], targets: dict[str, str], kb_m: dict, rule_events: set[str]
+    plan_moves: list[str], targets: Mapping[str, str], kb_m: KbM, rule_events: set[str]
 ) -> tuple[list[str], tuple[int, str, str] | None]:
     """KB_M actions realising each naive step in turn, or the first step that has none.
 
     Returns (the KB_M actions found so far, None) when every step refines, or
     (those found before the failure, (step number, move, region it failed from)).
     """
-    regions = {r["name"]: r for r in kb_m["regions"]}
-    outgoing: dict[str, list[dict]] = {}
-    for action in kb_m["actions"]:
-        outgoing.setdefault(action["from"], []).append(action)
-    here, realised = kb_m["home_region"], []
+    modes = {r.name: r.mode for r in kb_m.region_records}
+    outgoing: dict[str, list[Move]] = {}
+    for move in kb_m.moves:
+        outgoing.setdefault(move.source, []).append(move)
+    here, realised = kb_m.home_region, []
     for number, move in enumerate(plan_moves, start=1):
-        path = _search(here, targets[move], outgoing, rule_events, regions)
+        path = _search(here, targets[move], outgoing, rule_events, modes)
         if path is None:
             return realised, (number, move, here)
-        realised += [a["name"] for a in path]
-        here = path[-1]["to"] if path else here
+        realised += [m.name for m in path]
+        here = path[-1].target if path else here
     return realised, None
 
 
-def _search(start: str, target: str, outgoing: dict, rule_events: set[str], regions: dict) -> list[dict] | None:
+def _search(start: str, target: str, outgoing: dict, rule_events: set[str], modes: dict) -> list[Move] | None:
     """Breadth-first over KB_M actions that stay in the mode and cause no rule, to one that causes ``target``."""
-    mode = regions[start]["mode"]
-    parents: dict[str, tuple[str, dict] | None] = {start: None}
+    mode = modes[start]
+    parents: dict[str, tuple[str, Move] | None] = {start: None}
     queue = deque([start])
     while queue:
         region = queue.popleft()
-        for action in sorted(outgoing.get(region, []), key=lambda a: a["name"]):
-            events = set(action["events"])
+        for move in sorted(outgoing.get(region, []), key=lambda m: m.name):
+            events = set(move.events)
             if target in events and not (events - {target}) & rule_events:
-                return _walk_back(parents, region) + [action]
-            silent = not action["sets"] and not events & rule_events
-            if silent and regions[action["to"]]["mode"] == mode and action["to"] not in parents:
-                parents[action["to"]] = (region, action)
-                queue.append(action["to"])
+                return _walk_back(parents, region) + [move]
+            silent = not move.sets and not events & rule_events
+            if silent and modes[move.target] == mode and move.target not in parents:
+                parents[move.target] = (region, move)
+                queue.append(move.target)
     return None
 
 
-def _walk_back(parents: dict, region: str) -> list[dict]:
+def _walk_back(parents: dict, region: str) -> list[Move]:
     path = []
     while parents[region] is not None:
-        region, action = parents[region]
-        path.append(action)
+        region, move = parents[region]
+        path.append(move)
     return path[::-1]

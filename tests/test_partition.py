@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import ROOT, load_bench, run_cpmp
+from cpmp_cli.artifacts.files import sha256_file
 from cpmp_cli.planning import partition as part
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl.task import StripsAction, StripsTask, domain_text, problem_text
@@ -137,7 +138,7 @@ def test_geometry_guided_partition_of_the_room_chain_labels_nodes_by_room(domain
 
 def test_places_from_kb_m_put_touch_regions_with_their_object(tmp_path):
     kb_m = {
-        "format": "cpmp.kb_m", "version": 1, "inputs": {},
+        "format": "cpmp.kb_m", "version": 1, "inputs": {}, "objects": ["key1"], "home_region": "free", "actions": [],
         "regions": [
             {"name": "free", "labels": []},
             {"name": "touch_key1", "labels": ["touching(key1)"]},
@@ -195,7 +196,7 @@ def test_same_domain_gives_byte_identical_artifacts_whatever_the_hash_seed(tmp_p
 def test_the_partition_records_the_domain_it_was_made_from(tmp_path):
     run_cpmp("partition", CORRIDOR / "domain.pddl", "--out", tmp_path)
     record = json.loads((tmp_path / "partition.json").read_text())
-    assert record["inputs"]["domain.pddl"] == part.sha256_file(CORRIDOR / "domain.pddl")
+    assert record["inputs"]["domain.pddl"] == sha256_file(CORRIDOR / "domain.pddl")
 
 
 # --------------------------------------------------------------------------- bad input

@@ -381,12 +381,17 @@ class PartitionRecord:
     partition: Partition
 
 
-def read_partition(path: Path) -> PartitionRecord:
+def read_partition(path: Path, domain: Path | None = None) -> PartitionRecord:
     """Read partition.json (format cpmp.partition) and check it is a tree rooted at its first node.
 
-    Whether it decomposes a given task is ``planning.partition.check_partition``'s to say.
+    With ``domain``, first refuse a partition made from another domain (its
+    nodes would be of another task, whatever their shape). Whether it
+    decomposes a given task is ``planning.partition.check_partition``'s to say.
     """
     data = read_json(Path(path), "partition")
+    header = header_of(path, "partition", data)
+    if domain is not None:
+        require_input(header, "domain.pddl", domain, "rerun `cpmp partition`")
     where = str(path)
     raw_nodes = data.get("nodes")
     if not isinstance(raw_nodes, list) or not raw_nodes:
@@ -411,7 +416,7 @@ def read_partition(path: Path) -> PartitionRecord:
         raise InputError(f"{where}: root", f"expected the first node's id {ids[0]!r}, found {data.get('root')!r}")
     partition = Partition(tuple(nodes), tuple(edges), str(data.get("heuristic", "")))
     _check_rooted_tree(partition, where)
-    return PartitionRecord(header_of(path, "partition", data), partition)
+    return PartitionRecord(header, partition)
 
 
 def _check_rooted_tree(partition: Partition, where: str) -> None:

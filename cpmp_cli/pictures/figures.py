@@ -32,6 +32,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cpmp_cli.artifacts import files
+from cpmp_cli.artifacts.records import Partition, header_of, read_partition, require_input
 from cpmp_cli.errors import InputError
 
 DPI = 100
@@ -217,13 +218,13 @@ def exploration_picture(inputs: ExplorationInputs, target: Path) -> list[dict]:
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
-    tree_hash = files.sha256_file(inputs.tree)
     regions, region_of = find_regions(tree)
     if inputs.kb_m is not None:
-        kb_m = files.read_json(inputs.kb_m, "kb_m")
-        if kb_m.get("inputs", {}).get("tree.npz") != tree_hash:
-            raise InputError(inputs.kb_m, f"was made from another tree.npz than {inputs.tree}; rerun extract")
-        if sorted(r.get("name") for r in kb_m.get("regions", [])) != sorted(r.name for r in regions):
+        from cpmp_cli.symbolic.kb_m import load_kb_m
+
+        kb_m = load_kb_m(inputs.kb_m)
+        require_input(kb_m, "tree.npz", inputs.tree, "rerun extract")
+        if sorted(kb_m.regions) != sorted(r.name for r in regions):
             raise InputError(inputs.kb_m, "its regions differ from the tree's: extract it again")
     sim = Simulator(spec)
     reach = sim.end_effectors(tree.vertices)
@@ -232,8 +233,7 @@ def exploration_picture(inputs: ExplorationInputs, target: Path) -> list[dict]:
     route = None
     if inputs.path is not None:
         path = files.read_json(inputs.path, "path")
-        if path.get("inputs", {}).get("tree.npz") != tree_hash:
-            raise InputError(inputs.path, f"was decoded on another tree.npz than {inputs.tree}; rerun decode")
+        require_input(header_of(inputs.path, "path", path), "tree.npz", inputs.tree, "rerun decode")
         check_path(path, inputs.path, spec)
         poses = path_poses(path, spec)
         route = (sim.end_effectors(poses.q)[:, [plane.across, plane.up]], poses)
@@ -357,102 +357,38 @@ def _legend(figure: Figure, objects: tuple[str, ...], with_route: bool, columns:
 # --------------------------------------------------------------------------- the decomposition
 
 
-@dataclass(frozen=True)
-class PartitionTree:
-    """What partition.json says, checked: nodes in file order (the first is the root), tree edges."""
-
-    heuristic: str
-    nodes: tuple[dict, ...]  # {"id", "propositions", "actions", "place"?}
-    edges: tuple[tuple[str, str], ...]  # (parent, child)
-
-    @property
-    def width(self) -> int:
-        return max(len(n["propositions"]) for n in self.nodes) - 1
-
-
-def read_partition_tree(path: Path) -> PartitionTree:
-    """partition.json as a tree, without the domain it was made from (InputError naming the item)."""
-    data = files.read_json(Path(path), "partition")
-    nodes = data.get("nodes")
-    if not isinstance(nodes, list) or not nodes:
-        raise InputError(f"{path}: nodes", "expected a non-empty list of nodes")
-    ids = []
-    for i, node in enumerate(nodes):
-        ok = isinstance(node, dict) and isinstance(node.get("id"), str) and all(
-            isinstance(node.get(k), list) and all(isinstance(v, str) for v in node[k]) for k in ("propositions", "actions")
-        )
-        if not ok:
-            raise InputError(f"{path}: nodes[{i}]", "expected an id and lists of propositions and actions")
-        ids.append(node["id"])
-    if len(set(ids)) != len(ids):
-        raise InputError(f"{path}: nodes", "two nodes share an id")
-    edges = []
-    for i, edge in enumerate(data.get("edges") or []):
-        if not isinstance(edge, dict) or edge.get("parent") not in ids or edge.get("child") not in ids:
-            raise InputError(f"{path}: edges[{i}]", "expected parent and child ids of listed nodes")
-        edges.append((edge["parent"], edge["child"]))
-    children = [c for _, c in edges]
-    if len(edges) != len(nodes) - 1 or len(set(children)) != len(children) or ids[0] in children:
-        raise InputError(f"{path}: edges", f"not a tree rooted at {ids[0]} (each other node needs one parent)")
-    tree = PartitionTree(str(data.get("heuristic", "")), tuple(nodes), tuple(edges))
-    _depths(tree)  # every node must hang from the root
-    return tree
-
-
-def _depths(tree: PartitionTree) -> dict[str, int]:
-    kids = _children(tree)
-    root = tree.nodes[0]["id"]
-    depth, queue = {root: 0}, [root]
-    while queue:
-        node = queue.pop(0)
-        for child in kids[node]:
-            depth[child] = depth[node] + 1
-            queue.append(child)
-    if len(depth) != len(tree.nodes):
-        raise InputError("partition.json: edges", "some nodes are not connected to the root")
-    return depth
-
-
-def _children(tree: PartitionTree) -> dict[str, list[str]]:
-    kids: dict[str, list[str]] = {n["id"]: [] for n in tree.nodes}
-    for parent, child in tree.edges:
-        kids[parent].append(child)
-    return kids
-
-
-def kamada_kawai_layout(tree: PartitionTree) -> dict[str, tuple[float, float]]:
+def kamada_kawai_layout(tree: Partition) -> dict[str, tuple[float, float]]:
     """Node positions by networkx's Kamada-Kawai layout (deterministic: it starts from a circle)."""
     import networkx as nx
 
     graph = nx.Graph()
-    graph.add_nodes_from(n["id"] for n in tree.nodes)
+    graph.add_nodes_from(n.id for n in tree.nodes)
     graph.add_edges_from(tree.edges)
     return {k: (float(x), float(y)) for k, (x, y) in nx.kamada_kawai_layout(graph).items()}
 
 
-def _draw_partition_matplotlib(tree: PartitionTree, target: Path) -> list[dict]:
+def _draw_partition_matplotlib(tree: Partition, target: Path) -> list[dict]:
     where = kamada_kawai_layout(tree)
-    places = sorted({n.get("place") or "" for n in tree.nodes})
+    places = sorted({n.place or "" for n in tree.nodes})
     colour_of = {p: (FREE_COLOUR if not p else OBJECT_COLOURS[i % len(OBJECT_COLOURS)]) for i, p in enumerate(places)}
     size = 760
     figure = new_figure(size, size + 70)
     rect = (0.02, 70 / (size + 70), 0.96, size / (size + 70) - 0.06)
     axes = figure.add_axes(rect)
     axes.set_axis_off()
-    by_id = {n["id"]: n for n in tree.nodes}
     for parent, child in tree.edges:
-        shared = len(set(by_id[parent]["propositions"]) & set(by_id[child]["propositions"]))
+        shared = len(tree.shared(parent, child))
         (x0, y0), (x1, y1) = where[parent], where[child]
         axes.plot([x0, x1], [y0, y1], color=(0.55, 0.55, 0.55), linewidth=0.4 + 0.25 * shared, zorder=1)
-    kids = _children(tree)
+    kids = tree.children()
     for node in tree.nodes:
-        x, y = where[node["id"]]
-        bag = len(node["propositions"])
+        x, y = where[node.id]
+        bag = len(node.propositions)
         root = node is tree.nodes[0]
-        axes.scatter([x], [y], s=8 + 9 * bag, color=colour_of[node.get("place") or ""], edgecolors="black",
+        axes.scatter([x], [y], s=8 + 9 * bag, color=colour_of[node.place or ""], edgecolors="black",
                      linewidths=1.2 if root else 0.3, marker="s" if root else "o", zorder=2)
-        if kids[node["id"]] or len(tree.nodes) <= 30:
-            axes.annotate(f"{node['id']}{' (root)' if root else ''}: {bag}p {len(node['actions'])}a", (x, y), xytext=(3, 3),
+        if kids[node.id] or len(tree.nodes) <= 30:
+            axes.annotate(f"{node.id}{' (root)' if root else ''}: {bag}p {len(node.actions)}a", (x, y), xytext=(3, 3),
                           textcoords="offset points", fontsize=6, zorder=3)
     xy = np.array(list(where.values()))
     low, high = xy.min(axis=0), xy.max(axis=0)
@@ -460,7 +396,7 @@ def _draw_partition_matplotlib(tree: PartitionTree, target: Path) -> list[dict]:
     axes.set_xlim(low[0] - pad, high[0] + pad)
     axes.set_ylim(low[1] - pad, high[1] + pad)
     axes.set_aspect("equal")
-    actions = sum(len(n["actions"]) for n in tree.nodes)
+    actions = sum(len(n.actions) for n in tree.nodes)
     figure.text(0.5, 1 - 8 / (size + 70), f"{tree.heuristic}: {len(tree.nodes)} nodes, width {tree.width}, "
                 f"{actions} actions assigned", ha="center", va="top", fontsize=10)
     from matplotlib.lines import Line2D
@@ -475,14 +411,13 @@ def _draw_partition_matplotlib(tree: PartitionTree, target: Path) -> list[dict]:
     return panels
 
 
-def _dot_text(tree: PartitionTree) -> str:
-    from cpmp_cli.planning.partition import Node, Partition, partition_dot
+def _dot_text(tree: Partition) -> str:
+    from cpmp_cli.planning.partition import partition_dot
 
-    nodes = tuple(Node(n["id"], tuple(n["propositions"]), tuple(n["actions"]), n.get("place")) for n in tree.nodes)
-    return partition_dot(Partition(nodes, tree.edges, tree.heuristic))
+    return partition_dot(tree)
 
 
-def _draw_partition_dot(tree: PartitionTree, target: Path) -> str:
+def _draw_partition_dot(tree: Partition, target: Path) -> str:
     """'' when graphviz drew the picture, else why not."""
     exe = shutil.which("dot")
     if exe is None:
@@ -499,7 +434,7 @@ def _draw_partition_dot(tree: PartitionTree, target: Path) -> str:
 
 def partition_picture(path: Path, target: Path, drawer: str = "auto") -> str:
     """Draw partition.json into ``target``; returns how ('graphviz dot' or 'matplotlib (reason)')."""
-    tree = read_partition_tree(path)
+    tree = read_partition(path).partition
     if drawer not in DRAWERS:
         raise ValueError(f"unknown drawer {drawer!r}")
     reason = ""

@@ -37,8 +37,9 @@ from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic
 
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.artifacts.files import (
-    OutputSet, artifact_header, read_json, sha256_file, write_bytes_atomic, write_json, write_text_atomic,
+    OutputSet, artifact_header, read_json, write_bytes_atomic, write_json, write_text_atomic,
 )
+from cpmp_cli.artifacts.records import Node, Partition, read_partition
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl.task import StripsAction, StripsTask
 
@@ -80,9 +81,8 @@ class Places:
     place_of: Mapping[str, str]  # proposition -> place; propositions not listed have none
 
 
-def _place_of_region(region: dict) -> str | None:
-    """A room (an ``in(room)`` label), else the object the region touches, else none."""
-    labels = [str(label) for label in region.get("labels", [])]
+def _place_of_region(labels: tuple[str, ...]) -> str | None:
+    """A region's room (an ``in(room)`` label), else the object it touches, else none."""
     for prefix in ("in(", "touching("):
         for label in sorted(labels):
             if label.startswith(prefix) and label.endswith(")"):
@@ -105,14 +105,13 @@ def load_places(path: Path) -> Places:
     except (UnicodeDecodeError, json.JSONDecodeError, AttributeError):
         kind = None
     if kind == "cpmp.kb_m":
-        data = read_json(path, "kb_m")
+        from cpmp_cli.symbolic.kb_m import load_kb_m
+
         place_of = {}
-        for i, region in enumerate(data.get("regions", [])):
-            if not isinstance(region, dict) or not isinstance(region.get("name"), str):
-                raise InputError(f"{path}: regions[{i}]", "expected a region with a name")
-            where = _place_of_region(region)
+        for region in load_kb_m(path).region_records:
+            where = _place_of_region(region.labels)
             if where is not None:
-                place_of[f"at {region['name']}"] = where
+                place_of[f"at {region.name}"] = where
         return Places(str(path), place_of)
     data = read_json(path, "places")  # names the file and the expected kinds on a mismatch
     places = data.get("places")
@@ -312,37 +311,6 @@ def _contract(bags: list[frozenset[int]], tree: list[tuple[int, int]]) -> tuple[
 # --------------------------------------------------------------------------- the partition
 
 
-@dataclass(frozen=True)
-class Node:
-    id: str
-    propositions: tuple[str, ...]  # the bag, sorted
-    actions: tuple[str, ...]  # actions assigned here, sorted
-    place: str | None  # the place most of its propositions belong to (geometry-guided only)
-
-
-@dataclass(frozen=True)
-class Partition:
-    """A tree decomposition of a task's interaction graph with every action assigned to a node."""
-
-    nodes: tuple[Node, ...]  # n0 is the root, then breadth-first
-    edges: tuple[tuple[str, str], ...]  # (parent, child)
-    heuristic: str
-
-    @property
-    def width(self) -> int:
-        return max((len(n.propositions) for n in self.nodes), default=1) - 1
-
-    @property
-    def root(self) -> str:
-        return self.nodes[0].id
-
-    def node(self, node_id: str) -> Node:
-        return next(n for n in self.nodes if n.id == node_id)
-
-    def shared(self, parent: str, child: str) -> tuple[str, ...]:
-        return tuple(sorted(set(self.node(parent).propositions) & set(self.node(child).propositions)))
-
-
 def _center(count: int, edges: list[tuple[int, int]], keys: list[tuple]) -> int:
     """The tree's centre (least eccentricity: the middle of a longest path); of two, the smaller bag key."""
     adj: dict[int, list[int]] = defaultdict(list)
@@ -534,44 +502,11 @@ def partition_record(partition: Partition, inputs: Mapping[str, Path]) -> dict:
     }
 
 
-def _string_list(value, where: str) -> tuple[str, ...]:
-    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        raise InputError(where, f"expected a list of strings, found {str(value)[:60]}")
-    return tuple(value)
-
-
 def load_partition(path: Path, task: StripsTask, domain: Path) -> Partition:
     """Read partition.json, check it was made from ``domain`` and is a valid decomposition of ``task``."""
-    data = read_json(Path(path), "partition")
-    where = str(path)
-    made_from = data.get("inputs", {}).get("domain.pddl")
-    if made_from != sha256_file(Path(domain)):
-        raise InputError(
-            where, f"it was made from another domain than {domain} (inputs.domain.pddl differs); rerun `cpmp partition`"
-        )
-    raw_nodes = data.get("nodes")
-    if not isinstance(raw_nodes, list) or not raw_nodes:
-        raise InputError(f"{where}: nodes", "expected a non-empty list of nodes")
-    nodes = []
-    for i, raw in enumerate(raw_nodes):
-        if not isinstance(raw, dict) or not isinstance(raw.get("id"), str):
-            raise InputError(f"{where}: nodes[{i}]", "expected an object with an id")
-        nodes.append(Node(
-            raw["id"],
-            _string_list(raw.get("propositions"), f"{where}: nodes[{i}].propositions"),
-            _string_list(raw.get("actions"), f"{where}: nodes[{i}].actions"),
-            raw.get("place") if isinstance(raw.get("place"), str) else None,
-        ))
-    edges = []
-    for i, raw in enumerate(data.get("edges") or []):
-        if not isinstance(raw, dict) or not isinstance(raw.get("parent"), str) or not isinstance(raw.get("child"), str):
-            raise InputError(f"{where}: edges[{i}]", "expected an object with parent and child node ids")
-        edges.append((raw["parent"], raw["child"]))
-    if data.get("root") != nodes[0].id:
-        raise InputError(f"{where}: root", f"expected the first node's id {nodes[0].id!r}, found {data.get('root')!r}")
-    partition = Partition(tuple(nodes), tuple(edges), str(data.get("heuristic", "")))
-    check_partition(partition, task, where)
-    return partition
+    record = read_partition(Path(path), domain)
+    check_partition(record.partition, task, str(path))
+    return record.partition
 
 
 def _dot_label(items: tuple[str, ...], limit: int) -> str:

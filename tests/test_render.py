@@ -18,10 +18,10 @@ import pytest
 from PIL import Image
 
 from conftest import GLASSHOUSE_SCENE, PHONE_SCENE, ROOT, run_cpmp
-from cpmp_cli.artifacts import files
 from cpmp_cli.pictures import figures
 from cpmp_cli.artifacts.plan_file import read_plan
 from cpmp_cli.pictures.render import frame_indices
+from cpmp_cli.artifacts.records import read_path
 from cpmp_cli.pictures.view import Poses, auto_camera, heights_matter, path_poses, scene_plane
 from cpmp_cli.motion.scene import Simulator, load_scene
 
@@ -77,10 +77,10 @@ def test_one_key_frame_per_plan_step_and_each_differs_from_the_last(glasshouse_r
 
 def test_doors_pass_through_their_joint_values_while_the_robot_holds(glasshouse):
     spec = load_scene(GLASSHOUSE_SCENE)
-    path = files.read_json(glasshouse / "water_and_light" / "path.json", "path")
+    path = read_path(glasshouse / "water_and_light" / "path.json")
     poses = path_poses(path, spec)
     door1 = [o.name for o in spec.articulated].index("door1")
-    opening = next(s["step"] for s in path["steps"] if s["action"].startswith("open_door1"))
+    opening = next(s.step for s in path.steps if s.action.startswith("open_door1"))
     values = poses.objects[poses.step == opening, door1]
     closed, open_ = spec.articulated[door1].value("closed"), spec.articulated[door1].value("open")
     between = values[(values - closed) * (values - open_) < 0]

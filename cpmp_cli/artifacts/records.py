@@ -15,6 +15,7 @@ artifact was made from, with one wording: ``<artifact>: was made from another
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
@@ -429,7 +430,9 @@ def _check_rooted_tree(partition: Partition, where: str) -> None:
                 seen.add(child)
                 queue.append(child)
     if len(seen) != len(partition.nodes):
-        raise InputError(f"{where}: edges", f"the edges do not form a tree over the nodes rooted at {partition.root}")
+        raise InputError(
+            f"{where}: edges", f"the edges do not form a tree over the nodes: not a tree rooted at {partition.root} "
+            "(each other node needs one parent)")
 
 
 # --------------------------------------------------------------------------- replay.json
@@ -491,3 +494,154 @@ def read_replay(path: Path) -> ReplayRecord:
         _field(data, "goal_reached", bool, where), _strings(data, "final_state", where), broken, tuple(fired),
         tuple(operated),
     )
+
+
+# --------------------------------------------------------------------------- path.json
+
+
+@dataclass(frozen=True)
+class PathStep:
+    """One decoded plan step: its graph walk (configurations, their modes and vertices) and its times."""
+
+    step: int  # 1-based, in order
+    action: str  # the merged action, as the plan names it
+    kb_m_action: str | None  # None: a step without motion
+    source: str | None  # the KB_M regions it goes from and to
+    target: str | None
+    events: tuple[str, ...]
+    vertices: tuple[int, ...]
+    modes: tuple[int, ...]  # indices into PathRecord.mode_states
+    configurations: tuple[tuple[float, ...], ...]
+    t_start: float | None  # None: an untimed path
+    t_end: float | None
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sample of the timed trajectory."""
+
+    t: float
+    q: tuple[float, ...]
+    objects: tuple[float, ...]  # the articulated objects' joint values
+    mode: int
+    step: int  # 0: the start, before the first step
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    profile: str
+    samples: tuple[Sample, ...]  # times non-decreasing
+    sweeps: int  # object sweeps timed
+
+
+@dataclass(frozen=True)
+class PathRecord:
+    """path.json: the decoded path, checked for shape (``pictures.view.check_path`` checks it fits a scene)."""
+
+    header: Header
+    joints: tuple[str, ...]
+    articulated: tuple[str, ...]
+    mode_states: tuple[tuple[str, ...], ...]  # per mode, each articulated object's state
+    step_length: float
+    steps: tuple[PathStep, ...]
+    length: float | None  # joint-space length of the graph walk (rad)
+    duration: float | None  # of the timed trajectory (s)
+    smoothed: Mapping[str, float]  # smoothing.after: length (rad) and duration (s), when recorded
+    trajectory: Trajectory | None  # None: decoded before timing
+
+
+def _finite_numbers(value: Any, count: int) -> bool:
+    return isinstance(value, list) and len(value) == count and all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
+    )
+
+
+def _optional_number(data: Mapping[str, Any], key: str, where: str) -> float | None:
+    value = data.get(key)
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise InputError(where, f"'{key}' must be a number, found {str(value)[:60]!r}")
+    return None if value is None else float(value)
+
+
+def read_path(path: Path) -> PathRecord:
+    """Read path.json (format cpmp.path) and check its shape: steps in order, modes in range, samples in time order."""
+    data = read_json(path, "path")
+    joints, articulated = data.get("joints"), data.get("articulated")
+    for key, names in (("joints", joints), ("articulated", articulated)):
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise InputError(path, f"'{key}' must be a list of names")
+    modes = data.get("mode_states")
+    if not isinstance(modes, list) or not modes:
+        raise InputError(path, "'mode_states' must be a non-empty list")
+    for i, states in enumerate(modes):
+        if not isinstance(states, list) or len(states) != len(articulated) or not all(isinstance(s, str) for s in states):
+            raise InputError(path, f"mode_states[{i}] must list one state per articulated object")
+    step_length = data.get("step_length")
+    if isinstance(step_length, bool) or not isinstance(step_length, (int, float)) or step_length <= 0:
+        raise InputError(path, "'step_length' must be a positive number")
+    steps = data.get("steps")
+    if not isinstance(steps, list):
+        raise InputError(path, "'steps' must be a list")
+    records = tuple(_path_step(step, i, path, len(joints), len(modes)) for i, step in enumerate(steps))
+    smoothed = (data.get("smoothing") or {}).get("after") if isinstance(data.get("smoothing"), dict) else None
+    trajectory = _trajectory(data["trajectory"], path, len(joints), len(articulated), len(modes), len(steps)) \
+        if "trajectory" in data else None
+    return PathRecord(
+        header_of(path, "path", data), tuple(joints), tuple(articulated), tuple(tuple(s) for s in modes),
+        float(step_length), records, _optional_number(data, "length", str(path)),
+        _optional_number(data, "duration", str(path)),
+        {k: float(v) for k, v in smoothed.items() if k in ("length", "duration")} if isinstance(smoothed, dict) else {},
+        trajectory,
+    )
+
+
+def _path_step(step: Any, i: int, path: Path, joints: int, modes: int) -> PathStep:
+    item = f"steps[{i}]"
+    if not isinstance(step, dict) or not all(k in step for k in ("step", "action", "configurations", "modes", "vertices")):
+        raise InputError(path, f"{item} needs step, action, configurations, modes and vertices")
+    if step["step"] != i + 1:
+        raise InputError(path, f"{item}.step is {step['step']!r}; expected {i + 1} (steps in order)")
+    q = step["configurations"]
+    if not isinstance(q, list) or not q or not all(_finite_numbers(c, joints) for c in q):
+        raise InputError(path, f"{item}.configurations must be a non-empty list of {joints}-joint configurations")
+    if not isinstance(step["modes"], list) or not isinstance(step["vertices"], list) \
+            or not (len(step["modes"]) == len(step["vertices"]) == len(q)):
+        raise InputError(path, f"{item}: configurations, modes and vertices differ in length")
+    if any(isinstance(m, bool) or not isinstance(m, int) or not 0 <= m < modes for m in step["modes"]):
+        raise InputError(path, f"{item}.modes must be indices into mode_states")
+    names = [step.get(key) for key in ("action", "kb_m_action", "from", "to")]
+    if not isinstance(names[0], str) or not all(n is None or isinstance(n, str) for n in names[1:]):
+        raise InputError(path, f"{item}: action, kb_m_action, from and to must be names (or null but the action)")
+    events = step.get("events", [])
+    if not isinstance(events, list) or not all(isinstance(e, str) for e in events):
+        raise InputError(path, f"{item}.events must be a list of label events")
+    return PathStep(
+        i + 1, names[0], names[1], names[2], names[3], tuple(events), tuple(step["vertices"]), tuple(step["modes"]),
+        tuple(tuple(float(v) for v in c) for c in q),
+        _optional_number(step, "t_start", f"{path}: {item}"), _optional_number(step, "t_end", f"{path}: {item}"),
+    )
+
+
+def _trajectory(trajectory: Any, path: Path, joints: int, articulated: int, modes: int, steps: int) -> Trajectory:
+    """decode's timed trajectory: samples {t, q, objects, mode, step}, times non-decreasing."""
+    samples = trajectory.get("samples") if isinstance(trajectory, dict) else None
+    if not isinstance(samples, list) or not samples:
+        raise InputError(path, "trajectory.samples must be a non-empty list")
+    last, out = -math.inf, []
+    for i, sample in enumerate(samples):
+        item = f"trajectory.samples[{i}]"
+        ok = (
+            isinstance(sample, dict) and _finite_numbers([sample.get("t")], 1) and _finite_numbers(sample.get("q"), joints)
+            and _finite_numbers(sample.get("objects"), articulated)
+            and isinstance(sample.get("mode"), int) and 0 <= sample["mode"] < modes
+            and isinstance(sample.get("step"), int) and 0 <= sample["step"] <= steps
+        )
+        if not ok:
+            raise InputError(path, f"{item} needs t, q ({joints} joints), objects, mode and step")
+        if sample["t"] < last:
+            raise InputError(path, f"{item}.t goes back in time ({sample['t']} after {last})")
+        last = sample["t"]
+        out.append(Sample(float(sample["t"]), tuple(float(v) for v in sample["q"]),
+                          tuple(float(v) for v in sample["objects"]), sample["mode"], sample["step"]))
+    sweeps = trajectory.get("sweeps", [])
+    return Trajectory(str(trajectory.get("profile", "-")), tuple(out), len(sweeps) if isinstance(sweeps, list) else 0)

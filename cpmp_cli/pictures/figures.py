@@ -32,7 +32,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from cpmp_cli.artifacts import files
-from cpmp_cli.artifacts.records import Partition, header_of, read_partition, require_input
+from cpmp_cli.artifacts.records import Partition, read_partition, read_path, require_input
 from cpmp_cli.errors import InputError
 
 DPI = 100
@@ -232,9 +232,9 @@ def exploration_picture(inputs: ExplorationInputs, target: Path) -> list[dict]:
     ee = reach[:, [plane.across, plane.up]]
     route = None
     if inputs.path is not None:
-        path = files.read_json(inputs.path, "path")
-        require_input(header_of(inputs.path, "path", path), "tree.npz", inputs.tree, "rerun decode")
-        check_path(path, inputs.path, spec)
+        path = read_path(inputs.path)
+        require_input(path, "tree.npz", inputs.tree, "rerun decode")
+        check_path(path, spec)
         poses = path_poses(path, spec)
         route = (sim.end_effectors(poses.q)[:, [plane.across, plane.up]], poses)
 

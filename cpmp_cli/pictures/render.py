@@ -25,7 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from cpmp_cli.artifacts import files
+from cpmp_cli.artifacts.records import PathStep, read_path
 from cpmp_cli.errors import InputError, ToolFailedError
 from cpmp_cli.motion.scene import Simulator, load_scene
 from cpmp_cli.pictures.figures import keyframe_strip
@@ -121,9 +121,9 @@ class FrameRenderer:
         self.renderer.close()
 
 
-def step_caption(step: dict, total: int) -> str:
+def step_caption(step: PathStep, total: int) -> str:
     """'step 4/9: go_free_to_touch_light_button' (the merged action's name as the plan has it)."""
-    return f"step {step['step']}/{total}: {step['action']}"
+    return f"step {step.step}/{total}: {step.action}"
 
 
 def _overlay(image: np.ndarray, text: str) -> np.ndarray:
@@ -213,16 +213,16 @@ def write_video(target: Path, frames, fps: float) -> int:
 def run_render(path_file: Path, scene: Path, out_dir: Path, settings: RenderSettings) -> RenderResult:
     """Read path.json and the scene; write replay.mp4 and keyframes.png into ``out_dir``."""
     path_file, out_dir = Path(path_file), Path(out_dir)
-    path = files.read_json(path_file, "path")
+    path = read_path(path_file)
     spec = load_scene(scene)
-    check_path(path, path_file, spec)
+    check_path(path, spec)
     sim = Simulator(spec)
     poses = path_poses(path, spec)
     camera = choose_camera(sim, poses, settings)
     started = time.perf_counter()
     drawer = FrameRenderer(sim, settings.width, settings.height, camera)
     try:
-        steps = path["steps"]
+        steps = path.steps
         captions = ["start"] + [step_caption(s, len(steps)) for s in steps]
         indices = frame_indices(poses, poses.clock(settings.speed, settings.rate), settings.fps, settings.hold)
         draw_started = time.perf_counter()
@@ -236,7 +236,7 @@ def run_render(path_file: Path, scene: Path, out_dir: Path, settings: RenderSett
         images = [drawer.frame(poses.q[i], poses.objects[i]) for i in ends]
     finally:
         drawer.close()
-    titles = [f"{s['step']}. {s['action']}" for s in steps] or ["start (empty plan)"]
+    titles = [f"{s.step}. {s.action}" for s in steps] or ["start (empty plan)"]
     keyframe_strip(images, titles, out_dir / KEYFRAMES_FILE, title=f"{spec.name}: {path_file.parent.name}")
     return RenderResult(
         out_dir / VIDEO_FILE, out_dir / KEYFRAMES_FILE, count, len(images), per_frame,

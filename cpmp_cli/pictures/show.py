@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from cpmp_cli.artifacts import files
 from cpmp_cli.artifacts.records import (
-    Audit, MergeRecord, made_from, read_explore, read_merge, read_partition, read_replay,
+    Audit, MergeRecord, made_from, read_explore, read_merge, read_partition, read_path, read_replay,
 )
 from cpmp_cli.errors import InputError
 
@@ -168,7 +167,8 @@ def _kb_m(path: Path, report: Report) -> None:
     report.line(f"home region: {kb_m.home_region}; touched: {_join(kb_m.touched)}; "
                 f"unreachable: {_join(sorted(kb_m.unreachable), 'none')}")
     report.table("regions", ("region", "mode", "labels", "vertices", "pieces"),
-                 [(r.name, r.mode or "-", _join(r.labels, "free"), r.vertices, r.pieces) for r in kb_m.region_records])
+                 [(r.name, r.mode or "-", _join(r.labels, "free"), "-" if r.vertices is None else r.vertices, r.pieces)
+                  for r in kb_m.region_records])
     report.table("actions", ("action", "from", "to", "events", "edges"),
                  [(m.name, m.source, m.target, _join(m.events), len(m.edges)) for m in kb_m.moves])
     if kb_m.audit is not None:
@@ -275,28 +275,28 @@ def _kb_m_of(merge: MergeRecord):
 
 
 def _path(path: Path, report: Report) -> None:
-    data = files.read_json(path, "path")
-    steps = data["steps"]
-    vertices = sum(max(len(s["vertices"]) - 1, 0) for s in steps)
-    line = f"decoded path: {len(steps)} steps, {vertices} graph edges, joint-space length {data['length']:.2f} rad"
-    if "duration" in data:
-        line += f", duration {data['duration']:.1f} s"
+    data = read_path(path)
+    steps = data.steps
+    vertices = sum(max(len(s.vertices) - 1, 0) for s in steps)
+    if data.length is None:
+        raise InputError(path, "'length' is missing; decode again")
+    line = f"decoded path: {len(steps)} steps, {vertices} graph edges, joint-space length {data.length:.2f} rad"
+    if data.duration is not None:
+        line += f", duration {data.duration:.1f} s"
     report.line(line)
-    after = (data.get("smoothing") or {}).get("after")
-    if isinstance(after, dict) and "length" in after:
+    after = data.smoothed
+    if "length" in after:
         report.line(f"smoothed: {after['length']:.2f} rad" + (f", {after['duration']:.1f} s" if "duration" in after else ""))
-    trajectory = data.get("trajectory")
-    if isinstance(trajectory, dict):
-        report.line(f"trajectory: {len(trajectory.get('samples', []))} samples, {trajectory.get('profile', '-')} profile, "
-                    f"{len(trajectory.get('sweeps', []))} sweep(s)")
-    modes = data.get("mode_states", [[]])
-    articulated = data.get("articulated", [])
+    if data.trajectory is not None:
+        report.line(f"trajectory: {len(data.trajectory.samples)} samples, {data.trajectory.profile} profile, "
+                    f"{data.trajectory.sweeps} sweep(s)")
     rows = []
     for s in steps:
-        mode_names = [", ".join(f"{o} {st}" for o, st in zip(articulated, modes[m])) or "-" for m in sorted(set(s["modes"]))]
-        timing = f"{s['t_start']:.1f}-{s['t_end']:.1f}" if "t_start" in s else "-"
-        rows.append((s["step"], s["action"], f"{s['from']} -> {s['to']}" if s.get("from") else "no motion",
-                     _join(s["events"]), len(s["vertices"]), " / ".join(mode_names), timing))
+        mode_names = [", ".join(f"{o} {st}" for o, st in zip(data.articulated, data.mode_states[m])) or "-"
+                      for m in sorted(set(s.modes))]
+        timing = f"{s.t_start:.1f}-{s.t_end:.1f}" if s.t_start is not None else "-"
+        rows.append((s.step, s.action, f"{s.source} -> {s.target}" if s.source else "no motion",
+                     _join(s.events), len(s.vertices), " / ".join(mode_names), timing))
     report.table("steps", ("step", "action", "move", "events", "vertices", "mode", "t (s)"), rows)
 
 

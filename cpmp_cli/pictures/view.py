@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from cpmp_cli.artifacts.records import PathRecord
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.segments import interpolate, interpolate_edge
 from cpmp_cli.motion.scene import SceneSpec, Simulator
@@ -53,84 +54,33 @@ def _mode_values(spec: SceneSpec, states: list[str]) -> list[float]:
     return [obj.value(state) for obj, state in zip(spec.articulated, states)]
 
 
-def check_path(path: dict, where: Path, spec: SceneSpec) -> None:
-    """Refuse a path.json whose shape or joints do not fit the scene (InputError naming the item)."""
-    if list(path.get("joints", [])) != list(spec.joints):
-        raise InputError(where, f"joints {path.get('joints')} differ from the scene's {list(spec.joints)}")
-    if list(path.get("articulated", [])) != [o.name for o in spec.articulated]:
-        raise InputError(where, f"articulated objects {path.get('articulated')} differ from the scene's")
-    modes = path.get("mode_states")
-    if not isinstance(modes, list) or not modes:
-        raise InputError(where, "'mode_states' must be a non-empty list")
-    for i, states in enumerate(modes):
-        if not isinstance(states, list) or len(states) != len(spec.articulated):
-            raise InputError(where, f"mode_states[{i}] must list one state per articulated object")
+def check_path(path: PathRecord, spec: SceneSpec) -> None:
+    """Refuse a path.json (shape checked by ``records.read_path``) whose joints, objects or states are not the scene's."""
+    where = path.header.path
+    if path.joints != spec.joints:
+        raise InputError(where, f"joints {list(path.joints)} differ from the scene's {list(spec.joints)}")
+    if path.articulated != tuple(o.name for o in spec.articulated):
+        raise InputError(where, f"articulated objects {list(path.articulated)} differ from the scene's")
+    for i, states in enumerate(path.mode_states):
         for obj, state in zip(spec.articulated, states):
             if state not in obj.state_names:
                 raise InputError(where, f"mode_states[{i}]: {obj.name} has no state {state!r}")
-    if not isinstance(path.get("step_length"), (int, float)) or path["step_length"] <= 0:
-        raise InputError(where, "'step_length' must be a positive number")
-    steps = path.get("steps")
-    if not isinstance(steps, list):
-        raise InputError(where, "'steps' must be a list")
-    for i, step in enumerate(steps):
-        item = f"steps[{i}]"
-        if not isinstance(step, dict) or not all(k in step for k in ("step", "action", "configurations", "modes", "vertices")):
-            raise InputError(where, f"{item} needs step, action, configurations, modes and vertices")
-        if step["step"] != i + 1:
-            raise InputError(where, f"{item}.step is {step['step']!r}; expected {i + 1} (steps in order)")
-        q = step["configurations"]
-        if not isinstance(q, list) or not q or not all(_numbers(c, len(spec.joints)) for c in q):
-            raise InputError(where, f"{item}.configurations must be a non-empty list of {len(spec.joints)}-joint configurations")
-        if not (len(step["modes"]) == len(step["vertices"]) == len(q)):
-            raise InputError(where, f"{item}: configurations, modes and vertices differ in length")
-        if any(not isinstance(m, int) or not 0 <= m < len(modes) for m in step["modes"]):
-            raise InputError(where, f"{item}.modes must be indices into mode_states")
-    if "trajectory" in path:
-        _check_trajectory(path, where, spec)
 
 
-def _numbers(value, count: int) -> bool:
-    return isinstance(value, list) and len(value) == count and all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value
-    )
-
-
-def _check_trajectory(path: dict, where: Path, spec: SceneSpec) -> None:
-    """decode's timed trajectory: samples {t, q, objects, mode, step}, times non-decreasing."""
-    samples = path["trajectory"].get("samples") if isinstance(path["trajectory"], dict) else None
-    if not isinstance(samples, list) or not samples:
-        raise InputError(where, "trajectory.samples must be a non-empty list")
-    last = -math.inf
-    for i, sample in enumerate(samples):
-        item = f"trajectory.samples[{i}]"
-        ok = (
-            isinstance(sample, dict) and _numbers([sample.get("t")], 1) and _numbers(sample.get("q"), len(spec.joints))
-            and _numbers(sample.get("objects"), len(spec.articulated))
-            and isinstance(sample.get("mode"), int) and 0 <= sample["mode"] < len(path["mode_states"])
-            and isinstance(sample.get("step"), int) and 0 <= sample["step"] <= len(path["steps"])
-        )
-        if not ok:
-            raise InputError(where, f"{item} needs t, q ({len(spec.joints)} joints), objects, mode and step")
-        if sample["t"] < last:
-            raise InputError(where, f"{item}.t goes back in time ({sample['t']} after {last})")
-        last = sample["t"]
-
-
-def path_poses(path: dict, spec: SceneSpec) -> Poses:
+def path_poses(path: PathRecord, spec: SceneSpec) -> Poses:
     """The poses of a checked path.json (``check_path``): its timed trajectory's samples when it has one,
     else the sample points of its edges and door sweeps (as explore certified them)."""
-    if "trajectory" in path:
+    if path.trajectory is not None:
         return _trajectory_poses(path, spec)
-    step_length = float(path["step_length"])
-    modes = path["mode_states"]
+    step_length = path.step_length
+    modes = path.mode_states
     joints = len(spec.joints)
     q_list, obj_list, mode_list, step_list, ends = [], [], [], [], []
-    steps = path["steps"]
+    steps = path.steps
     if steps:
         first = steps[0]
-        start_mode = first["modes"][0]
-        q_list.append(np.asarray(first["configurations"][0], dtype=np.float64))
+        start_mode = first.modes[0]
+        q_list.append(np.asarray(first.configurations[0], dtype=np.float64))
     else:
         start_mode = 0
         q_list.append(np.asarray(spec.home, dtype=np.float64))
@@ -139,9 +89,9 @@ def path_poses(path: dict, spec: SceneSpec) -> Poses:
     mode_list.append(start_mode)
     step_list.append(0)
     for step in steps:
-        number = int(step["step"])
-        q = np.asarray(step["configurations"], dtype=np.float64).reshape(-1, joints)
-        ids, step_modes = step["vertices"], step["modes"]
+        number = step.step
+        q = np.asarray(step.configurations, dtype=np.float64).reshape(-1, joints)
+        ids, step_modes = step.vertices, step.modes
         for k in range(len(ids) - 1):
             if step_modes[k] == step_modes[k + 1]:
                 for point in interpolate_edge(q[k], q[k + 1], ids[k], ids[k + 1], step_length)[1:]:
@@ -164,17 +114,17 @@ def path_poses(path: dict, spec: SceneSpec) -> Poses:
     return _poses(np.array(q_list), np.array(obj_list), mode_list, step_list, None, ends, spec)
 
 
-def _trajectory_poses(path: dict, spec: SceneSpec) -> Poses:
-    samples = path["trajectory"]["samples"]
-    steps = np.array([s["step"] for s in samples])
+def _trajectory_poses(path: PathRecord, spec: SceneSpec) -> Poses:
+    samples = path.trajectory.samples
+    steps = np.array([s.step for s in samples])
     ends, last = [], 0
-    for number in range(1, len(path["steps"]) + 1):
+    for number in range(1, len(path.steps) + 1):
         mine = np.flatnonzero(steps == number)
         last = int(mine[-1]) if len(mine) else last  # a step without motion ends where the previous did
         ends.append(last)
     return _poses(
-        np.array([s["q"] for s in samples], dtype=np.float64), np.array([s["objects"] for s in samples], dtype=np.float64),
-        [s["mode"] for s in samples], steps, np.array([s["t"] for s in samples], dtype=np.float64), ends, spec,
+        np.array([s.q for s in samples], dtype=np.float64), np.array([s.objects for s in samples], dtype=np.float64),
+        [s.mode for s in samples], steps, np.array([s.t for s in samples], dtype=np.float64), ends, spec,
     )
 
 

@@ -132,7 +132,7 @@ def _edges(value: Any, where: str) -> tuple[tuple[int, bool], ...]:
 
 
 def _region(data: dict, where: str) -> Region:
-    labels = _string_list(data.get("labels", []), f"{where}.labels")
+    labels = _string_list(_field(data, "labels", where), f"{where}.labels")
     mode = data.get("mode")
     vertices, pieces = data.get("vertices"), data.get("pieces", 1)
     if not (mode is None or isinstance(mode, str)) or not (vertices is None or isinstance(vertices, int)) or not isinstance(pieces, int):

@@ -46,7 +46,7 @@ def test_adaptive_saturation_rule_counts_the_window_after_every_zone_was_sought(
     explorer = report["modes"][0]["explorer"]
     assert explorer["sampling"] == "adaptive"
     assert explorer["zones_reached"] + explorer["zones_given_up"] == explorer["zones_sought"] > 0
-    budget = meta["settings"]["budget"]
+    budget = meta.settings["budget"]
     window = budget // 4 if explorer["zones_given_up"] else budget // 10  # a zone given up: the uniform window
     seen, last_new = set(), 0
     for v in range(report["states"]):  # the tree's own states come first, in growth order

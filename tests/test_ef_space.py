@@ -100,7 +100,7 @@ def test_vertex_0_is_home_and_the_graph_is_connected(phone_ef):
     tree, meta = read_tree(phone_ef / "tree.npz")
     assert np.array_equal(tree.vertices[0], np.array(load_scene(PHONE_SCENE).home))
     assert _connected(tree)
-    assert meta["settings"]["space"] == "ef"
+    assert meta.settings["space"] == "ef"
 
 
 def test_every_edge_is_a_certified_motion(phone_ef):

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
 from cpmp_cli.artifacts import files
+from cpmp_cli.artifacts.records import Audit, Header, header_of, read_audit
 from cpmp_cli.errors import InputError
 
 EDGE_TREE = 0  # an edge of OMPL's RRT
@@ -160,7 +162,21 @@ def write_tree(path: Path, tree: Tree, header: dict, settings: dict, audit: dict
     files.write_npz(path, arrays, meta)
 
 
-def read_tree(path: Path) -> tuple[Tree, dict]:
+@dataclass(frozen=True)
+class TreeMeta:
+    """What tree.npz's ``meta`` says besides the tree: the scene files it was explored from, the settings, the audit."""
+
+    header: Header  # inputs: scene.xml, scene.yaml and the meshes, by SHA-256
+    settings: Mapping[str, Any]  # explore's settings as given (seed, budget, space, ...)
+    audit: Audit | None  # None: explored before audits
+
+    @property
+    def seed(self) -> int:
+        return int(self.settings.get("seed", 1))
+
+
+def read_tree(path: Path) -> tuple[Tree, TreeMeta]:
+    """Read tree.npz: the graph (checked: shapes, vertex ids, modes) and its meta."""
     arrays, meta = files.read_npz(path, "tree", ARRAYS)
     n = len(arrays["vertices"])
     edges = arrays["edges"]
@@ -196,4 +212,7 @@ def read_tree(path: Path) -> tuple[Tree, dict]:
         raise InputError(path, f"'modes' must be mode ids below {len(tree.mode_states)}")
     if any(len(m) != len(tree.articulated) for m in tree.mode_states):
         raise InputError(path, "'meta.mode_states' must give one state per articulated object")
-    return tree, meta
+    settings = meta.get("settings", {})
+    if not isinstance(settings, dict):
+        raise InputError(path, f"'meta.settings' must be an object, found {type(settings).__name__}; explore it again")
+    return tree, TreeMeta(header_of(path, "tree", meta), dict(settings), read_audit(meta, f"{path}: meta"))

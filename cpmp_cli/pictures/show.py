@@ -111,7 +111,7 @@ def _tree(path: Path, report: Report) -> None:
     report.line("edges by kind: " + ", ".join(f"{name} {int(by_kind[k])}" for k, name in sorted(kinds.items())))
     keys = tree.keys
     changing = int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])) if len(tree.edges) else 0
-    report.line(f"label-changing edges: {changing}; seed {meta.get('settings', {}).get('seed', '-')}")
+    report.line(f"label-changing edges: {changing}; seed {meta.settings.get('seed', '-')}")
     rows = []
     for m, states in enumerate(tree.mode_states):
         here = tree.modes == m

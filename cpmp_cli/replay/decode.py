@@ -40,7 +40,7 @@ from cpmp_cli.errors import InputError, ReplayFailedError
 from cpmp_cli.symbolic.extract import events_between, find_regions
 from cpmp_cli.artifacts.graph import Tree, read_tree
 from cpmp_cli.artifacts.plan_file import read_plan
-from cpmp_cli.artifacts.records import Header, MergeRecord, header_of, made_from, read_merge, require_input
+from cpmp_cli.artifacts.records import Header, MergeRecord, made_from, read_merge, require_input
 from cpmp_cli.symbolic.kb_m import KbM, Move, load_kb_m
 from cpmp_cli.motion.scene import SceneSpec, Simulator, load_scene
 from cpmp_cli.replay.smooth import Walk, certify, motion_points, simplify_walks
@@ -480,7 +480,7 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     spec = load_scene(inputs.scene)
     if spec.joints != tree.joints or spec.object_names != tree.objects:
         raise InputError(spec.yaml_path, f"joints or objects differ from those {inputs.tree} was explored with")
-    _check_scene(spec, header_of(inputs.tree, "tree", meta))
+    _check_scene(spec, meta.header)
     kb, task = _kb_and_task(merge, str(inputs.merge))
 
     if merge.encoding == "naive":
@@ -488,7 +488,7 @@ def run_decode(inputs: DecodeInputs, out_dir: Path) -> DecodeResult:
     steps = decode_plan(plan, merge, kb_m, tree, inputs)
     sim = Simulator(spec)
     # The simplifier's generator is seeded with the exploration's seed: same inputs, same path.
-    seed = int(meta.get("settings", {}).get("seed", 1))
+    seed = meta.seed
     path = smooth_path(path_record(steps, tree), tree, spec, sim, seed)
     path = add_trajectory(path, spec, tj.scene_limits(spec, sim.lower, sim.upper))
     read = {"plan.txt": inputs.plan, "merge.json": inputs.merge, "kb_m.json": inputs.kb_m, "tree.npz": inputs.tree}

@@ -17,7 +17,7 @@ import numpy as np
 
 from cpmp_cli.artifacts import files
 from cpmp_cli.pddl import task as strips
-from cpmp_cli.errors import InputError
+from cpmp_cli.artifacts.records import Audit
 from cpmp_cli.artifacts.graph import Tree, interchangeable_pieces, key_pieces, read_tree, touched_objects
 
 
@@ -219,7 +219,7 @@ def run_extract(tree_path: Path, out_dir: Path) -> dict:
     extraction = extract_actions(tree)
     record = kb_m_record(tree, extraction)
     record["label_changing_edges"] = int(np.sum(tree.keys[tree.edges[:, 0]] != tree.keys[tree.edges[:, 1]]))
-    record["audit"] = audit_with_regions(meta.get("audit"), record["regions"], tree_path)
+    record["audit"] = audit_with_regions(meta.audit, record["regions"])
     out_dir = Path(out_dir)
     with files.OutputSet(out_dir, "extract"):  # both files or neither
         files.write_json(out_dir / "kb_m.json", {**files.artifact_header("kb_m", {"tree.npz": tree_path}), **record})
@@ -227,7 +227,7 @@ def run_extract(tree_path: Path, out_dir: Path) -> dict:
     return record
 
 
-def audit_with_regions(audit, regions: list[dict], where: Path) -> dict | None:
+def audit_with_regions(audit: Audit | None, regions: list[dict]) -> dict | None:
     """explore's audit with the KB_M regions each finding concerns (None for a tree explored before audits).
 
     ``unjoined_pieces``: the regions of that mode and labels; ``missing_switch``:
@@ -236,10 +236,8 @@ def audit_with_regions(audit, regions: list[dict], where: Path) -> dict | None:
     """
     if audit is None:
         return None
-    if not isinstance(audit, dict) or not isinstance(audit.get("findings"), list):
-        raise InputError(where, "its 'audit' is malformed: expected {'complete': bool, 'findings': [...]}; explore it again")
     findings = []
-    for finding in audit["findings"]:
+    for finding in audit.findings:
         finding = dict(finding)
         if finding.get("kind") == "unjoined_pieces":
             finding["regions"] = [r["name"] for r in regions

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -239,7 +240,7 @@ def plan_inputs(tmp_path: Path, domain_hash: str, problem_hash: str, provenance:
 
 def test_decode_refuses_a_plan_for_another_problem(tmp_path):
     """Mutant killed: decode's provenance check compares the domain's hash only."""
-    made = {"outputs": {"domain.pddl": "d" * 64, "problem.pddl": "b" * 64}}
+    made = SimpleNamespace(outputs={"domain.pddl": "d" * 64, "problem.pddl": "b" * 64})  # the merge record's part it reads
     assert decode._check_plan_provenance(plan_inputs(tmp_path, "d" * 64, "b" * 64), made) is None
     with pytest.raises(InputError, match="another problem.pddl than the one"):
         decode._check_plan_provenance(plan_inputs(tmp_path, "d" * 64, "c" * 64), made)

@@ -42,7 +42,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from cpmp_cli.artifacts.records import read_merge  # noqa: E402
 from cpmp_cli.planning import relax  # noqa: E402
+from cpmp_cli.symbolic.kb_m import load_kb_m  # noqa: E402
 from cpmp_cli.symbolic.merge import run_merge  # noqa: E402
 from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable  # noqa: E402
 
@@ -114,8 +116,7 @@ def run_case(work: Path, case: str, seed: int) -> list[dict]:
     folder = work / f"{case}_{seed}"
     kb_m, kb = explored(folder, case, seed)
     result = run_merge(kb_m, kb, PHONE_TASKS, "call_all", folder / "call_all")
-    merge = json.loads(result.merge_json.read_text())
-    merged = relax.merged_from(merge, result.merge_json, kb_m, json.loads(kb_m.read_text()))
+    merged = relax.merged_from(read_merge(result.merge_json), load_kb_m(kb_m))
     rows = []
     for name, decider in (("search", decide), ("fd_only", fd_only)):
         seconds, found = relaxation(merged, decider)

@@ -53,6 +53,9 @@ from cpmp_cli.planning import relax
 from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable
 from cpmp_cli.symbolic.merge import run_merge
 
+from cpmp_cli.artifacts.records import read_merge
+from cpmp_cli.symbolic.kb_m import load_kb_m
+
 PHONE_TASKS = ROOT / "kb" / "phone.tasks.yaml"
 BUDGET = 1200.0  # large enough that both deciders try every variant
 PER_VARIANT = 20.0
@@ -108,8 +111,7 @@ def run_case(work: Path, case: str, seed: int) -> list[dict]:
     folder = work / f"{case}_{seed}"
     kb_m, kb = explored(folder, case, seed)
     result = run_merge(kb_m, kb, PHONE_TASKS, "call_all", folder / "call_all")
-    merge = json.loads(result.merge_json.read_text())
-    merged = relax.merged_from(merge, result.merge_json, kb_m, json.loads(kb_m.read_text()))
+    merged = relax.merged_from(read_merge(result.merge_json), load_kb_m(kb_m))
     rows = []
     for name, decider in (("search", decide), ("fd_only", fd_only)):
         seconds, found = relaxation(merged, decider)

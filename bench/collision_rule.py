@@ -1,17 +1,20 @@
 """What cpmp's collision rule (docs/collision.md) costs per validity check, against the model as the file has it.
 
 For each scene, the same random joint states (uniform in the joint box, a fixed
-seed) are checked by OMPL's generated checker (``validity.ValidityChecker``) on two
-models, alternating, ``--repeats`` times:
+seed) are checked by OMPL's generated checker (``validity.ValidityChecker``) on three
+models, in turn (the order rotates), ``--repeats`` times:
 
 1. **rule**: the Simulator's model (``scene.collision_model``: new bitmasks,
-   ignored pairs as ``<exclude>``), what explore, smoothing and replay use;
-2. **file**: the MJCF compiled as it is (``scene.load_model``), what every
-   check used before the rule: ``data.ncon > 0`` on the file's own bitmasks.
+   ignored pairs as ``<exclude>``, a shadow cylinder in every capsule), what
+   explore, smoothing and replay use;
+2. **no shadows**: the same without the capsules' shadow cylinders, which catch
+   what MuJoCo's capsule-box collider misses (a capsule's axis through a box);
+3. **file**: the MJCF compiled as it is (``scene.load_model``): ``data.ncon > 0``
+   on the file's own bitmasks.
 
-Also counted: how many states each model calls valid (equal for the phone and
-the glasshouse, whose artifacts the rule must not change). Medians of the
-per-repeat ratio rule / file; the machine is shared, so read the ratio.
+Also counted: how many states each model calls valid (the shadows only remove
+states: those with a link through a box). Medians of the per-repeat ratios
+rule / file and rule / no shadows; the machine is shared, so read the ratios.
 
     .venv/bin/python -m bench.collision_rule                  # phone, glasshouse, ur5
     .venv/bin/python -m bench.collision_rule --states 20000 --repeats 7
@@ -25,10 +28,12 @@ import argparse
 import statistics
 import time
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
 from bench.common import RESULTS, ROOT, pyplot, save_figure, write_csv, write_json, write_text
+from cpmp_cli.motion import scene as scene_module
 from cpmp_cli.motion.scene import Simulator, load_model, load_scene
 from cpmp_cli.motion.validity import ValidityChecker
 
@@ -55,38 +60,51 @@ def _time_checks(checker, states: list[list[float]]) -> tuple[float, int]:
     return time.perf_counter() - started, valid
 
 
+def _without_shadows(sim: Simulator) -> Simulator:
+    """The Simulator's model compiled without the capsules' shadow cylinders (the rule otherwise the same)."""
+    spec = sim.spec
+    with mock.patch.object(scene_module, "_add_capsule_shadows", lambda mj_spec: None):
+        return Simulator(spec, scene_module._compile_spec(spec.mjcf_path, spec.ignored_pairs))
+
+
 def measure(name: str, scene: Path, count: int, repeats: int) -> dict:
     sim = Simulator(load_scene(scene))
-    plain = _FileModelSim(sim)
+    checkers = {"rule": ValidityChecker(sim), "no_shadows": ValidityChecker(_without_shadows(sim)),
+                "file": ValidityChecker(_FileModelSim(sim))}
     rng = np.random.default_rng(7)
     states = rng.uniform(sim.lower, sim.upper, size=(count, len(sim.lower))).tolist()
-    rule_checker, file_checker = ValidityChecker(sim), ValidityChecker(plain)
+    kinds = list(checkers)
     rows = []
-    for repeat in range(repeats):
-        if repeat % 2:  # alternate which goes first: warm caches and CPU frequency favour neither
-            file_s, file_valid = _time_checks(file_checker, states)
-            rule_s, rule_valid = _time_checks(rule_checker, states)
-        else:
-            rule_s, rule_valid = _time_checks(rule_checker, states)
-            file_s, file_valid = _time_checks(file_checker, states)
-        rows.append((rule_s, file_s, rule_valid, file_valid))
+    for repeat in range(repeats):  # rotate who goes first: warm caches and CPU frequency favour none
+        order = kinds[repeat % len(kinds):] + kinds[:repeat % len(kinds)]
+        rows.append({kind: _time_checks(checkers[kind], states) for kind in order})
+
+    def us(kind: str) -> float:
+        return round(1e6 * statistics.median(r[kind][0] for r in rows) / count, 3)
+
+    def ratio(kind: str) -> float:
+        return round(statistics.median(r["rule"][0] / r[kind][0] for r in rows), 3)
+
     return {
         "scene": name, "joints": len(sim.spec.joints), "states": count, "repeats": repeats,
         "ignored_pairs": len(sim.spec.ignored_pairs),
-        "rule_us_per_check": round(1e6 * statistics.median(r[0] for r in rows) / count, 3),
-        "file_us_per_check": round(1e6 * statistics.median(r[1] for r in rows) / count, 3),
-        "ratio_median": round(statistics.median(r[0] / r[1] for r in rows), 3),
-        "ratio_max": round(max(r[0] / r[1] for r in rows), 3),
-        "valid_rule": rows[0][2], "valid_file": rows[0][3],
+        "shadows": int(sum(scene_module.is_shadow(sim.model, g) for g in range(sim.model.ngeom))),
+        "rule_us_per_check": us("rule"), "no_shadows_us_per_check": us("no_shadows"), "file_us_per_check": us("file"),
+        "ratio_median": ratio("file"), "ratio_max": round(max(r["rule"][0] / r["file"][0] for r in rows), 3),
+        "shadow_ratio_median": ratio("no_shadows"),
+        "valid_rule": rows[0]["rule"][1], "valid_no_shadows": rows[0]["no_shadows"][1], "valid_file": rows[0]["file"][1],
     }
 
 
 def _table(results: list[dict]) -> str:
-    head = ("| scene | joints | ignored pairs | states | rule µs/check | file's model µs/check | ratio (median) | "
-            "ratio (max) | valid (rule) | valid (file's model) |\n|---|---|---|---|---|---|---|---|---|---|\n")
+    head = ("| scene | joints | ignored pairs | shadow cylinders | states | rule µs/check | without shadows µs/check | "
+            "file's model µs/check | rule / file (median) | rule / file (max) | rule / without shadows (median) | "
+            "valid (rule) | valid (without shadows) | valid (file's model) |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     return head + "".join(
-        f"| {r['scene']} | {r['joints']} | {r['ignored_pairs']} | {r['states']} | {r['rule_us_per_check']} | "
-        f"{r['file_us_per_check']} | {r['ratio_median']} | {r['ratio_max']} | {r['valid_rule']} | "
+        f"| {r['scene']} | {r['joints']} | {r['ignored_pairs']} | {r['shadows']} | {r['states']} | "
+        f"{r['rule_us_per_check']} | {r['no_shadows_us_per_check']} | {r['file_us_per_check']} | {r['ratio_median']} | "
+        f"{r['ratio_max']} | {r['shadow_ratio_median']} | {r['valid_rule']} | {r['valid_no_shadows']} | "
         f"{r['valid_file']} |\n" for r in results)
 
 
@@ -94,10 +112,11 @@ def _plot(results: list[dict], path: Path) -> None:
     plt = pyplot()
     x = np.arange(len(results))
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.bar(x - 0.2, [r["file_us_per_check"] for r in results], 0.4, label="the file's model (ncon > 0, before the rule)")
-    ax.bar(x + 0.2, [r["rule_us_per_check"] for r in results], 0.4, label="the rule's model (Simulator)")
+    ax.bar(x - 0.27, [r["file_us_per_check"] for r in results], 0.27, label="the file's model (ncon > 0)")
+    ax.bar(x, [r["no_shadows_us_per_check"] for r in results], 0.27, label="the rule without shadow cylinders")
+    ax.bar(x + 0.27, [r["rule_us_per_check"] for r in results], 0.27, label="the rule's model (Simulator)")
     for i, r in enumerate(results):
-        ax.text(i + 0.2, r["rule_us_per_check"], f"×{r['ratio_median']}", ha="center", va="bottom")
+        ax.text(i + 0.27, r["rule_us_per_check"], f"×{r['ratio_median']}", ha="center", va="bottom")
     ax.set_xticks(x, [r["scene"] for r in results])
     ax.set_ylabel("µs per validity check (median)")
     ax.set_title("OMPL's generated checker on the same random states")

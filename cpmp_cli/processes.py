@@ -34,6 +34,7 @@ import signal
 import threading
 import traceback
 from contextlib import contextmanager
+from multiprocessing import resource_tracker
 from multiprocessing.connection import wait as wait_for
 from pathlib import Path
 
@@ -106,6 +107,11 @@ def _spawning():
         if threading.current_thread() is not threading.main_thread():
             yield
             return
+        # multiprocessing starts its resource tracker with the first spawned child and then
+        # *unblocks* SIGINT and SIGTERM on its way out, in the middle of our block: the child
+        # would start with Ctrl-C deliverable and die in its interpreter's start-up with a
+        # traceback. Started here, before the block, the tracker leaves the mask alone.
+        resource_tracker.ensure_running()
         held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
         try:
             yield

@@ -89,7 +89,7 @@ def test_help_states_the_real_defaults():
     text = " ".join(CliRunner().invoke(app, ["explore", "--help"], terminal_width=200).output.split())
     defaults = ExploreSettings()
     for value in (defaults.budget, defaults.range, defaults.step):
-        assert f"(default {value}" in text
+        assert f"[default: {value}]" in text
 
 
 def test_the_saturation_rule_stops_growth_and_says_so(phone_run):

@@ -483,3 +483,25 @@ def test_spawned_children_start_with_rendering_off_unless_the_user_chose(monkeyp
     assert "MUJOCO_GL" not in os.environ  # this process is left as it was
     monkeypatch.setenv("MUJOCO_GL", "egl")
     assert processes.run_in_fresh_process("the probe", ROOT, _rendering_choice)[0] == "egl"
+
+
+_MASK_PROBE = """
+import multiprocessing, signal
+from cpmp_cli import processes
+with processes._spawning():
+    child = multiprocessing.get_context("spawn").Process(target=int)
+    child.start()  # the first spawned child: multiprocessing starts its resource tracker here
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+child.join()
+print(signal.SIGINT in held, signal.SIGTERM in held)
+"""
+
+
+def test_starting_the_first_child_keeps_ctrl_c_held_until_the_child_has_set_up():
+    """multiprocessing's resource tracker unblocks SIGINT and SIGTERM after it starts: inside
+    ``_spawning`` that let a Ctrl-C kill the next child in its interpreter's start-up, with a
+    traceback (seen once in the suite, on a loaded machine)."""
+    done = subprocess.run([sys.executable, "-c", _MASK_PROBE], cwd=ROOT, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["True", "True"]

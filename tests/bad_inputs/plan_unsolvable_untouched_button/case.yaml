@@ -17,7 +17,9 @@ files:
       goal: alarm and called_b
 setup:
 - [merge, '{run}/kb_m.json', --kb, '{tmp}/kb/phone.yaml', --task, ring, --out, '{run}/ring']
-args: ['{run}/ring/domain.pddl', --out, '{out}']
+# --why-budget 1: the why-not relaxation still runs before the error line; what it finds is
+# tested in tests/test_whynot.py, and its default 30 s budget would add nothing here but time.
+args: ['{run}/ring/domain.pddl', --out, '{out}', --why-budget, 1]
 exit: 4
 message: ['{run}/ring/problem.pddl', unsolvable]
 absent: ['{out}']

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -111,3 +112,22 @@ def test_the_saturation_rule_stops_growth_and_says_so(phone_run):
         assert report["states"] - last_new == window
     else:
         assert mode["stopped_by"] == "budget"
+
+
+def test_a_bad_scene_fails_before_the_explorer_process_is_spawned(tmp_path, monkeypatch):
+    """The scene is checked in the stage's own process: a bad one costs no child start (issue 17)."""
+    from cpmp_cli import processes
+    from cpmp_cli.errors import InputError
+    from cpmp_cli.motion.explore import ExploreSettings, run_explore
+
+    def no_spawn(*args):
+        raise AssertionError("the explorer process was spawned for a bad scene")
+
+    monkeypatch.setattr(processes, "run_in_fresh_process", no_spawn)
+    scene = tmp_path / "phone"
+    shutil.copytree(ROOT / "scenes" / "phone", scene)
+    text = (scene / "scene.yaml").read_text()
+    (scene / "scene.yaml").write_text(text.replace("name:", "nom:", 1))
+    with pytest.raises(InputError, match="unknown key 'nom' in the scene"):
+        run_explore(scene, tmp_path / "out", ExploreSettings(budget=100))
+    assert not (tmp_path / "out").exists()

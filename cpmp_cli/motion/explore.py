@@ -144,10 +144,15 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     stages them; this process, the one the user started, commits them as one
     set (``files.OutputSet``), so a killed stage writes nothing.
     """
+    from cpmp_cli.motion.scene import load_scene
+
     settings.check()
+    # A bad scene fails here, in the process the user started, before a child is spawned (a spawn
+    # costs a second or more: numpy, MuJoCo and OMPL imported afresh). The child reads the scene again:
+    # a SceneSpec is cheap to rebuild, and the workers of --workers read it the same way.
+    load_scene(Path(scene_path))
     if settings.time_limit is not None:
         settings = replace(settings, deadline=time.time() + settings.time_limit)
-    # The scene is read in the explorer's process only: this one stays small (no MuJoCo) while it waits.
     with files.OutputSet(out_dir, "explore") as outputs:
         report = processes.run_in_fresh_process("the explorer", Path(scene_path), _explore_and_write,
                                                 str(scene_path), settings, outputs)

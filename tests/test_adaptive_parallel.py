@@ -59,16 +59,20 @@ def test_adaptive_saturation_rule_counts_the_window_after_every_zone_was_sought(
 
 
 def test_two_workers_write_the_bytes_one_worker_writes(tmp_path):
+    """A small budget and short RRTConnect queries still give every door mode, zone searches (grafts)
+    and switches to share between the workers, in a quarter of the time of --budget 3000."""
     folders = {}
     for workers in (1, 2):
         folders[workers] = tmp_path / f"w{workers}"
-        run_cpmp("explore", GLASSHOUSE_SCENE, "--out", folders[workers], "--budget", 3000, "--workers", workers)
+        run_cpmp("explore", GLASSHOUSE_SCENE, "--out", folders[workers], "--budget", 1000, "--connect-checks", 1000,
+                 "--workers", workers)
     assert (folders[1] / "tree.npz").read_bytes() == (folders[2] / "tree.npz").read_bytes()
     reports = [_report(folders[w]) for w in (1, 2)]
     for report in reports:
         report.pop("seconds"), report.pop("seconds_by_phase")
     assert reports[0] == reports[1]
     assert len(reports[0]["modes"]) > 1, "the glasshouse has door modes to share between workers"
+    assert reports[0]["grafts"] and reports[0]["switches"], "zone searches and switches are tasks too"
 
 
 def test_a_task_seed_repeats_a_growth_whatever_ran_before():

@@ -196,7 +196,10 @@ def test_the_budget_stops_growth_and_says_so(post_runs, tmp_path):
 
 
 def test_glasshouse_ef_explores_every_door_mode(tmp_path):
-    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", tmp_path, "--space", "ef")
+    # Cells of 10 cm (default 5) and short RRTConnect queries: every mode, switch and touch below
+    # still comes, in a third of the time of the defaults.
+    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", tmp_path, "--space", "ef", "--resolution", 0.1,
+             "--connect-checks", 2000)
     report = json.loads((tmp_path / "explore.json").read_text())
     assert len(report["modes"]) == 8 and not report["modes_left"]
     assert all(m["explorer"]["space"] == "ef" and m["explorer"]["free_axes"] == "xy" for m in report["modes"])

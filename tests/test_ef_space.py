@@ -76,9 +76,13 @@ def _connected(tree) -> bool:
 
 @pytest.fixture(scope="module")
 def phone_ef(tmp_path_factory) -> Path:
-    """The phone scene explored with --space ef (seed 1, default settings), then extracted."""
+    """The phone scene explored with --space ef (seed 1, cells of 8 cm), then extracted.
+
+    8 cm cells (default 5) still touch every button and give C-space's actions, with a quarter of the
+    EF points: the tests below check every edge and point of this graph.
+    """
     out = tmp_path_factory.mktemp("phone_ef")
-    run_cpmp("explore", PHONE_SCENE, "--out", out, "--space", "ef")
+    run_cpmp("explore", PHONE_SCENE, "--out", out, "--space", "ef", "--resolution", 0.08)
     run_cpmp("extract", out / "tree.npz")
     return out
 

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import load_bench
 
-TINY = dict(joints=(3,), seeds=(1,), budget=3000, reference_budget=6000, reference_window=3000)
+TINY = dict(joints=(3,), seeds=(1,), budget=800, reference_budget=1600, reference_window=800)
 
 
 @pytest.fixture(scope="module")

@@ -100,7 +100,10 @@ def listing(folder: Path) -> dict[str, bytes]:
 # --------------------------------------------------------------------------- children die with the stage
 
 
-@pytest.mark.parametrize("how,workers", [("SIGTERM", 1), ("SIGKILL", 1), ("SIGKILL", 2), ("timeout", 2)])
+# subprocess.run's timeout SIGKILLs the stage's pid, as ("SIGKILL", 2) does once the children are up; the
+# "timeout" case only adds a fixed 12 s wait (a guess that they are up), so it runs with the slow tests.
+@pytest.mark.parametrize("how,workers", [("SIGTERM", 1), ("SIGKILL", 1), ("SIGKILL", 2),
+                                         pytest.param("timeout", 2, marks=pytest.mark.slow)])
 def test_killing_explore_by_pid_ends_every_child_and_writes_nothing_later(marked, phone_run, tmp_path, how, workers):
     for name in ("tree.npz", "explore.json"):
         shutil.copy(phone_run / name, tmp_path / name)

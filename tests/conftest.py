@@ -83,9 +83,14 @@ def phone_run(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def glasshouse(tmp_path_factory) -> Path:
-    """The folder of one small glasshouse run (seed 1, 7000 states per mode; task water_and_light in ``<folder>/water_and_light``)."""
+    """The folder of one small glasshouse run (seed 1, 7000 states per mode; task water_and_light in ``<folder>/water_and_light``).
+
+    RRTConnect queries of 2000 checks (default 20000) halve the exploration's time; every door mode,
+    R1-R3 of tests/test_glasshouse.py and the replays still hold (the audit names 8 unjoined pieces).
+    """
     out = tmp_path_factory.mktemp("glasshouse")
-    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", out, "--budget", GLASSHOUSE_BUDGET, "--seed", 1)
+    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", out, "--budget", GLASSHOUSE_BUDGET, "--seed", 1,
+             "--connect-checks", 2000)
     run_cpmp("extract", out / "tree.npz")
     task = out / "water_and_light"
     run_cpmp("merge", out / "kb_m.json", "--kb", GLASSHOUSE_KB, "--task", "water_and_light", "--out", task)

@@ -165,7 +165,7 @@ def test_pipeline_solves_a_generated_tabletop(bench, scenes, tmp_path):
 
 def test_pipeline_solves_or_audits_a_cabinet_door(bench, scenes, tmp_path):
     """On main a476d26 this run hits issue 12's failure 2; it is an expected failure for that reason only."""
-    run = _pipeline(bench, scenes, "wall_door", tmp_path, 1, "adaptive", 3000)
+    run = _pipeline(bench, scenes, "wall_door", tmp_path, 1, "adaptive", 1500)  # solved and replayed, as with 3000
     assert run["stages"]["explore"]["exit_code"] == 0
     if _solved_or_audited(run):
         return

@@ -97,3 +97,16 @@ def glasshouse(tmp_path_factory) -> Path:
     run_cpmp("plan", task / "domain.pddl")
     run_cpmp("decode", task / "plan.txt", "--scene", GLASSHOUSE_SCENE, "--kb-m", out / "kb_m.json")
     return out
+
+
+@pytest.fixture(scope="session")
+def two_joint_phone(tmp_path_factory) -> tuple[Path, Path, str]:
+    """The phone generated with 2 joints (``scenes/phone/generate.py --joints 2``), explored with 3000
+    states (seed 1) and extracted: (scene folder, run folder, explore's stderr)."""
+    folder = tmp_path_factory.mktemp("two_joint_phone")
+    scene, run = folder / "scene", folder / "run"
+    subprocess.run([sys.executable, str(PHONE_SCENE / "generate.py"), "--joints", "2", "--out", str(scene)],
+                   check=True, capture_output=True)
+    done = run_cpmp("explore", scene, "--out", run, "--budget", 3000)
+    run_cpmp("extract", run / "tree.npz")
+    return scene, run, done.stderr

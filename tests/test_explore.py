@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -59,17 +57,13 @@ def test_vertex_labels_are_the_mapping_function(phone_run):
         assert sim.labels_at(tree.vertices[v]) == tree.labels[v]
 
 
-def test_two_joints_cannot_reach_every_button_and_says_which(tmp_path):
-    subprocess.run(
-        [sys.executable, str(ROOT / "scenes" / "phone" / "generate.py"), "--joints", "2", "--out", tmp_path / "scene"],
-        check=True,
-    )
-    done = run_cpmp("explore", tmp_path / "scene", "--out", tmp_path, "--budget", 3000)
-    report = json.loads((tmp_path / "explore.json").read_text())
+def test_two_joints_cannot_reach_every_button_and_says_which(two_joint_phone):
+    _, run, stderr = two_joint_phone
+    report = json.loads((run / "explore.json").read_text())
     assert report["unreachable"], "a 2-joint arm moves its fingertip on a sphere"
-    assert "never touched" in done.stderr
+    assert "never touched" in stderr
     for name in report["unreachable"]:
-        assert name in done.stderr
+        assert name in stderr
 
 
 @pytest.mark.parametrize("option,value", [("--budget", "1"), ("--step", "0"), ("--step", "5")])

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -33,11 +31,10 @@ def test_relaxed_reachability_ignores_deletes_and_stops_at_missing_preconditions
     assert reachable_atoms(task) == {"a", "b", "c"}  # 'bc' needs a, which 'ab' deleted: relaxed, still fine
 
 
-def test_a_two_joint_arm_cannot_call_and_plan_says_why(tmp_path):
-    scene = tmp_path / "scene"
-    subprocess.run([sys.executable, str(ROOT / "scenes/phone/generate.py"), "--joints", "2", "--out", str(scene)], check=True)
-    run_cpmp("explore", scene, "--out", tmp_path, "--budget", 3000)
-    run_cpmp("extract", tmp_path / "tree.npz")
+def test_a_two_joint_arm_cannot_call_and_plan_says_why(two_joint_phone, tmp_path):
+    _, run, _ = two_joint_phone
+    for name in ("kb_m.json", "explore.json"):  # why-not reads them beside the task folder
+        shutil.copy(run / name, tmp_path / name)
     run_cpmp("merge", tmp_path / "kb_m.json", "--kb", PHONE_KB, "--task", "call_all", "--out", tmp_path / "call_all")
     done = run_cpmp("plan", tmp_path / "call_all" / "domain.pddl", check=False)
     assert done.returncode == 4

@@ -54,7 +54,8 @@ console script in a subprocess instead, so each stage is also checked end to
 end as a user starts it.
 
 Placeholders: {plan_steps} and {plan_steps_less_1} (the session phone run's
-plan length, and one less), {root} (the repository), {phone_scene}, {glasshouse_scene},
+plan length, and one less), {two_joint_run} (conftest's explored and extracted
+2-joint phone, read-only; built only for a case that names it), {root} (the repository), {phone_scene}, {glasshouse_scene},
 {phone_kb}, {phone_tasks}, {glasshouse_kb}, {glasshouse_tasks} (files of the
 repository, read-only), {run} (this case's copy of the phone run: only the
 files listed in ``copy``), {tmp} (the case's tmp_path), {out} (``{tmp}/out``,
@@ -104,9 +105,10 @@ def _plan_steps(phone_run: Path) -> int:
     return sum(1 for line in plan.read_text(encoding="utf-8").splitlines() if line.startswith("("))
 
 
-def _placeholders(tmp: Path, case_dir: Path, phone_run: Path) -> dict[str, str]:
+def _placeholders(tmp: Path, case_dir: Path, phone_run: Path, two_joint_run) -> dict[str, str]:
     steps = _plan_steps(phone_run)
     return {
+        "two_joint_run": str(two_joint_run()),
         "plan_steps": str(steps),
         "plan_steps_less_1": str(steps - 1),
         "root": str(ROOT),
@@ -346,12 +348,18 @@ def _run_setup(command: list[str]) -> None:
 
 
 @pytest.mark.parametrize("case_dir", CASES)
-def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monkeypatch):
+def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monkeypatch, request):
     raw = yaml.safe_load((case_dir / "case.yaml").read_text(encoding="utf-8"))
     assert set(raw) <= CASE_KEYS, f"unknown keys {sorted(set(raw) - CASE_KEYS)}"
     if raw["stage"] not in _commands():
         pytest.skip(f"this build of cpmp has no {raw['stage']!r} subcommand")
-    case = _expand(raw, _placeholders(tmp_path, case_dir, phone_run))
+
+    def two_joint_run() -> Path:  # the session fixture, started only by a case that uses it
+        if "{two_joint_run}" not in (case_dir / "case.yaml").read_text(encoding="utf-8"):
+            return Path("/nonexistent-two-joint-run")
+        return request.getfixturevalue("two_joint_phone")[1]
+
+    case = _expand(raw, _placeholders(tmp_path, case_dir, phone_run, two_joint_run))
 
     run = tmp_path / "run"
     run.mkdir()

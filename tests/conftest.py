@@ -12,6 +12,7 @@ import os
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -60,6 +61,41 @@ def run_cpmp(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     if check and done.returncode != 0:
         pytest.fail(f"cpmp {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
     return done
+
+
+@dataclass
+class Finished:
+    """What a command left: its exit code and everything it wrote on stderr."""
+
+    returncode: int
+    stderr: str
+
+
+def cpmp_in_process(*args, capfd) -> Finished:
+    """``cpmp args`` in this process through Typer's CliRunner, as ``run_cpmp`` runs it (from the root).
+
+    Cheaper than a process start, for tests of what a command says and writes rather than of how
+    its process starts and ends. stderr is CliRunner's (Python-level) followed by what reached file
+    descriptor 2 meanwhile (``capfd``: spawned children, MuJoCo), so a traceback anywhere shows; an
+    exception escaping the CLI (not SystemExit) is a traceback a user would see: it is returned as one.
+    """
+    import traceback
+
+    from typer.testing import CliRunner
+
+    from cpmp_cli.cli import app
+
+    capfd.readouterr()
+    previous = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        result = CliRunner().invoke(app, [str(a) for a in args])
+    finally:
+        os.chdir(previous)
+    stderr = capfd.readouterr().err + result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(result.exception))
+    return Finished(result.exit_code, stderr)
 
 
 def run_phone_pipeline(out: Path, budget: int = SMALL_BUDGET, seed: int = 1, task: str = "call_all") -> Path:

@@ -44,8 +44,8 @@ case.yaml keys::
 A case whose subcommand this build of cpmp lacks is skipped; every subcommand
 ``cpmp --help`` lists must have at least one case.
 
-How a case runs: in this process, through Typer's CliRunner (a process start
-costs more than most cases), with pytest's ``capfd`` catching what child
+How a case runs: in this process, through Typer's CliRunner (conftest's
+``cpmp_in_process``: a process start costs more than most cases), with pytest's ``capfd`` catching what child
 processes and C libraries write on the real stderr, so that the checks above
 see everything a user would. The first case of every stage (in name order),
 and every ``render`` case (MuJoCo's GL back-end must be chosen before MuJoCo is
@@ -72,9 +72,7 @@ import re
 import shutil
 import subprocess
 import sys
-import traceback
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -84,7 +82,7 @@ import yaml
 
 from typer.testing import CliRunner
 
-from conftest import PHONE_KB, PHONE_SCENE, ROOT, run_cpmp
+from conftest import PHONE_KB, PHONE_SCENE, ROOT, cpmp_in_process, run_cpmp
 from cpmp_cli.cli import app
 from test_cli import listed_commands
 
@@ -304,28 +302,6 @@ def _subprocess_cases() -> frozenset[str]:
 SUBPROCESS_CASES = _subprocess_cases()
 
 
-@dataclass
-class Finished:
-    returncode: int
-    stderr: str
-
-
-def run_in_process(stage: str, args: list[str], capfd) -> Finished:
-    """``cpmp <stage> <args>`` through CliRunner, from the repository's root as run_cpmp does.
-
-    stderr is CliRunner's (Python-level) followed by what reached file descriptor 2 meanwhile
-    (spawned children, MuJoCo): a traceback anywhere shows. An exception that escapes the CLI
-    (not SystemExit) is a traceback a user would see: it is returned as one.
-    """
-    capfd.readouterr()
-    result = CliRunner().invoke(app, [stage, *args])
-    children = capfd.readouterr().err
-    stderr = children + result.stderr
-    if result.exception is not None and not isinstance(result.exception, SystemExit):
-        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(result.exception))
-    return Finished(result.exit_code, stderr)
-
-
 @functools.lru_cache(maxsize=1)
 def _commands() -> frozenset[str]:
     """The subcommands ``cpmp --help`` lists (newer ones join the pipeline's stages)."""
@@ -348,7 +324,7 @@ def _run_setup(command: list[str]) -> None:
 
 
 @pytest.mark.parametrize("case_dir", CASES)
-def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monkeypatch, request):
+def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, request):
     raw = yaml.safe_load((case_dir / "case.yaml").read_text(encoding="utf-8"))
     assert set(raw) <= CASE_KEYS, f"unknown keys {sorted(set(raw) - CASE_KEYS)}"
     if raw["stage"] not in _commands():
@@ -378,8 +354,7 @@ def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monke
     if case_dir.name in SUBPROCESS_CASES:
         done = run_cpmp(case["stage"], *args, check=False)
     else:
-        monkeypatch.chdir(ROOT)
-        done = run_in_process(case["stage"], args, capfd)
+        done = cpmp_in_process(case["stage"], *args, capfd=capfd)
 
     assert "Traceback" not in done.stderr, done.stderr
     assert done.returncode == case["exit"], done.stderr

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import PHONE_SCENE, run_cpmp
+from conftest import PHONE_SCENE, cpmp_in_process, run_cpmp
 from cpmp_cli.motion.scene import Simulator, load_scene
 
 CUBE_TRIANGLES = [
@@ -206,7 +206,8 @@ def test_an_mjcf_robot_works_too(tmp_path):
     ("srdf", "not valid XML"),
     ("no_links", "the URDF has no <link>: nothing to import"),
 ])
-def test_bad_robot_files_are_one_line_exit_3_and_write_nothing(tmp_path, case, fragment):
+def test_bad_robot_files_are_one_line_exit_3_and_write_nothing(tmp_path, capfd, case, fragment):
+    """In this process (conftest's cpmp_in_process) but for not_xml, which runs the console script."""
     text = {
         "not_xml": "<robot name='x'><link>",
         "missing_mesh": tiny_urdf(link1_mesh="package://tinyarm/meshes/nope.stl"),
@@ -220,8 +221,10 @@ def test_bad_robot_files_are_one_line_exit_3_and_write_nothing(tmp_path, case, f
     (urdf.parent.parent / "meshes" / "cube.dae").write_text("<COLLADA>")
     extra = {"ee_link": ["--ee-link", "tol"], "srdf": ["--srdf", str(urdf.parent.parent / "meshes" / "cube.dae")]}
     out = tmp_path / "scene"
-    done = run_cpmp("init", urdf, "--out", out, *extra.get(case, []), check=False)
+    args = ("init", urdf, "--out", out, *extra.get(case, []))
+    done = run_cpmp(*args, check=False) if case == "not_xml" else cpmp_in_process(*args, capfd=capfd)
     assert done.returncode == 3, done.stderr
+    assert "Traceback" not in done.stderr
     assert done.stderr.count("\n") == 1 and fragment in done.stderr, done.stderr
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".scene")]
 

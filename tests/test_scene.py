@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import PHONE_SCENE, run_cpmp
+from conftest import PHONE_SCENE, cpmp_in_process, run_cpmp
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.scene import Simulator, load_scene
 
@@ -205,14 +205,15 @@ ROBUSTNESS_CASES = [
 
 
 @pytest.mark.parametrize("how,old,new,fragments", ROBUSTNESS_CASES)
-def test_odd_scene_yaml_is_an_input_error_not_a_crash(scene_copy, tmp_path, how, old, new, fragments):
+def test_odd_scene_yaml_is_an_input_error_not_a_crash(scene_copy, tmp_path, capfd, how, old, new, fragments):
     yaml_path = scene_copy / "scene.yaml"
     if how == "bytes":
         yaml_path.write_bytes(yaml_path.read_bytes() + b"# caf\xe9 in latin-1\n")
     else:
         edit(yaml_path, old, new)
     out = tmp_path / "out"
-    done = run_cpmp("explore", scene_copy, "--out", out, check=False)
+    done = cpmp_in_process("explore", scene_copy, "--out", out, capfd=capfd)
+    assert "Traceback" not in done.stderr
     assert done.returncode == 3, done.stderr
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1, done.stderr
@@ -234,11 +235,12 @@ CLI_CASES = {
 
 
 @pytest.mark.parametrize("case", sorted(CLI_CASES))
-def test_explore_on_a_bad_scene_exits_3_with_one_line(scene_copy, tmp_path, case):
+def test_explore_on_a_bad_scene_exits_3_with_one_line(scene_copy, tmp_path, capfd, case):
+    """In this process (conftest's cpmp_in_process); the next test runs the console script."""
     name, old, new, fragment = CLI_CASES[case]
     edit(scene_copy / name, old, new)
     out = tmp_path / "out"
-    done = run_cpmp("explore", scene_copy, "--out", out, check=False)
+    done = cpmp_in_process("explore", scene_copy, "--out", out, capfd=capfd)
     assert done.returncode == 3, done.stderr
     assert "Traceback" not in done.stderr
     lines = done.stderr.strip().splitlines()

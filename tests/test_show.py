@@ -12,7 +12,10 @@ import subprocess
 import numpy as np
 import pytest
 
+from typer.testing import CliRunner
+
 from conftest import PHONE_SCENE, ROOT, cpmp_executable, run_cpmp
+from cpmp_cli.cli import app
 from cpmp_cli.artifacts.graph import read_tree
 from cpmp_cli.artifacts.plan_file import read_plan
 from cpmp_cli.pictures.show import JSON_KINDS, artifact_kind
@@ -27,13 +30,20 @@ def phone_partition(phone_run, tmp_path_factory):
     return out / "partition.json"
 
 
-def _show(path) -> str:
-    done = run_cpmp("show", path)
-    assert done.stderr == ""
-    first = done.stdout.splitlines()[0]
+def _show(path, in_a_subprocess: bool = False) -> str:
+    """``cpmp show path``'s stdout, checked to be plain text: in this process through CliRunner (whose
+    stdout is no terminal either), or with ``in_a_subprocess`` through a pipe from the console script."""
+    if in_a_subprocess:
+        done = run_cpmp("show", path)
+        code, out, err = done.returncode, done.stdout, done.stderr
+    else:
+        result = CliRunner().invoke(app, ["show", str(path)])
+        code, out, err = result.exit_code, result.stdout, result.stderr
+    assert code == 0 and err == "", err
+    first = out.splitlines()[0]
     assert first.startswith(str(path)), first
-    assert "│" not in done.stdout and "━" not in done.stdout, "box drawing in piped output"
-    return done.stdout
+    assert "│" not in out and "━" not in out, "box drawing in piped output"
+    return out
 
 
 def _table_rows(text: str, title: str) -> int:
@@ -52,7 +62,7 @@ def test_every_kind_is_recognised(phone_run, phone_partition):
     assert set(files) == {"tree", "domain", "problem", "plan", *JSON_KINDS}
     for kind, path in files.items():
         assert artifact_kind(path) == kind
-        assert f"({kind})" in _show(path).splitlines()[0]
+        assert f"({kind})" in _show(path, in_a_subprocess=kind == "tree").splitlines()[0]
 
 
 def test_the_tree_and_exploration_counts(phone_run):

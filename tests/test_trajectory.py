@@ -161,13 +161,12 @@ def test_a_walk_that_fails_certification_keeps_its_graph_edges(phone_run, monkey
 
 
 def test_decode_writes_the_same_bytes_twice(run, tmp_path):
+    """The fixture's run decoded once already: a second decode of the same files gives the same bytes."""
     task, scene = run
-    first, second = tmp_path / "first", tmp_path / "second"
-    _decode(task, scene, first)
-    _decode(task, scene, second)
+    again = tmp_path / "again"
+    _decode(task, scene, again)
     for name in ("path.json", "replay.json"):
-        assert (first / name).read_bytes() == (second / name).read_bytes(), name
-        assert (first / name).read_bytes() == (task / name).read_bytes(), name
+        assert (again / name).read_bytes() == (task / name).read_bytes(), name
 
 
 # ---------------------------------------------------------------- timing

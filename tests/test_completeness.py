@@ -178,32 +178,35 @@ def test_a_switch_join_lands_across_labels_when_no_same_label_vertex_is_reachabl
 # ------------------------------------------------------------------ the audit on real runs
 
 
+ADAPTIVE = ("--budget", 3000, "--sampling", "adaptive")
+
+
 @pytest.fixture(scope="module")
-def two_joint_scene(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("phone2")
-    subprocess.run([sys.executable, str(PHONE / "generate.py"), "--joints", "2", "--out", folder / "scene"], check=True)
-    return folder / "scene"
+def strict_two_joint(two_joint_phone, tmp_path_factory):
+    """conftest's 2-joint phone explored with ADAPTIVE and --strict: (its scene, the run folder, the result)."""
+    scene = two_joint_phone[0]
+    out = tmp_path_factory.mktemp("strict_two_joint")
+    return scene, out, run_cpmp("explore", scene, "--out", out, *ADAPTIVE, "--strict", check=False)
 
 
-def test_zones_given_up_are_named_and_strict_exits_8(two_joint_scene, tmp_path):
-    args = ("explore", two_joint_scene, "--out", tmp_path, "--budget", 3000, "--sampling", "adaptive")
-    done = run_cpmp(*args, "--strict", check=False)
+def test_zones_given_up_are_named_and_strict_exits_8(strict_two_joint, tmp_path):
+    scene, out, done = strict_two_joint
     assert done.returncode == 8, done.stderr
     assert "warning: the graph may miss actions" in done.stderr and "--strict" in done.stderr
-    assert (tmp_path / "tree.npz").exists() and (tmp_path / "explore.json").exists(), "the artifacts are still written"
-    report = json.loads((tmp_path / "explore.json").read_text())
+    assert (out / "tree.npz").exists() and (out / "explore.json").exists(), "the artifacts are still written"
+    report = json.loads((out / "explore.json").read_text())
     explorer = report["modes"][0]["explorer"]
     given_up = {f["object"] for f in report["audit"]["findings"] if f["kind"] == "zone_given_up"}
     assert given_up and given_up <= set(report["unreachable"])
     assert given_up <= set(explorer["zones_given_up_names"])
     assert explorer["zones_given_up"] == len(explorer["zones_given_up_names"])
     assert report["audit"]["complete"] is False
-    assert run_cpmp(*args).returncode == 0, "without --strict the findings are a warning"
+    assert run_cpmp("explore", scene, "--out", tmp_path, *ADAPTIVE).returncode == 0, \
+        "without --strict the findings are a warning"
 
 
-def test_the_report_says_how_the_window_ended_growth(two_joint_scene, tmp_path):
-    run_cpmp("explore", two_joint_scene, "--out", tmp_path, "--budget", 3000, "--sampling", "adaptive")
-    report = json.loads((tmp_path / "explore.json").read_text())
+def test_the_report_says_how_the_window_ended_growth(strict_two_joint):
+    report = json.loads((strict_two_joint[1] / "explore.json").read_text())  # --strict changes no artifact
     mode = report["modes"][0]
     explorer = mode["explorer"]
     assert report["settings"]["window"] == 300, "the window in force (budget / 10 adaptive), not null"

@@ -230,14 +230,24 @@ def test_places_file_of_another_kind_is_refused(tmp_path):
     assert done.returncode == 3 and "other.json" in done.stderr and "cpmp.places" in done.stderr
 
 
-def _stored(tmp_path: Path) -> tuple[Path, dict]:
-    run_cpmp("partition", CORRIDOR / "domain.pddl", "--out", tmp_path)
+@pytest.fixture(scope="module")
+def corridor_partition(tmp_path_factory) -> bytes:
+    """partition.json of the corridor fixture, written once by ``cpmp partition``."""
+    out = tmp_path_factory.mktemp("corridor_partition")
+    run_cpmp("partition", CORRIDOR / "domain.pddl", "--out", out)
+    return (out / "partition.json").read_bytes()
+
+
+@pytest.fixture
+def stored(corridor_partition, tmp_path) -> tuple[Path, dict]:
+    """A fresh copy of the corridor's partition.json for a test to damage, and its record."""
     path = tmp_path / "partition.json"
-    return path, json.loads(path.read_text())
+    path.write_bytes(corridor_partition)
+    return path, json.loads(corridor_partition)
 
 
-def test_loading_rejects_a_partition_of_another_domain(tmp_path):
-    path, _ = _stored(tmp_path)
+def test_loading_rejects_a_partition_of_another_domain(stored, tmp_path):
+    path, _ = stored
     other = tmp_path / "domain.pddl"
     other.write_text((CORRIDOR / "domain.pddl").read_text() + "\n; edited\n")
     task = read_task(other, CORRIDOR / "problem.pddl")
@@ -255,8 +265,8 @@ def test_loading_rejects_a_partition_of_another_domain(tmp_path):
         (lambda r: r.update(version=99), "format version 99"),
     ],
 )
-def test_loading_rejects_a_damaged_partition_naming_the_item(tmp_path, damage, message):
-    path, record = _stored(tmp_path)
+def test_loading_rejects_a_damaged_partition_naming_the_item(stored, damage, message):
+    path, record = stored
     damage(record)
     path.write_text(json.dumps(record))
     task = read_task(CORRIDOR / "domain.pddl", CORRIDOR / "problem.pddl")
@@ -264,8 +274,8 @@ def test_loading_rejects_a_damaged_partition_naming_the_item(tmp_path, damage, m
         part.load_partition(path, task, CORRIDOR / "domain.pddl")
 
 
-def test_an_action_moved_to_a_node_that_does_not_cover_it_is_named(tmp_path):
-    path, record = _stored(tmp_path)
+def test_an_action_moved_to_a_node_that_does_not_cover_it_is_named(stored):
+    path, record = stored
     task = read_task(CORRIDOR / "domain.pddl", CORRIDOR / "problem.pddl")
     bags = {n["id"]: set(n["propositions"]) for n in record["nodes"]}
     for node, other in itertools.permutations(record["nodes"], 2):

@@ -9,9 +9,9 @@ call_all task needs, and keeps the whole run near ten seconds.
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -60,6 +60,41 @@ def run_cpmp(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return done
 
 
+@dataclass
+class Finished:
+    """What a command left: its exit code and everything it wrote on stderr."""
+
+    returncode: int
+    stderr: str
+
+
+def cpmp_in_process(*args, capfd) -> Finished:
+    """``cpmp args`` in this process through Typer's CliRunner, as ``run_cpmp`` runs it (from the root).
+
+    Cheaper than a process start, for tests of what a command says and writes rather than of how
+    its process starts and ends. stderr is CliRunner's (Python-level) followed by what reached file
+    descriptor 2 meanwhile (``capfd``: spawned children, MuJoCo), so a traceback anywhere shows; an
+    exception escaping the CLI (not SystemExit) is a traceback a user would see: it is returned as one.
+    """
+    import traceback
+
+    from typer.testing import CliRunner
+
+    from cpmp_cli.cli import app
+
+    capfd.readouterr()
+    previous = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        result = CliRunner().invoke(app, [str(a) for a in args])
+    finally:
+        os.chdir(previous)
+    stderr = capfd.readouterr().err + result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(result.exception))
+    return Finished(result.exit_code, stderr)
+
+
 def run_phone_pipeline(out: Path, budget: int = SMALL_BUDGET, seed: int = 1, task: str = "call_all") -> Path:
     """explore -> extract -> merge -> plan -> decode into ``out``; returns the task folder."""
     run_cpmp("explore", PHONE_SCENE, "--out", out, "--budget", budget, "--seed", seed)
@@ -81,12 +116,30 @@ def phone_run(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def glasshouse(tmp_path_factory) -> Path:
-    """The folder of one small glasshouse run (seed 1, 7000 states per mode; task water_and_light in ``<folder>/water_and_light``)."""
+    """The folder of one small glasshouse run (seed 1, 7000 states per mode; task water_and_light in ``<folder>/water_and_light``).
+
+    RRTConnect queries of 2000 checks (default 20000) halve the exploration's time; every door mode,
+    R1-R3 of tests/test_glasshouse.py and the replays still hold (the audit names 8 unjoined pieces).
+    """
     out = tmp_path_factory.mktemp("glasshouse")
-    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", out, "--budget", GLASSHOUSE_BUDGET, "--seed", 1)
+    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", out, "--budget", GLASSHOUSE_BUDGET, "--seed", 1,
+             "--connect-checks", 2000)
     run_cpmp("extract", out / "tree.npz")
     task = out / "water_and_light"
     run_cpmp("merge", out / "kb_m.json", "--kb", GLASSHOUSE_KB, "--task", "water_and_light", "--out", task)
     run_cpmp("plan", task / "domain.pddl")
     run_cpmp("decode", task / "plan.txt", "--scene", GLASSHOUSE_SCENE, "--kb-m", out / "kb_m.json")
     return out
+
+
+@pytest.fixture(scope="session")
+def two_joint_phone(tmp_path_factory) -> tuple[Path, Path, str]:
+    """The phone generated with 2 joints (``scenes/phone/generate.py --joints 2``), explored with 3000
+    states (seed 1) and extracted: (scene folder, run folder, explore's stderr)."""
+    folder = tmp_path_factory.mktemp("two_joint_phone")
+    scene, run = folder / "scene", folder / "run"
+    subprocess.run([sys.executable, str(PHONE_SCENE / "generate.py"), "--joints", "2", "--out", str(scene)],
+                   check=True, capture_output=True)
+    done = run_cpmp("explore", scene, "--out", run, "--budget", 3000)
+    run_cpmp("extract", run / "tree.npz")
+    return scene, run, done.stderr

@@ -45,8 +45,8 @@ A case whose subcommand this build of cpmp lacks is skipped; every subcommand
 ``cpmp --help`` lists (and every command of a group it lists, as ``picture``'s)
 must have at least one case.
 
-How a case runs: in this process, through Typer's CliRunner (a process start
-costs more than most cases), with pytest's ``capfd`` catching what child
+How a case runs: in this process, through Typer's CliRunner (conftest's
+``cpmp_in_process``: a process start costs more than most cases), with pytest's ``capfd`` catching what child
 processes and C libraries write on the real stderr, so that the checks above
 see everything a user would. The first case of every stage (in name order),
 and every ``render`` case (MuJoCo's GL back-end must be chosen before MuJoCo is
@@ -55,7 +55,8 @@ console script in a subprocess instead, so each stage is also checked end to
 end as a user starts it.
 
 Placeholders: {plan_steps} and {plan_steps_less_1} (the session phone run's
-plan length, and one less), {root} (the repository), {phone_scene}, {glasshouse_scene},
+plan length, and one less), {two_joint_run} (conftest's explored and extracted
+2-joint phone, read-only; built only for a case that names it), {root} (the repository), {phone_scene}, {glasshouse_scene},
 {phone_kb}, {phone_tasks}, {glasshouse_kb}, {glasshouse_tasks} (files of the
 repository, read-only), {run} (this case's copy of the phone run: only the
 files listed in ``copy``), {tmp} (the case's tmp_path), {out} (``{tmp}/out``,
@@ -72,9 +73,7 @@ import re
 import shutil
 import subprocess
 import sys
-import traceback
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -84,7 +83,7 @@ import yaml
 
 from typer.testing import CliRunner
 
-from conftest import PHONE_KB, PHONE_SCENE, ROOT, run_cpmp
+from conftest import PHONE_KB, PHONE_SCENE, ROOT, cpmp_in_process, run_cpmp
 from cpmp_cli.cli import app
 from test_cli import listed_commands
 
@@ -105,9 +104,10 @@ def _plan_steps(phone_run: Path) -> int:
     return sum(1 for line in plan.read_text(encoding="utf-8").splitlines() if line.startswith("("))
 
 
-def _placeholders(tmp: Path, case_dir: Path, phone_run: Path) -> dict[str, str]:
+def _placeholders(tmp: Path, case_dir: Path, phone_run: Path, two_joint_run) -> dict[str, str]:
     steps = _plan_steps(phone_run)
     return {
+        "two_joint_run": str(two_joint_run()),
         "plan_steps": str(steps),
         "plan_steps_less_1": str(steps - 1),
         "root": str(ROOT),
@@ -303,28 +303,6 @@ def _subprocess_cases() -> frozenset[str]:
 SUBPROCESS_CASES = _subprocess_cases()
 
 
-@dataclass
-class Finished:
-    returncode: int
-    stderr: str
-
-
-def run_in_process(stage: str, args: list[str], capfd) -> Finished:
-    """``cpmp <stage> <args>`` through CliRunner, from the repository's root as run_cpmp does.
-
-    stderr is CliRunner's (Python-level) followed by what reached file descriptor 2 meanwhile
-    (spawned children, MuJoCo): a traceback anywhere shows. An exception that escapes the CLI
-    (not SystemExit) is a traceback a user would see: it is returned as one.
-    """
-    capfd.readouterr()
-    result = CliRunner().invoke(app, [*stage.split(), *args])
-    children = capfd.readouterr().err
-    stderr = children + result.stderr
-    if result.exception is not None and not isinstance(result.exception, SystemExit):
-        stderr += "Traceback (most recent call last):\n" + "".join(traceback.format_exception(result.exception))
-    return Finished(result.exit_code, stderr)
-
-
 @functools.lru_cache(maxsize=1)
 def _commands() -> frozenset[str]:
     """The subcommands ``cpmp --help`` lists (newer ones join the pipeline's stages); a group's as "group command"."""
@@ -354,12 +332,18 @@ def _run_setup(command: list[str]) -> None:
 
 
 @pytest.mark.parametrize("case_dir", CASES)
-def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monkeypatch):
+def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, request):
     raw = yaml.safe_load((case_dir / "case.yaml").read_text(encoding="utf-8"))
     assert set(raw) <= CASE_KEYS, f"unknown keys {sorted(set(raw) - CASE_KEYS)}"
     if raw["stage"] not in _commands():
         pytest.skip(f"this build of cpmp has no {raw['stage']!r} subcommand")
-    case = _expand(raw, _placeholders(tmp_path, case_dir, phone_run))
+
+    def two_joint_run() -> Path:  # the session fixture, started only by a case that uses it
+        if "{two_joint_run}" not in (case_dir / "case.yaml").read_text(encoding="utf-8"):
+            return Path("/nonexistent-two-joint-run")
+        return request.getfixturevalue("two_joint_phone")[1]
+
+    case = _expand(raw, _placeholders(tmp_path, case_dir, phone_run, two_joint_run))
 
     run = tmp_path / "run"
     run.mkdir()
@@ -378,8 +362,7 @@ def test_bad_input(case_dir: Path, phone_run: Path, tmp_path: Path, capfd, monke
     if case_dir.name in SUBPROCESS_CASES:
         done = run_cpmp(*case["stage"].split(), *args, check=False)
     else:
-        monkeypatch.chdir(ROOT)
-        done = run_in_process(case["stage"], args, capfd)
+        done = cpmp_in_process(*case["stage"].split(), *args, capfd=capfd)
 
     assert "Traceback" not in done.stderr, done.stderr
     assert done.returncode == case["exit"], done.stderr

@@ -76,9 +76,13 @@ def _connected(tree) -> bool:
 
 @pytest.fixture(scope="module")
 def phone_ef(tmp_path_factory) -> Path:
-    """The phone scene explored with --space ef (seed 1, default settings), then extracted."""
+    """The phone scene explored with --space ef (seed 1, cells of 8 cm), then extracted.
+
+    8 cm cells (default 5) still touch every button and give C-space's actions, with a quarter of the
+    EF points: the tests below check every edge and point of this graph.
+    """
     out = tmp_path_factory.mktemp("phone_ef")
-    run_cpmp("explore", PHONE_SCENE, "--out", out, "--space", "ef")
+    run_cpmp("explore", PHONE_SCENE, "--out", out, "--space", "ef", "--resolution", 0.08)
     run_cpmp("extract", out / "tree.npz")
     return out
 
@@ -196,7 +200,10 @@ def test_the_budget_stops_growth_and_says_so(post_runs, tmp_path):
 
 
 def test_glasshouse_ef_explores_every_door_mode(tmp_path):
-    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", tmp_path, "--space", "ef")
+    # Cells of 10 cm (default 5) and short RRTConnect queries: every mode, switch and touch below
+    # still comes, in a third of the time of the defaults.
+    run_cpmp("explore", GLASSHOUSE_SCENE, "--out", tmp_path, "--space", "ef", "--resolution", 0.1,
+             "--connect-checks", 2000)
     report = json.loads((tmp_path / "explore.json").read_text())
     assert len(report["modes"]) == 8 and not report["modes_left"]
     assert all(m["explorer"]["space"] == "ef" and m["explorer"]["free_axes"] == "xy" for m in report["modes"])

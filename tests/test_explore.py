@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+import shutil
 
 import numpy as np
 import pytest
@@ -58,17 +57,13 @@ def test_vertex_labels_are_the_mapping_function(phone_run):
         assert sim.labels_at(tree.vertices[v]) == tree.labels[v]
 
 
-def test_two_joints_cannot_reach_every_button_and_says_which(tmp_path):
-    subprocess.run(
-        [sys.executable, str(ROOT / "scenes" / "phone" / "generate.py"), "--joints", "2", "--out", tmp_path / "scene"],
-        check=True,
-    )
-    done = run_cpmp("explore", tmp_path / "scene", "--out", tmp_path, "--budget", 3000)
-    report = json.loads((tmp_path / "explore.json").read_text())
+def test_two_joints_cannot_reach_every_button_and_says_which(two_joint_phone):
+    _, run, stderr = two_joint_phone
+    report = json.loads((run / "explore.json").read_text())
     assert report["unreachable"], "a 2-joint arm moves its fingertip on a sphere"
-    assert "never touched" in done.stderr
+    assert "never touched" in stderr
     for name in report["unreachable"]:
-        assert name in done.stderr
+        assert name in stderr
 
 
 @pytest.mark.parametrize("option,value", [("--budget", "1"), ("--step", "0"), ("--step", "5")])
@@ -111,3 +106,22 @@ def test_the_saturation_rule_stops_growth_and_says_so(phone_run):
         assert report["states"] - last_new == window
     else:
         assert mode["stopped_by"] == "budget"
+
+
+def test_a_bad_scene_fails_before_the_explorer_process_is_spawned(tmp_path, monkeypatch):
+    """The scene is checked in the stage's own process: a bad one costs no child start (issue 17)."""
+    from cpmp_cli import processes
+    from cpmp_cli.errors import InputError
+    from cpmp_cli.motion.explore import ExploreSettings, run_explore
+
+    def no_spawn(*args):
+        raise AssertionError("the explorer process was spawned for a bad scene")
+
+    monkeypatch.setattr(processes, "run_in_fresh_process", no_spawn)
+    scene = tmp_path / "phone"
+    shutil.copytree(ROOT / "scenes" / "phone", scene)
+    text = (scene / "scene.yaml").read_text()
+    (scene / "scene.yaml").write_text(text.replace("name:", "nom:", 1))
+    with pytest.raises(InputError, match="unknown key 'nom' in the scene"):
+        run_explore(scene, tmp_path / "out", ExploreSettings(budget=100))
+    assert not (tmp_path / "out").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -12,6 +13,7 @@ import pytest
 
 from conftest import PHONE_SCENE, ROOT, cpmp_executable
 from cpmp_cli.artifacts.files import write_bytes_atomic
+from cpmp_cli.artifacts.graph import read_tree
 
 ARTIFACTS = ("tree.npz", "explore.json")
 
@@ -28,10 +30,15 @@ def test_sigkill_during_explore_leaves_the_previous_artifacts(phone_run, tmp_pat
     time.sleep(delay)
     os.killpg(child.pid, signal.SIGKILL)  # the stage and its explorer child process
     child.wait()
-    for name in ARTIFACTS:
-        data = (tmp_path / name).read_bytes()
-        # either untouched, or (if the run had finished) completely rewritten and readable
-        assert data == before[name] or child.returncode == 0, name
+    changed = {name for name in ARTIFACTS if (tmp_path / name).read_bytes() != before[name]}
+    # either untouched, or the whole set rewritten and readable: the run committed its files (a kill
+    # between the commit and the exit still says -9); a kill amid the commit's renames leaves the
+    # set's manifest, from which the next reader finishes it (tests/test_lifetimes.py)
+    if changed and changed != set(ARTIFACTS):
+        assert (tmp_path / ".explore.set.json").exists(), changed
+    if changed == set(ARTIFACTS):
+        read_tree(tmp_path / "tree.npz")
+        json.loads((tmp_path / "explore.json").read_text())
     leftovers = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
     if child.returncode != 0:
         # a kill mid-write may leave a temporary file, never a partial artifact (the lock and the

@@ -37,23 +37,8 @@ from pathlib import Path
 from typing import Optional
 
 from bench.common import (
-    GLASSHOUSE_SCENE,
-    PHONE_SCENE,
-    RESULTS,
-    ROOT,
-    generate_phone,
-    git_revision,
-    machine,
-    median,
-    pyplot,
-    read_json,
-    run_stage,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    GLASSHOUSE_SCENE, PHONE_SCENE, RESULTS, ROOT, generate_phone, git_revision, machine, median, pyplot,
+    read_json, run_stage, save_figure, say, utc_now, write_csv, write_json, write_text
 )
 from cpmp_cli.symbolic.extract import action_signatures  # "the same actions": region pieces merged
 

@@ -37,15 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import (
-    GLASSHOUSE_SCENE,
-    PHONE_SCENE,
-    RESULTS,
-    generate_phone,
-    pyplot,
-    save_figure,
-    write_csv,
-    write_json,
-    write_text,
+    GLASSHOUSE_SCENE, PHONE_SCENE, RESULTS, generate_phone, pyplot, save_figure, write_csv, write_json,
+    write_text
 )
 from cpmp_cli.motion import rrt
 from cpmp_cli.motion.explore import ExploreSettings, task_seed

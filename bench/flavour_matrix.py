@@ -33,17 +33,8 @@ import tempfile
 from pathlib import Path
 
 from bench.common import (
-    RESULTS,
-    ROOT,
-    machine,
-    pyplot,
-    run_cpmp,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, ROOT, machine, pyplot, run_cpmp, save_figure, say, utc_now, write_csv, write_json,
+    write_text
 )
 from cpmp_cli.artifacts.plan_file import parse_plan_text
 from cpmp_cli.planning.plan import call_fast_downward

@@ -41,25 +41,9 @@ from pathlib import Path
 from typing import Any, Optional
 
 from bench.common import (
-    GLASSHOUSE_KB,
-    GLASSHOUSE_SCENE,
-    RESULTS,
-    count_plan_steps,
-    cpmp_command,
-    fmt,
-    git_revision,
-    machine,
-    median,
-    pyplot,
-    read_json,
-    run_chain,
-    save_figure,
-    say,
-    stage_seconds,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    GLASSHOUSE_KB, GLASSHOUSE_SCENE, RESULTS, count_plan_steps, cpmp_command, fmt, git_revision,
+    machine, median, pyplot, read_json, run_chain, save_figure, say, stage_seconds, utc_now, write_csv,
+    write_json, write_text
 )
 
 SCENE = GLASSHOUSE_SCENE

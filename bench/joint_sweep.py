@@ -41,21 +41,8 @@ from typing import Any, Optional
 
 from bench import phone_stages
 from bench.common import (
-    RESULTS,
-    cpmp_command,
-    fmt,
-    git_revision,
-    machine,
-    median,
-    pyplot,
-    read_json,
-    run_chain,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, cpmp_command, fmt, git_revision, machine, median, pyplot, read_json, run_chain,
+    save_figure, say, utc_now, write_csv, write_json, write_text
 )
 from cpmp_cli.symbolic.extract import action_signatures
 

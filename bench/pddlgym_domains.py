@@ -45,18 +45,8 @@ import time
 from pathlib import Path
 
 from bench.common import (
-    RESULTS,
-    children_cpu,
-    cpmp_command,
-    git_revision,
-    machine,
-    pyplot,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, children_cpu, cpmp_command, git_revision, machine, pyplot, save_figure, say, utc_now,
+    write_csv, write_json, write_text
 )
 from cpmp_cli.errors import LimitReachedError
 from cpmp_cli.planning.plan import fast_downward_command, run_on_leash

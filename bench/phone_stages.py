@@ -35,26 +35,9 @@ from pathlib import Path
 from typing import Any, Optional
 
 from bench.common import (
-    PHONE_KB,
-    PHONE_SCENE,
-    RESULTS,
-    count_plan_steps,
-    cpmp_command,
-    fmt,
-    generate_phone,
-    git_revision,
-    machine,
-    median,
-    pyplot,
-    read_json,
-    run_chain,
-    save_figure,
-    say,
-    stage_seconds,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    PHONE_KB, PHONE_SCENE, RESULTS, count_plan_steps, cpmp_command, fmt, generate_phone, git_revision,
+    machine, median, pyplot, read_json, run_chain, save_figure, say, stage_seconds, utc_now, write_csv,
+    write_json, write_text
 )
 
 DEFAULT_OUT = RESULTS

@@ -42,17 +42,8 @@ from pathlib import Path
 from typing import Optional
 
 from bench.common import (
-    RESULTS,
-    ROOT,
-    cpmp_command,
-    git_revision,
-    pyplot,
-    run_cpmp,
-    save_figure,
-    say,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, ROOT, cpmp_command, git_revision, pyplot, run_cpmp, save_figure, say, write_csv,
+    write_json, write_text
 )
 from cpmp_cli.planning.plan import fast_downward_command
 

@@ -55,20 +55,8 @@ from typing import Callable, Optional
 import numpy as np
 
 from bench.common import (
-    RESULTS,
-    ROOT,
-    count_plan_steps,
-    git_revision,
-    machine,
-    pyplot,
-    read_json,
-    run_stage,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, ROOT, count_plan_steps, git_revision, machine, pyplot, read_json, run_stage, save_figure,
+    say, utc_now, write_csv, write_json, write_text
 )
 
 FAMILIES = ("wall", "table", "planar", "planar_door", "wall_door", "mesh_wall")

@@ -45,18 +45,8 @@ from pathlib import Path
 
 from bench import scaling_domains
 from bench.common import (
-    RESULTS,
-    ROOT,
-    children_cpu,
-    git_revision,
-    machine,
-    pyplot,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
-    write_text,
+    RESULTS, ROOT, children_cpu, git_revision, machine, pyplot, save_figure, say, utc_now, write_csv,
+    write_json, write_text
 )
 from cpmp_cli.artifacts.files import sha256_file
 from cpmp_cli.artifacts.plan_file import parse_plan_text

@@ -49,16 +49,8 @@ from collections import Counter
 from pathlib import Path
 
 from bench.common import (
-    PHONE_KB,
-    PHONE_SCENE,
-    RESULTS,
-    ROOT,
-    cpmp_command,
-    pyplot,
-    save_figure,
-    write_csv,
-    write_json,
-    write_text,
+    PHONE_KB, PHONE_SCENE, RESULTS, ROOT, cpmp_command, pyplot, save_figure, write_csv, write_json,
+    write_text
 )
 
 DEFAULT_OUT = RESULTS

@@ -31,18 +31,8 @@ import tempfile
 from pathlib import Path
 
 from bench.common import (
-    GLASSHOUSE_KB,
-    GLASSHOUSE_SCENE,
-    PHONE_KB,
-    PHONE_SCENE,
-    RESULTS,
-    pyplot,
-    run_cpmp,
-    save_figure,
-    say,
-    write_csv,
-    write_json,
-    write_text,
+    GLASSHOUSE_KB, GLASSHOUSE_SCENE, PHONE_KB, PHONE_SCENE, RESULTS, pyplot, run_cpmp, save_figure, say,
+    write_csv, write_json, write_text
 )
 
 DEFAULT_OUT = RESULTS

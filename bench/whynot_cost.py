@@ -35,19 +35,8 @@ import time
 from pathlib import Path
 
 from bench.common import (
-    PHONE_KB,
-    PHONE_SCENE,
-    RESULTS,
-    ROOT,
-    generate_phone,
-    git_revision,
-    pyplot,
-    run_cpmp,
-    save_figure,
-    say,
-    utc_now,
-    write_csv,
-    write_json,
+    PHONE_KB, PHONE_SCENE, RESULTS, ROOT, generate_phone, git_revision, pyplot, run_cpmp, save_figure,
+    say, utc_now, write_csv, write_json
 )
 from cpmp_cli.planning import relax
 from cpmp_cli.planning.solvable import Verdict, decide, fast_downward, relaxed_goal_reachable

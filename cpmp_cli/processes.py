@@ -79,7 +79,7 @@ def _die_with_parent(parent_pid: int) -> None:
     during our start-up raised here; it is ignored before it is unblocked.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD_WHILE_SPAWNING)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(_HELD_WHILE_SPAWNING))
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
@@ -89,20 +89,25 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)  # the parent is gone already: do nothing on its behalf
 
 
-# SIGALRM is the --time-limit (``time_limit``): raised in the middle of ``Process.start``, it
-# would cut the pipe that hands the spawned child its pickled start-up data, before the
-# child's pid is known and so before it can be killed, and the orphan prints an EOFError
-# traceback on the user's terminal.
-_HELD_WHILE_SPAWNING = {signal.SIGINT, signal.SIGTERM, signal.SIGALRM}
+# Signals that end a stage: Ctrl-C, SIGTERM and the --time-limit's SIGALRM (``time_limit``).
+# Raised in the middle of ``Process.start`` (after the fork, before the child's pid is known and
+# its pickled start-up data written), one would leave a child that cannot be killed and that
+# prints an EOFError traceback on the user's terminal.
+_HELD_WHILE_SPAWNING = (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)
 
 
 @contextmanager
 def _spawning():
-    """SIGINT, SIGTERM and the time limit's SIGALRM held back while a child starts: the child
-    inherits the mask, so a signal during its start-up waits until it has set up
-    (``_die_with_parent``); here it is delivered as soon as the child is started, and the child
-    is ended like any other time. The child also starts with MuJoCo's rendering off
-    (``_without_rendering``)."""
+    """A child starts whole: no signal's exception is raised inside ``Process.start``.
+
+    Two layers, because a signal can be caught by the kernel before the block and its Python
+    handler still run later, inside the start: the handlers are swapped for one that only
+    notes the signal (``_signals_deferred``), and the signals are blocked, so the child
+    inherits the block and one sent to it during its start-up waits until it has set up
+    (``_die_with_parent``). Once the child is started the noted signal is handled as it would
+    have been (the caller then ends the child like any other time). The child also starts with
+    MuJoCo's rendering off (``_without_rendering``).
+    """
     with _without_rendering():
         if threading.current_thread() is not threading.main_thread():
             yield
@@ -112,11 +117,35 @@ def _spawning():
         # would start with Ctrl-C deliverable and die in its interpreter's start-up with a
         # traceback. Started here, before the block, the tracker leaves the mask alone.
         resource_tracker.ensure_running()
-        held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
-        try:
-            yield
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        with _signals_deferred():
+            held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
+            try:
+                yield
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+@contextmanager
+def _signals_deferred():
+    """Inside: the stage-ending signals are only noted. On the way out: the first one is handled
+    by the handler it had (which raises: KeyboardInterrupt, SIGTERM's, the time limit's)."""
+    noted: list[int] = []
+
+    def note(signum, frame) -> None:
+        noted.append(signum)
+
+    previous = {number: signal.signal(number, note) for number in _HELD_WHILE_SPAWNING}
+    try:
+        yield
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+    if noted:
+        handler = previous[noted[0]]
+        if callable(handler):
+            handler(noted[0], None)
+        elif handler == signal.SIG_DFL:
+            signal.raise_signal(noted[0])
 
 
 @contextmanager

@@ -508,3 +508,20 @@ def test_starting_the_first_child_keeps_ctrl_c_held_until_the_child_has_set_up()
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["True", "True"]
+
+
+def test_a_time_limit_caught_while_a_child_starts_is_raised_once_it_has_started():
+    """A signal the kernel delivered just before the block can have its Python handler run inside
+    ``Process.start``, after the fork and before the child's start-up data is written: the child then
+    printed EOFError tracebacks (4 in 40 decodes at --time-limit 0.05). Here the handler such a signal
+    would run is run inside the block: the limit must be raised after it, not inside."""
+    from cpmp_cli import processes
+    from cpmp_cli.errors import TimeLimitReached
+
+    finished_inside = False
+    with processes.time_limit(1000.0):
+        with pytest.raises(TimeLimitReached):
+            with processes._spawning():
+                signal.getsignal(signal.SIGALRM)(signal.SIGALRM, None)
+                finished_inside = True
+    assert finished_inside

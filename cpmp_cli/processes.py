@@ -98,31 +98,41 @@ _HELD_WHILE_SPAWNING = (signal.SIGINT, signal.SIGTERM, signal.SIGALRM)
 
 @contextmanager
 def _spawning():
-    """A child starts whole: no signal's exception is raised inside ``Process.start``.
-
-    Two layers, because a signal can be caught by the kernel before the block and its Python
-    handler still run later, inside the start: the handlers are swapped for one that only
-    notes the signal (``_signals_deferred``), and the signals are blocked, so the child
-    inherits the block and one sent to it during its start-up waits until it has set up
-    (``_die_with_parent``). Once the child is started the noted signal is handled as it would
-    have been (the caller then ends the child like any other time). The child also starts with
-    MuJoCo's rendering off (``_without_rendering``).
+    """A child starts whole: no signal's exception is raised inside ``Process.start``
+    (``signals_held``); the child inherits the block, so one sent to it during its start-up
+    waits until it has set up (``_die_with_parent``). Once the child is started a noted signal
+    is handled as it would have been (the caller then ends the child like any other time).
+    The child also starts with MuJoCo's rendering off (``_without_rendering``).
     """
     with _without_rendering():
-        if threading.current_thread() is not threading.main_thread():
-            yield
-            return
         # multiprocessing starts its resource tracker with the first spawned child and then
         # *unblocks* SIGINT and SIGTERM on its way out, in the middle of our block: the child
         # would start with Ctrl-C deliverable and die in its interpreter's start-up with a
         # traceback. Started here, before the block, the tracker leaves the mask alone.
         resource_tracker.ensure_running()
-        with _signals_deferred():
-            held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
-            try:
-                yield
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        with signals_held():
+            yield
+
+
+@contextmanager
+def signals_held():
+    """SIGINT, SIGTERM and SIGALRM neither raise nor interrupt inside; handled on the way out.
+
+    Two layers, because a signal can be caught by the kernel just before the block and its
+    Python handler still run later, inside: the handlers are swapped for one that only notes
+    the signal (``_signals_deferred``), and the signals are blocked (what a child started
+    inside inherits). For work that must end whole: a child's start, a set's commit
+    (``artifacts.files.OutputSet``). Main thread only, where Python runs signal handlers.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with _signals_deferred():
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_WHILE_SPAWNING)
+        try:
+            yield
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 @contextmanager

@@ -27,7 +27,6 @@ import json
 import os
 import re
 import secrets
-import signal
 import sys
 import threading
 import time
@@ -249,21 +248,19 @@ def folder_lock(folder: Path) -> Iterator[None]:
 
 @contextmanager
 def _signals_held() -> Iterator[None]:
-    """SIGINT, SIGTERM and SIGALRM wait while a set is committed (a few renames): it ends whole.
+    """SIGINT, SIGTERM and SIGALRM wait while a set is committed (a few renames): it ends whole
+    (``processes.signals_held``).
 
     A time limit is disarmed for good: the work was done in time.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM, signal.SIGALRM})
-    try:
-        from cpmp_cli.processes import disarm_time_limit
+    from cpmp_cli.processes import disarm_time_limit, signals_held
 
+    with signals_held():
         disarm_time_limit()
         yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _manifest_path(folder: Path, stage: str) -> Path:

@@ -13,7 +13,7 @@ from conftest import ROOT
 
 PACKAGE = ROOT / "cpmp_cli"
 # docs/layout.md's order, bottom to top; motion and pddl are side by side (neither imports the other)
-LAYERS = {"errors": 0, "processes": 0, "cores": 0, "cluster": 0, "artifacts": 1, "pddl": 2, "motion": 2, "symbolic": 3,
+LAYERS = {"errors": 0, "processes": 0, "cores": 0, "collector": 0, "cluster": 0, "artifacts": 1, "pddl": 2, "motion": 2, "symbolic": 3,
           "planning": 4, "replay": 5, "pictures": 6, "cli": 7, "__main__": 8, "__init__": 0}
 
 
@@ -84,3 +84,30 @@ def test_there_is_no_import_cycle():
         if module not in state:
             visit(module, [module])
     assert cycles == []
+
+
+def test_the_collector_is_paused_inside_the_block_and_restored_after_it_even_on_an_error():
+    import gc
+
+    from cpmp_cli import collector
+
+    assert gc.isenabled()
+    with collector.paused():
+        assert not gc.isenabled()
+        with collector.paused():  # nested: the outer block decides
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    assert gc.isenabled()
+    try:
+        with collector.paused():
+            raise KeyError("x")
+    except KeyError:
+        pass
+    assert gc.isenabled()
+    gc.disable()  # a caller that switched it off keeps it off
+    try:
+        with collector.paused():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()

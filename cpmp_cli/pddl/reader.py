@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Union
 
+from cpmp_cli import collector
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.errors import InputError
 from cpmp_cli.pddl.task import StripsAction, StripsTask, UniqueNames
@@ -245,6 +246,7 @@ def _action(file: _File, atoms: _Atoms, section: _List) -> StripsAction:
         raise file.error(section, f"action {name}: {exc}") from None
 
 
+@collector.paused()
 def read_domain(domain: Path) -> StripsTask:
     """The domain alone, as a task with an empty initial state and goal (for ``partition``)."""
     dfile = _File(domain)
@@ -252,6 +254,7 @@ def read_domain(domain: Path) -> StripsTask:
     return _task(domain, dfile, dname, arity, constants, derived_raw, actions_raw, "domain-only", [], [], [])
 
 
+@collector.paused()
 def read_task(domain: Path, problem: Path) -> StripsTask:
     """Parse ``domain`` and ``problem`` into a checked StripsTask; InputError on anything else."""
     dfile = _File(domain)

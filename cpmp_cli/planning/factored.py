@@ -61,6 +61,7 @@ from itertools import product
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from cpmp_cli import collector
 from cpmp_cli.errors import InputError, LimitReachedError, UnsolvableError
 from cpmp_cli.pddl.task import StripsAction, StripsTask, relaxed_reachability
 from cpmp_cli.planning import DEFAULT_DEPTH
@@ -823,6 +824,7 @@ def _goal_atoms(task: StripsTask) -> tuple[set[str], set[str]]:
     return set(task.goal), set(task.goal_neg)
 
 
+@collector.paused()
 def factored_plan(
     task: StripsTask, partition, depth: int = DEFAULT_DEPTH, groups: Iterable[Iterable[str]] = ()
 ) -> FactoredPlan:

@@ -35,6 +35,7 @@ from typing import Callable, Mapping
 import networkx as nx
 from networkx.algorithms.approximation.treewidth import MinDegreeHeuristic
 
+from cpmp_cli import collector
 from cpmp_cli.pddl import formula as fm
 from cpmp_cli.artifacts.files import (
     OutputSet, artifact_header, read_json, write_bytes_atomic, write_json, write_text_atomic,
@@ -337,6 +338,7 @@ def _center(count: int, edges: list[tuple[int, int]], keys: list[tuple]) -> int:
     return min(middle, key=lambda i: keys[i])
 
 
+@collector.paused()
 def build_partition(task: StripsTask, heuristic: str = "min-fill", places: Places | None = None) -> Partition:
     """PartitionKBtoTree: decompose the interaction graph and assign the actions."""
     if heuristic not in HEURISTICS:

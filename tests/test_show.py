@@ -72,6 +72,8 @@ def test_the_tree_and_exploration_counts(phone_run):
     explore = json.loads((phone_run / "explore.json").read_text())
     text = _show(phone_run / "explore.json")
     assert f"{explore['states']} tree states" in text and f"stopped by {explore['stopped_by']}" in text
+    clearance = f"clearance {explore['settings']['clearance'] * 1000:.3g} mm"
+    assert clearance in text and clearance in _show(phone_run / "tree.npz")
     assert _table_rows(text, "modes") == len(explore["modes"])
 
 
@@ -132,6 +134,12 @@ def test_path_and_replay(phone_run):
     replay = json.loads((task / "replay.json").read_text())
     text = _show(task / "replay.json")
     assert f"ok {str(replay['ok']).lower()}; {replay['states_checked']} states checked" in text
+    clearance = replay["clearance"]
+    obstacle, zone = clearance["obstacles"], clearance["zones_not_entered"]
+    assert (f"clearance {clearance['required'] * 1000:.3g} mm required: nearest obstacle "
+            f"{obstacle['minimum'] * 1000:.3g} mm ({' / '.join(obstacle['geoms'])}, step {obstacle['step']}); "
+            f"nearest zone not entered {zone['minimum'] * 1000:.3g} mm ({zone['zone']}, step {zone['step']}); "
+            f"kept: {str(clearance['kept']).lower()}") in text
 
 
 @pytest.mark.parametrize("name, content", [

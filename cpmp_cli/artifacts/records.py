@@ -213,6 +213,7 @@ class ExploreRecord:
     seconds_by_phase: Mapping[str, float]
     audit: Audit | None
     switch_attempts: tuple[SwitchAttempt, ...]
+    clearance: float  # metres (0 in runs explored before the option existed)
 
 
 def read_explore(path: Path) -> ExploreRecord:
@@ -236,6 +237,7 @@ def read_explore(path: Path) -> ExploreRecord:
             _field(a, "result", str, item),
         ))
     phases = _field(data, "seconds_by_phase", dict, where, {})
+    settings = _field(data, "settings", dict, where, {})
     return ExploreRecord(
         header_of(path, "explore", data), _field(data, "scene", str, where), _field(data, "seed", int, where),
         _field(data, "states", int, where), _field(data, "edges", int, where),
@@ -244,6 +246,7 @@ def read_explore(path: Path) -> ExploreRecord:
         _strings(data, "touched", where), _strings(data, "unreachable", where), tuple(modes),
         len(_field(data, "grafts", list, where, [])), len(_field(data, "switches", list, where, [])),
         _frozen({str(k): float(v) for k, v in phases.items()}), read_audit(data, where), tuple(attempts),
+        float(_field(settings, "clearance", (int, float), f"{where}: settings", 0.0)),
     )
 
 
@@ -490,6 +493,7 @@ class ReplayRecord:
     invariants_broken: tuple[Mapping[str, Any], ...] | None  # None: not recorded
     rules_fired: tuple[FiredStep, ...]
     operated: tuple[Operation, ...]
+    clearance: Mapping[str, Any] | None  # required, nearest obstacle, nearest zone not entered, kept
 
 
 def read_replay(path: Path) -> ReplayRecord:
@@ -504,6 +508,7 @@ def read_replay(path: Path) -> ReplayRecord:
                   float(_field(o, "joint_to", (int, float), item)))
         for item, o in _objects(data, "operated", where)
     ]
+    clearance = _frozen(_field(data, "clearance", dict, where)) if "clearance" in data else None
     broken = None
     if "invariants_broken" in data:
         broken = tuple(_frozen(b) for _, b in _objects(data, "invariants_broken", where))
@@ -511,7 +516,7 @@ def read_replay(path: Path) -> ReplayRecord:
         header_of(path, "replay", data), _field(data, "ok", bool, where), _field(data, "states_checked", int, where),
         _field(data, "collisions", int, where), _field(data, "events_match", bool, where),
         _field(data, "goal_reached", bool, where), _strings(data, "final_state", where), broken, tuple(fired),
-        tuple(operated),
+        tuple(operated), clearance,
     )
 
 

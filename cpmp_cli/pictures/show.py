@@ -111,7 +111,7 @@ def _tree(path: Path, report: Report) -> None:
     report.line("edges by kind: " + ", ".join(f"{name} {int(by_kind[k])}" for k, name in sorted(kinds.items())))
     keys = tree.keys
     changing = int(np.sum(keys[tree.edges[:, 0]] != keys[tree.edges[:, 1]])) if len(tree.edges) else 0
-    report.line(f"label-changing edges: {changing}; seed {meta.settings.get('seed', '-')}")
+    report.line(f"label-changing edges: {changing}; seed {meta.settings.get('seed', '-')}; clearance {_mm(meta.clearance)}")
     rows = []
     for m, states in enumerate(tree.mode_states):
         here = tree.modes == m
@@ -124,7 +124,7 @@ def _tree(path: Path, report: Report) -> None:
 
 def _explore(path: Path, report: Report) -> None:
     data = read_explore(path)
-    report.line(f"exploration of scene {data.scene} (seed {data.seed}): {data.states} tree states, "
+    report.line(f"exploration of scene {data.scene} (seed {data.seed}, clearance {_mm(data.clearance)}): {data.states} tree states, "
                 f"{data.edges} edges ({data.label_changing_edges} change labels) in {data.seconds:.1f} s")
     report.line(f"stopped by {data.stopped_by}; saturated: {str(data.saturated).lower()}; "
                 f"{data.grafts} graft(s), {data.switches} mode switch(es)")
@@ -302,6 +302,25 @@ def _path(path: Path, report: Report) -> None:
     report.table("steps", ("step", "action", "move", "events", "vertices", "mode", "t (s)"), rows)
 
 
+def _mm(metres: float | None) -> str:
+    return "-" if metres is None else f"{metres * 1000:.3g} mm"
+
+
+def _clearance_line(clearance) -> str:
+    """replay.json's clearance: what was required, the nearest obstacle and zone not entered, kept or not."""
+    obstacle, zone = clearance.get("obstacles") or {}, clearance.get("zones_not_entered") or {}
+    near = f"nearest obstacle {_mm(obstacle.get('minimum'))}"
+    if obstacle.get("geoms"):
+        near += f" ({' / '.join(obstacle['geoms'])}, step {obstacle.get('step')})"
+    elif obstacle.get("measured_up_to") is not None:
+        near += f" (none within {_mm(obstacle['measured_up_to'])})"
+    far = f"nearest zone not entered {_mm(zone.get('minimum'))}"
+    if zone.get("zone"):
+        far += f" ({zone['zone']}, step {zone.get('step')})"
+    return (f"clearance {_mm(clearance.get('required'))} required: {near}; {far}; "
+            f"kept: {str(bool(clearance.get('kept'))).lower()}")
+
+
 def _replay(path: Path, report: Report) -> None:
     data = read_replay(path)
     report.line(f"replay: ok {str(data.ok).lower()}; {data.states_checked} states checked, "
@@ -309,6 +328,8 @@ def _replay(path: Path, report: Report) -> None:
                 f"goal reached: {str(data.goal_reached).lower()}")
     report.line(f"final state: {_join(data.final_state, 'nothing true')}; "
                 f"invariants broken: {len(data.invariants_broken or ())}")
+    if data.clearance is not None:
+        report.line(_clearance_line(data.clearance))
     report.table("steps", ("step", "events seen", "rules fired"),
                  [(r.step, _join(r.events), _join(r.fired)) for r in data.rules_fired])
     if data.operated:

@@ -223,6 +223,8 @@ def init(
         + f"; {result.robot_pairs} link pairs, ignored: {ignored}; {result.meshes} mesh files; "
         f"{result.seconds:.1f} s; wrote {result.scene_dir}/scene.xml and scene.yaml"
     )
+    for warning in result.warnings:
+        _say(f"init: warning: {warning}")
 
 
 @app.command()

@@ -251,3 +251,33 @@ def test_same_robot_and_seed_give_the_same_bytes(tmp_path):
         run_cpmp("init", urdf, "--out", tmp_path / run / "scene", "--samples", "300", "--seed", "4")
     for name in ("scene.xml", "scene.yaml", "meshes/cube.stl"):
         assert (tmp_path / "a" / "scene" / name).read_bytes() == (tmp_path / "b" / "scene" / name).read_bytes(), name
+
+
+def _degree_copy(tmp_path: Path, ranges: str | None = None) -> Path:
+    """The phone's MJCF without its <compiler angle="radian"/>: MuJoCo then reads its ranges in degrees."""
+    xml = tmp_path / "arm.xml"
+    text = (PHONE_SCENE / "scene.xml").read_text()
+    assert text.count('<compiler angle="radian"/>') == 1
+    text = text.replace('<compiler angle="radian"/>', "")
+    if ranges is not None:  # every joint range written as ``ranges`` (degrees, as a user meaning them would)
+        import re
+
+        text = re.sub(r'range="[^"]*"', f'range="{ranges}"', text)
+    xml.write_text(text)
+    return xml
+
+
+def test_an_mjcf_whose_ranges_look_like_radians_read_as_degrees_is_warned_about_joint_by_joint(tmp_path):
+    done = run_cpmp("init", _degree_copy(tmp_path), "--out", tmp_path / "scene", "--samples", "200")
+    warned = [line for line in done.stderr.splitlines() if line.startswith("init: warning")]
+    assert len(warned) == 5 and all("in degrees (MJCF's default)" in line for line in warned)
+    assert "the range [-1.5708, 1.5708] of joint 'j1' in degrees (MJCF's default): [-0.02742, 0.02742] rad" in warned[0]
+    assert '<compiler angle="radian"/>' in warned[0]
+
+
+def test_no_warning_for_ranges_in_radians_or_for_degrees_meant_as_degrees(tmp_path):
+    radians = run_cpmp("init", PHONE_SCENE / "scene.xml", "--out", tmp_path / "radians", "--samples", "200")
+    degrees = run_cpmp("init", _degree_copy(tmp_path, "-170 170"), "--out", tmp_path / "degrees", "--samples", "200")
+    assert "init: warning" not in radians.stderr + degrees.stderr
+    model = mujoco.MjModel.from_xml_path(str(tmp_path / "degrees" / "scene.xml"))
+    assert np.allclose(model.jnt_range[model.joint("j1").id], np.radians([-170, 170]))

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from conftest import PHONE_SCENE, cpmp_in_process, edit, run_cpmp
+from conftest import GLASSHOUSE_SCENE, PHONE_SCENE, cpmp_in_process, edit, run_cpmp
 from cpmp_cli.errors import InputError
 from cpmp_cli.motion.scene import Simulator, load_scene
 
@@ -310,3 +310,34 @@ def test_settings_refuse_non_finite_numbers_and_too_many_workers():
             settings.check()
         assert caught.value.where == option
     ExploreSettings(workers=max_workers()).check()
+
+
+# --------------------------------------------------------------------------- MJCF angles in degrees
+
+
+def _without_radians(folder: Path) -> Path:
+    edit(folder / "scene.xml", '<compiler angle="radian"/>', "")  # MuJoCo's default: degrees
+    return folder
+
+
+def test_explore_warns_of_ranges_that_look_like_radians_read_as_degrees(scene_copy, tmp_path):
+    edit(scene_copy / "scene.xml", '<joint name="j3" type="hinge" axis="0 1 0" range="-2.2 2.2"/>',
+         '<joint name="j3" type="hinge" axis="0 1 0" range="-170 170"/>')
+    # the warning comes before the explorer starts: a second of exploring is enough
+    done = run_cpmp("explore", _without_radians(scene_copy), "--out", tmp_path / "out", "--time-limit", 1, check=False)
+    warned = [line for line in done.stderr.splitlines() if line.startswith("cpmp explore: warning")]
+    # j2 keeps its -2.2 2.2 (+-2.2 degrees now) and is named; j3, written -170 170, is read as meant
+    assert any("the range [-2.2, 2.2] of joint 'j2' in degrees" in line for line in warned)
+    assert len(warned) == 4 and not any("'j3'" in line for line in warned)
+    done = run_cpmp("explore", PHONE_SCENE, "--out", tmp_path / "radian", "--time-limit", 1, check=False)
+    assert "cpmp explore: warning" not in done.stderr
+
+
+def test_a_home_or_door_state_outside_a_degree_range_says_why(scene_copy, tmp_path):
+    edit(scene_copy / "scene.yaml", HOME, "home: [0.0, 1.0, 0.0, 0.0, 0.0]")
+    message = str(input_error(_without_radians(scene_copy)))
+    assert "robot.home: joint 'j2' is outside its range; MuJoCo read the range [-2.2, 2.2] of joint 'j2' in degrees" in message
+    glasshouse = tmp_path / "glasshouse"
+    shutil.copytree(GLASSHOUSE_SCENE, glasshouse, ignore=shutil.ignore_patterns("generate.py", "__pycache__"))
+    message = str(input_error(_without_radians(glasshouse)))
+    assert "outside the range of joint 'door1_hinge'" in message and "the range [-1.5, 0] of joint 'door1_hinge'" in message

@@ -54,7 +54,7 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     stages them; this process, the one the user started, commits them as one
     set (``files.OutputSet``), so a killed stage writes nothing.
     """
-    from cpmp_cli.motion.scene import load_scene
+    from cpmp_cli.motion.scene import degree_range_warnings, load_scene
 
     settings.check()
     if settings.executor == "ray":
@@ -64,7 +64,10 @@ def run_explore(scene_path: Path, out_dir: Path, settings: ExploreSettings) -> E
     # A bad scene fails here, in the process the user started, before a child is spawned (a spawn
     # costs a second or more: numpy, MuJoCo and OMPL imported afresh). The child reads the scene again:
     # a SceneSpec is cheap to rebuild, and the workers of --workers read it the same way.
-    _check_home_clearance(load_scene(Path(scene_path)), settings.clearance)
+    spec = load_scene(Path(scene_path))
+    _check_home_clearance(spec, settings.clearance)
+    for warning in degree_range_warnings(spec):
+        print(f"cpmp explore: warning: {warning}", file=sys.stderr)
     if settings.time_limit is not None:
         settings = replace(settings, deadline=time.time() + settings.time_limit)
     with files.OutputSet(out_dir, "explore") as outputs:

@@ -53,6 +53,7 @@ class InitResult:
     ignored: dict[str, int] = field(default_factory=dict)  # reason -> pairs
     meshes: int = 0
     seconds: float = 0.0
+    warnings: list[str] = field(default_factory=list)  # joint ranges that look like radians read as degrees
 
 
 # --------------------------------------------------------------------------- reading the robot
@@ -476,7 +477,7 @@ def _ee_body(model: mujoco.MjModel, ee_link: str | None, where: Path) -> str:
 def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path | None = None, seed: int = 1,
              samples: int = DEFAULT_SAMPLES) -> InitResult:
     """Write ``out/scene.xml``, ``out/scene.yaml`` and ``out/meshes/`` for the robot (nothing on an error)."""
-    from cpmp_cli.motion.scene import SceneSpec, Simulator, load_scene
+    from cpmp_cli.motion.scene import SceneSpec, Simulator, degrees_hint, load_scene
 
     started = time.perf_counter()
     robot_file = Path(robot_file)
@@ -486,6 +487,8 @@ def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path
     joints = _chain_joints(model, model.body(ee_body).id)
     if not joints:
         raise InputError(robot_file, f"no hinge or slide joint between the root and link '{ee_body}'")
+    is_mjcf = _read_xml(robot_file)[1].tag == "mujoco"  # a URDF's angles are radians, always
+    warnings = [f"{robot_file}: {hint}" for j in joints if is_mjcf and (hint := degrees_hint(robot_file, model, j))]
     _fix_other_joints(spec, set(joints))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -510,7 +513,7 @@ def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path
     for why in matrix.ignored().values():
         ignored[why.split(":")[0]] = ignored.get(why.split(":")[0], 0) + 1
     return InitResult(out, joints, ee_body, [float(v) for v in home], searched, len(matrix.pairs), ignored, meshes,
-                      time.perf_counter() - started)
+                      time.perf_counter() - started, warnings)
 
 
 def _move_into(work: Path, out: Path) -> None:

@@ -476,7 +476,7 @@ def _parse_limits(robot: dict, joints: int, where: Path) -> dict:
     return out
 
 
-def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_joints) -> tuple[SceneObject, ...]:
+def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_joints, mjcf_path: Path) -> tuple[SceneObject, ...]:
     site_names = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
     parsed = []
     for name, spec in sorted(objects.items(), key=lambda item: str(item[0])):
@@ -499,7 +499,7 @@ def _parse_objects(objects: dict, model: mujoco.MjModel, where: Path, robot_join
         elif kind == "movable":
             parsed.append(_parse_movable(name, zone, spec, model, where, robot_joints))
         else:
-            parsed.append(_parse_articulated(name, zone, spec, model, where, robot_joints))
+            parsed.append(_parse_articulated(name, zone, spec, model, where, robot_joints, mjcf_path))
     movable = [o for o in parsed if o.movable]
     if movable:
         parsed += _placement_objects(movable, {o.name for o in parsed}, where)
@@ -602,7 +602,7 @@ def _placement_objects(movable: list[SceneObject], names: set[str], where: Path)
     return [SceneObject(name=p, zone=site, kind="placement") for p, (site, _) in sites.items()]
 
 
-def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, robot_joints) -> SceneObject:
+def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, robot_joints, mjcf_path: Path) -> SceneObject:
     item = f"objects.{name}"
     joint_names = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
     joint = spec["joint"]
@@ -618,7 +618,7 @@ def _parse_articulated(name: str, zone: str, spec: dict, model, where: Path, rob
             raise InputError(where, f"{item}.states: state names must be lowercase identifiers, found {state!r}")
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             raise InputError(where, f"{item}.states.{state} must be a joint value (a number)")
-    _check_state_values(item, states, model, joint, where)
+    _check_state_values(item, states, model, joint, where, mjcf_path)
     initial = spec.get("initial", next(iter(states)))
     if initial not in states:
         raise InputError(where, f"{item}.initial is {initial!r}; expected one of {list(states)}")
@@ -653,7 +653,41 @@ def _parse_ignored_pairs(pairs, model: mujoco.MjModel, where: Path) -> tuple[tup
     return tuple(sorted(parsed))
 
 
-def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: str, where: Path) -> None:
+# MJCF reads angles in degrees unless <compiler angle="radian"/> says otherwise (URDF is always in
+# radians). A hinge range written in radians and read in degrees is 57 times too narrow: -3 3 becomes
+# +-3 degrees, and the robot barely moves. Written bounds all within +-2 pi are taken as that mistake.
+RADIAN_LOOKING_BOUND = 2 * math.pi + 1e-6
+
+
+def degrees_hint(mjcf_path: Path, model: mujoco.MjModel, joint: str) -> str:
+    """A hint for a limited hinge whose range reads like radians taken as degrees; "" otherwise."""
+    jid = model.joint(joint).id
+    if int(model.jnt_type[jid]) != mujoco.mjtJoint.mjJNT_HINGE or not model.jnt_limited[jid]:
+        return ""
+    written = np.degrees(model.jnt_range[jid])
+    if not _reads_degrees(Path(mjcf_path)) or np.max(np.abs(written)) > RADIAN_LOOKING_BOUND:
+        return ""
+    return (f"MuJoCo read the range [{written[0]:g}, {written[1]:g}] of joint '{joint}' in degrees (MJCF's "
+            f"default): [{model.jnt_range[jid][0]:.4g}, {model.jnt_range[jid][1]:.4g}] rad; add "
+            "<compiler angle=\"radian\"/> to the MJCF if you meant radians")
+
+
+def _reads_degrees(mjcf_path: Path) -> bool:
+    try:
+        return bool(mujoco.MjSpec.from_file(str(mjcf_path)).compiler.degree)
+    except ValueError:  # compiled already, so not expected: no hint rather than a second error
+        return False
+
+
+def degree_range_warnings(spec: "SceneSpec") -> list[str]:
+    """One line per robot joint whose range looks like radians read as degrees (see degrees_hint)."""
+    model = load_model(spec.mjcf_path) if _reads_degrees(spec.mjcf_path) else None
+    if model is None:
+        return []
+    return [f"{spec.mjcf_path}: {hint}" for j in spec.joints if (hint := degrees_hint(spec.mjcf_path, model, j))]
+
+
+def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: str, where: Path, mjcf_path: Path) -> None:
     """Each state's joint value is finite, inside the joint's range (if limited), and no two are equal."""
     jid = model.joint(joint).id
     lo, hi = (float(v) for v in model.jnt_range[jid])
@@ -662,8 +696,9 @@ def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: s
         if not math.isfinite(value):
             raise InputError(where, f"{item}.states.{state} is {value}; expected a finite joint value")
         if model.jnt_limited[jid] and not lo <= value <= hi:
+            hint = degrees_hint(mjcf_path, model, joint)
             raise InputError(where, f"{item}.states.{state} is {value}, outside the range of joint '{joint}' "
-                             f"[{lo:g}, {hi:g}] in the MJCF")
+                             f"[{lo:g}, {hi:g}] in the MJCF{'; ' + hint if hint else ''}")
         if float(value) in seen:
             raise InputError(where, f"{item}.states.{state} has the value {value} of state '{seen[float(value)]}'; "
                              "expected a different joint value per state")
@@ -682,7 +717,7 @@ def load_scene(path: Path) -> SceneSpec:
     robot = _require_mapping(data["robot"], yaml_path, "robot")
     joints, ee, home = _parse_robot(robot, model, yaml_path)
     limits = _parse_limits(robot, len(joints), yaml_path)
-    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path, joints)
+    objects = _parse_objects(_require_mapping(data["objects"], yaml_path, "objects"), model, yaml_path, joints, mjcf_path)
     spec = SceneSpec(
         name=str(data["name"]),
         yaml_path=yaml_path,
@@ -728,7 +763,9 @@ def _check_home(spec: SceneSpec, sim: "Simulator") -> None:
     home = np.array(spec.home)
     outside = [j for j, v, lo, hi in zip(spec.joints, home, sim.lower, sim.upper) if not lo <= v <= hi]
     if outside:
-        raise InputError(spec.yaml_path, f"robot.home: joint '{outside[0]}' is outside its range")
+        hint = degrees_hint(spec.mjcf_path, sim.model, outside[0])
+        raise InputError(spec.yaml_path, f"robot.home: joint '{outside[0]}' is outside its range"
+                         f"{'; ' + hint if hint else ''}")
     touching = sim.contact_pairs(home)
     if touching:
         pairs = ", ".join(f"{a}-{b}" for a, b in touching)

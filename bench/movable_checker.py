@@ -50,7 +50,7 @@ count, variant = int(sys.argv[3]), sys.argv[4]
 states = [list(map(float, q)) for q in np.random.default_rng(7).uniform(sim.lower, sim.upper, size=(count, len(sim.lower)))]
 checker = ValidityChecker(sim, keep_label=variant == "label")
 if variant == "label":
-    checker.label = int(np.bincount(sim.label_masks(np.array(states))).argmax())
+    checker.keep(int(np.bincount(sim.label_masks(np.array(states))).argmax()))
 answers = [checker.is_valid(s) for s in states[:200]]  # warm up
 best = float("inf")
 for _ in range(3):

@@ -167,6 +167,48 @@ def _configurations_near_zone(sim: Simulator, bit: int, rng, count: int) -> list
     return found
 
 
+def _configurations_at_zone_distances(sim: Simulator, bit: int, rng, distances) -> list[np.ndarray]:
+    """Configurations whose end-effector lies (within 5 um) at each distance from zone ``bit``'s centre."""
+    from cpmp_cli.motion import ik
+
+    found = []
+    for distance in distances:
+        direction = rng.normal(size=3)
+        target = sim.zone_center(bit) + distance * direction / np.linalg.norm(direction)
+        found.append(ik.solve(sim, rng.uniform(sim.lower, sim.upper), target, 5e-6))
+    return found
+
+
+@pytest.mark.parametrize("clearance", [0.005, 0.0])
+def test_the_label_test_of_one_label_answers_as_label_keeping(clearance):
+    """``Simulator.label_test`` (the checker's early-exit test, made per label) against ``label_keeping``
+    (with clearance 0, ``label_mask``) on random states and states either side of every zone's touch and
+    near boundaries, for labels with and without their zones allowed, and a label no zone has."""
+    from cpmp_cli.motion import ik
+
+    spec = load_scene(PHONE_SCENE)
+    sim = Simulator(spec, clearance=clearance)
+    rng = np.random.default_rng(11)
+    states = list(rng.uniform(sim.lower, sim.upper, size=(300, len(sim.lower))))
+    for bit in range(len(spec.object_names)):
+        states += ik.zone_goals(sim, bit, rng, 30, wanted=3)  # touching it
+        r, c = sim.zone_radius(bit), clearance
+        boundaries = [d + e for d in (r - c, r + c) for e in (-2e-5, 2e-5)]  # 20 um either side of each
+        states += _configurations_at_zone_distances(sim, bit, rng, boundaries)
+    labels = sorted({sim.labels_at(q) for q in states})
+    assert len(labels) > len(spec.object_names) / 2  # the states touch most zones
+    answers = set()
+    tests = {(label, allowed): sim.label_test(label, allowed) for label in labels + [1 << len(spec.object_names)]
+             for allowed in {label, label | 1, label | 6, 255, 6}}
+    for q in states:
+        sim.set_configuration(q)
+        for (label, allowed), keeps in tests.items():
+            expected = (sim.label_keeping(allowed) if clearance else sim.label_mask()) == label
+            assert keeps() is expected, (label, allowed, q.tolist())
+            answers.add((label, expected))
+    assert all((label, True) in answers and (label, False) in answers for label in labels)
+
+
 def test_the_label_keeping_checker_refuses_a_state_near_a_zone_it_is_not_in():
     """A state within the clearance outside a zone: the label-keeping checker (closure, connector,
     smoothing) refuses it unless that zone is allowed (a motion's end is near it); without a clearance,

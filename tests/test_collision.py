@@ -150,7 +150,8 @@ def test_the_label_keeping_checker_is_collision_free_and_the_label(sim):
     for mode in (("closed",), ("open",)):
         sim.set_mode(mode)
         for label in (None, 0, 1, 2):
-            checker.label, checker.checks = label, 0
+            checker.keep(label)
+            checker.checks = 0
             for q in states:
                 valid = checker.is_valid(q.tolist())  # first: the Simulator's own answer must not prepare its data
                 free = not sim.collides(q)

@@ -17,6 +17,7 @@ from cpmp_cli.motion.scene import Simulator
 DAMPING = 0.05
 ITERATIONS = 60
 TARGET_TOLERANCE = 0.2  # of the zone's radius: close enough to the target point inside the zone
+_DAMPED_IDENTITY = DAMPING**2 * np.eye(3)  # made once: ~3 us a step when made in the loop
 
 
 def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -> np.ndarray:
@@ -28,8 +29,9 @@ def solve(sim: Simulator, q: np.ndarray, target: np.ndarray, tolerance: float) -
         if error @ error <= tolerance * tolerance:
             break
         jac = sim.end_effector_jacobian()
-        step = jac.T @ np.linalg.solve(jac @ jac.T + DAMPING**2 * np.eye(3), error)
-        q = np.clip(q + step, sim.lower, sim.upper)
+        step = jac.T @ np.linalg.solve(jac @ jac.T + _DAMPED_IDENTITY, error)
+        # np.clip's equivalent, at half its per-call cost (the zone search runs this inside RRT's growth)
+        q = np.minimum(np.maximum(q + step, sim.lower), sim.upper)
     return q
 
 

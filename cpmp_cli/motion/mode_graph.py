@@ -23,6 +23,9 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+# With the module, not in the first closure: scipy's import (~0.25 s) is the process's start-up, and timed
+# inside a closure it made most of the "close" phase of a small run (explore.json's seconds_by_phase).
+from scipy.spatial import cKDTree
 
 from cpmp_cli.artifacts.graph import EDGE_CLOSURE, EDGE_GRAFT, EDGE_SPLIT, EDGE_TREE, key_pieces
 from cpmp_cli.motion.segments import interpolate, interpolate_edge
@@ -238,8 +241,6 @@ def _close_regions(sim, vertices, edges, labels, settings, only: set[int] | None
     Returns new vertices (k, d) and the edges (m, 2) that join, over old and new ids.
     ``only``: the labels to close (all when None).
     """
-    from scipy.spatial import cKDTree
-
     from cpmp_cli.motion.rrt import LabelConnector
 
     n = len(vertices)

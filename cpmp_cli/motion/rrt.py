@@ -387,6 +387,13 @@ class LabelConnector:
         s[0 : self.dimension] = [float(v) for v in q]
         return s
 
+    def _done(self, checker: ValidityChecker):
+        """The query's end for OMPL, asked once an iteration: its checks spent, or the deadline passed."""
+        limit, deadline = self.max_checks, self.deadline
+        if deadline is None:
+            return lambda: checker.checks >= limit  # no clock read per iteration when there is no deadline
+        return lambda: checker.checks >= limit or time.time() >= deadline
+
     def connect(self, start: np.ndarray, goal: np.ndarray, label: int | None) -> np.ndarray | None:
         """Waypoints (k, d) from start to goal, every one carrying ``label`` (any, if None); None if not found.
 
@@ -403,8 +410,7 @@ class LabelConnector:
         planner = og.RRTConnect(self.si)
         planner.setProblemDefinition(pdef)
         planner.setup()
-        deadline = self.deadline if self.deadline is not None else float("inf")
-        planner.solve(ob.PlannerTerminationCondition(lambda: checker.checks >= self.max_checks or time.time() >= deadline))
+        planner.solve(ob.PlannerTerminationCondition(self._done(checker)))
         if not pdef.hasExactSolution():
             return None
         path = pdef.getSolutionPath()

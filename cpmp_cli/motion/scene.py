@@ -1007,6 +1007,44 @@ class Simulator:
                     mask |= bit
         return mask
 
+    def label_test(self, label: int, allowed: int):
+        """A function of no arguments: does the configuration last set keep ``label`` (``label_keeping(allowed)
+        == label``, with clearance 0 ``label_mask() == label``)?
+
+        Made for one label in the zones of the mode as set (make it again after ``set_mode``): the label
+        connector's and the simplifier's checker calls it on every state OMPL asks about, most of them
+        outside the label's zone. With sphere zones it tests the label's own zones first and stops at the
+        first zone that decides, with the very operations of ``label_mask`` (equal answers at a boundary).
+        Timed with timeit on one machine: 0.3 us (outside the label's zone) to 0.5 us (label 0) a call on
+        the UR5, 0.4-1.3 us on the phone's 8 zones, against 1.0 and 1.7 us for ``label_keeping(...) == label``.
+        """
+        if self._sphere_zones is None:
+            if self.clearance > 0:
+                return lambda: self.label_keeping(allowed) == label
+            return lambda: self.label_mask() == label
+        zones, clearance = self._sphere_zones, self.clearance > 0
+        if label & ~sum(bit for *_, bit in zones) or (clearance and label & ~allowed):
+            return lambda: False  # a zone that labels nothing in this mode, or one it may not even be near
+        inside = tuple((cx, cy, cz, r2) for cx, cy, cz, r2, _, bit in zones if label & bit)
+        # Outside the label's zones: not in those it may be near, and farther than the clearance from the others.
+        apart = tuple((cx, cy, cz, near2 if clearance and not allowed & bit else r2)
+                      for cx, cy, cz, r2, near2, bit in zones if not label & bit)
+        site_xpos, site = self.data.site_xpos, self.ee_site
+
+        def keeps() -> bool:
+            x, y, z = site_xpos[site].tolist()
+            for cx, cy, cz, r2 in inside:
+                dx, dy, dz = x - cx, y - cy, z - cz
+                if not dx * dx + dy * dy + dz * dz <= r2:
+                    return False
+            for cx, cy, cz, bound in apart:
+                dx, dy, dz = x - cx, y - cy, z - cz
+                if dx * dx + dy * dy + dz * dz <= bound:
+                    return False
+            return True
+
+        return keeps
+
     def labels_keeping(self, configurations: np.ndarray, allowed: int) -> np.ndarray:
         """``label_keeping`` (k,) of configurations (k, joints)."""
         points = self.end_effectors(configurations)

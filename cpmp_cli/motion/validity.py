@@ -24,8 +24,11 @@ The Simulator's model has cpmp's collision rule built in (``scene.collision_mode
 docs/collision.md), so ``data.ncon == 0`` answers exactly ``not sim.collides(q)``
 (tests/test_collision.py checks that on random states). Its clearance is in the
 model too (the obstacles' margins), so a collision-only check costs nothing more
-for it; a label-keeping check with a clearance also tests the zones the state is
-near (``Simulator.label_keeping``), and with clearance 0 its source is the plain one.
+for it. A label-keeping check calls the test ``keep`` made for its label
+(``Simulator.label_test``: the label's own zones first, then nearness to the
+others with a clearance), which answers as ``label_keeping`` does at a third to a
+half of its cost; most states a label connector asks about are outside the
+label's zone, and the test stops at the first zone that decides.
 """
 
 from __future__ import annotations
@@ -39,13 +42,14 @@ class ValidityChecker:
     With ``keep_label`` a state is valid only when the end-effector's label
     mask (``sim.label_mask``, the mode as set on the Simulator) equals
     ``label`` and, with a clearance, the end-effector is near no zone outside
-    ``allowed`` (``keep``); ``label`` None accepts any. The label is tested
-    first: it needs only the kinematics, MuJoCo's collision test costs more.
+    ``allowed`` (``keep``, which makes the test); ``label`` None accepts any.
+    The label is tested first: it needs only the kinematics, MuJoCo's
+    collision test costs more.
 
     It holds no OMPL object, so an OMPL SpaceInformation holding ``is_valid``
     makes no reference cycle through OMPL (shared notes: such cycles crash or
     leak at exit). ``sim`` needs only ``model``, ``data`` and ``qpos_index``
-    (and ``label_mask`` with ``keep_label``; ``held`` and ``attach_held`` when its
+    (and ``label_test`` with ``keep_label``; ``held`` and ``attach_held`` when its
     scene has movable objects).
     """
 
@@ -54,23 +58,27 @@ class ValidityChecker:
         self.label: int | None = None
         self.allowed = 0  # zones a state may be near (within the clearance): the label's and the motion's ends'
         self.keep_label = keep_label
+        self.label_test = None  # keep()'s test of the configuration last set (``Simulator.label_test``); None: any
+        self._sim = sim
         self.is_valid = _generate(sim, self, keep_label)
 
     def keep(self, label: int | None, near: int = 0) -> None:
-        """Accept only states of ``label`` (any, if None) near no zone but the label's and ``near``'s."""
+        """Accept only states of ``label`` (any, if None) near no zone but the label's and ``near``'s.
+
+        Call it with the Simulator in the mode of the states to check: the test is made for that
+        mode's zones.
+        """
         self.label = None if label is None else int(label)
         self.allowed = (0 if label is None else int(label)) | int(near)
+        self.label_test = None if label is None else self._sim.label_test(self.label, self.allowed)
 
 
 def _generate(sim, checker: ValidityChecker, keep_label: bool):
     """The checker's function, one ``qpos[k] = state[i]`` line per robot joint."""
     assignments = "".join(f"    qpos[{int(at)}] = state[{i}]\n" for i, at in enumerate(sim.qpos_index))
-    clearance = getattr(sim, "clearance", 0.0) > 0
     label_test = (
-        "    if checker.label is not None and label_keeping(checker.allowed) != checker.label:\n"
-        "        return False\n"
-    ) if keep_label and clearance else (
-        "    if checker.label is not None and label_mask() != checker.label:\n"
+        "    keeps = checker.label_test\n"
+        "    if keeps is not None and not keeps():\n"
         "        return False\n"
     ) if keep_label else ""
     # A scene with movable objects: in a mode where one is held, it is moved onto the end-effector
@@ -89,9 +97,5 @@ def _generate(sim, checker: ValidityChecker, keep_label: bool):
     )
     scope = {"checker": checker, "sim": sim, "qpos": sim.data.qpos, "model": sim.model, "data": sim.data,
              "kinematics": mujoco.mj_kinematics, "collision": mujoco.mj_collision}
-    if keep_label:
-        scope["label_mask"] = sim.label_mask
-        if clearance:
-            scope["label_keeping"] = sim.label_keeping
     exec(compile(source, "<cpmp validity checker>", "exec"), scope)  # fixed source: see the module doc
     return scope["is_valid"]

@@ -17,11 +17,13 @@ For each scene and explorer, repeated ``--repeats`` times, alternating:
 
 The ratio explorer / plain loop is what OMPL, the Python crossing and our
 bookkeeping add on top of MuJoCo per state; explorer / (plain loop + OMPL
-alone) is what cpmp's own code adds. Medians over repeats; the
-machine is shared, so read ratios (measured side by side), not absolute times.
+alone) is what cpmp's own code adds. Medians over repeats, timed by the
+process's CPU time (``CLOCK``); the machine is shared, so read ratios (measured
+side by side), not absolute times.
 
     .venv/bin/python -m bench.explore_cost                 # phone 5 and 9 joints, glasshouse; uniform and adaptive
     .venv/bin/python -m bench.explore_cost --repeats 3 --budget 10000
+    .venv/bin/python -m bench.explore_cost --scenes phone-5   # one scene
 
 Writes bench/results/explore_cost.{csv,json,md,png}. Nothing here asserts on time.
 """
@@ -29,6 +31,7 @@ Writes bench/results/explore_cost.{csv,json,md,png}. Nothing here asserts on tim
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -37,14 +40,18 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import (
-    GLASSHOUSE_SCENE, PHONE_SCENE, RESULTS, generate_phone, pyplot, save_figure, write_csv, write_json,
-    write_text
+    GLASSHOUSE_SCENE, PHONE_SCENE, RESULTS, generate_phone, git_revision, machine, pyplot, save_figure, utc_now,
+    write_csv, write_json, write_text
 )
 from cpmp_cli.motion import rrt
 from cpmp_cli.motion.explore import ExploreSettings, task_seed
 from cpmp_cli.motion.scene import Simulator, load_scene
 
 DEFAULT_OUT = RESULTS
+# Every timing here is this process's CPU time: on the shared machine it leaves out the time other
+# processes held the CPU. By wall clock, under a load of 3.5 on 2 cores, the UR5's ratios of two
+# runs a minute apart were 0.90 and 1.23 (uniform), 1.24 and 1.81 (adaptive).
+CLOCK = time.process_time
 
 
 class _RecordingChecker(rrt.ValidityChecker):
@@ -70,11 +77,11 @@ def _grow(sim, home, settings, seed, recording: bool):
     made, in_ik = [], [0.0]
 
     def timed_goal(*args):
-        started = time.perf_counter()
+        started = CLOCK()
         try:
             return original_goal(*args)
         finally:
-            in_ik[0] += time.perf_counter() - started
+            in_ik[0] += CLOCK() - started
 
     def factory(s):
         checker = (_RecordingChecker if recording else original)(s)
@@ -85,9 +92,9 @@ def _grow(sim, home, settings, seed, recording: bool):
     ik.zone_goal = timed_goal
     try:
         rrt.reseed(seed)
-        started = time.perf_counter()
+        started = CLOCK()
         vertices, _, _, stats = rrt.grow_tree(sim, home, settings, settings.saturation_window)
-        seconds = time.perf_counter() - started
+        seconds = CLOCK() - started
     finally:
         rrt.ValidityChecker, ik.zone_goal = original, original_goal
     states = np.array(made[0].checked) if recording else None
@@ -102,13 +109,13 @@ def _plain_loop(sim, states: np.ndarray) -> float:
     first, dimension = int(sim.qpos_index[0]), states.shape[1]
     qpos = data.qpos
     free = 0
-    started = time.perf_counter()
+    started = CLOCK()
     for row in states:
         qpos[first : first + dimension] = row
         mujoco.mj_kinematics(model, data)
         mujoco.mj_collision(model, data)
         free += data.ncon == 0
-    return time.perf_counter() - started
+    return CLOCK() - started
 
 
 def _ompl_alone(sim, settings, states: int) -> tuple[float, int]:
@@ -144,11 +151,14 @@ def _ompl_alone(sim, settings, states: int) -> tuple[float, int]:
     planner.setRange(float(settings.range))
     planner.setProblemDefinition(pdef)
     planner.setup()
-    started = time.perf_counter()
+    started = CLOCK()
     planner.solve(ob.PlannerTerminationCondition(lambda: counts["states"] >= states))
-    seconds = time.perf_counter() - started
+    seconds = CLOCK() - started
     del planner, pdef, goal, si, space
     return seconds, counts["checks"]
+
+
+SCENE_NAMES = ("phone-5", "phone-9", "glasshouse")
 
 
 def _scenes(workdir: Path) -> dict[str, Path]:
@@ -190,6 +200,19 @@ def measure(name: str, scene: Path, sampling: str, budget: int, repeats: int) ->
     }
 
 
+def load_average() -> float:
+    """The machine's load average over the last minute (the other jobs sharing its cores)."""
+    return round(os.getloadavg()[0], 2)
+
+
+def run_line(run: dict, budget: int, repeats: int) -> str:
+    """The table's footnote: the revision, when, the load before and after, the clock and the repeats."""
+    load = run["load_average_1min"]
+    return (f"Revision {run['revision']}, {run['date']}, {run['machine']['cpus']} CPUs, load average (1 min) "
+            f"{load['before']} before and {load['after']} after; budget {budget}, medians of {repeats} repeats; "
+            "per-check times are the process's CPU time, phase shares explore.json's own (wall) timings.\n")
+
+
 def check_table(results: list[dict]) -> str:
     head = ("| scene | sampling | joints | tree states | validity checks | explorer µs/check | "
             "MuJoCo loop µs/check | ratio (median) | ratio (max) | IK goals (s) | ratio without IK | "
@@ -227,14 +250,20 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=20000)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--scenes", nargs="+", choices=SCENE_NAMES, help="only these scenes (default: all)")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    load_before = load_average()
     with tempfile.TemporaryDirectory() as tmp:
+        scenes = {name: path for name, path in _scenes(Path(tmp)).items() if not args.scenes or name in args.scenes}
         results = [measure(name, scene, sampling, args.budget, args.repeats)
-                   for name, scene in _scenes(Path(tmp)).items() for sampling in ("uniform", "adaptive")]
+                   for name, scene in scenes.items() for sampling in ("uniform", "adaptive")]
+    run = {"revision": git_revision(), "date": utc_now(), "machine": machine(),
+           "load_average_1min": {"before": load_before, "after": load_average()}}
     write_csv(args.out / "explore_cost.csv", results)
-    write_json(args.out / "explore_cost.json", {"budget": args.budget, "results": results})
-    table = check_table(results)
+    write_json(args.out / "explore_cost.json", {"budget": args.budget, "repeats": args.repeats, **run,
+                                                 "results": results})
+    table = check_table(results) + "\n" + run_line(run, args.budget, args.repeats)
     write_text(args.out / "explore_cost.md", table)
     check_plot(results, args.out / "explore_cost.png")
     print(table)

@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 from bench import explore_cost  # its measure(): explorer vs plain loop on the same states
-from bench.common import RESULTS, ROOT, run_cpmp, write_csv, write_json, write_text
+from bench.common import RESULTS, ROOT, git_revision, machine, run_cpmp, utc_now, write_csv, write_json, write_text
 
 DEFAULT_OUT = RESULTS
 SCENE = ROOT / "scenes" / "ur5"
@@ -60,12 +60,16 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
+    load_before = explore_cost.load_average()
     checks = [explore_cost.measure("ur5", SCENE, s, args.budget, args.repeats) for s in ("uniform", "adaptive")]
     runs = [whole_run(s, args.budget, args.repeats) for s in ("uniform", "adaptive")]
     rows = [{**c, **{k: v for k, v in r.items() if k != "sampling"}} for c, r in zip(checks, runs)]
+    run = {"revision": git_revision(), "date": utc_now(), "machine": machine(),
+           "load_average_1min": {"before": load_before, "after": explore_cost.load_average()}}
     write_csv(args.out / "ur5_cost.csv", rows)
-    write_json(args.out / "ur5_cost.json", {"budget": args.budget, "results": rows})
-    table = explore_cost.check_table(checks) + "\n" + _runs_table(runs)
+    write_json(args.out / "ur5_cost.json", {"budget": args.budget, "repeats": args.repeats, **run, "results": rows})
+    table = (explore_cost.check_table(checks) + "\n" + _runs_table(runs) + "\n"
+             + explore_cost.run_line(run, args.budget, args.repeats))
     write_text(args.out / "ur5_cost.md", table)
     explore_cost.check_plot(checks, args.out / "ur5_cost.png")
     print(table)

@@ -49,8 +49,8 @@ from cpmp_cli.motion.scene import Simulator, load_scene
 
 DEFAULT_OUT = RESULTS
 # Every timing here is this process's CPU time: on the shared machine it leaves out the time other
-# processes held the CPU. By wall clock, under a load of 3.5 on 2 cores, the UR5's ratios of two
-# runs a minute apart were 0.90 and 1.23 (uniform), 1.24 and 1.81 (adaptive).
+# processes held the CPU. By wall clock, under a load of 3.5 on 2 cores, the same code's UR5 ratios
+# a minute apart were 0.90 and 1.19 (uniform), 1.23 and 1.81 (adaptive).
 CLOCK = time.process_time
 
 
@@ -205,12 +205,12 @@ def load_average() -> float:
     return round(os.getloadavg()[0], 2)
 
 
-def run_line(run: dict, budget: int, repeats: int) -> str:
+def run_line(run: dict, budget: int, repeats: int, note: str = "") -> str:
     """The table's footnote: the revision, when, the load before and after, the clock and the repeats."""
     load = run["load_average_1min"]
     return (f"Revision {run['revision']}, {run['date']}, {run['machine']['cpus']} CPUs, load average (1 min) "
             f"{load['before']} before and {load['after']} after; budget {budget}, medians of {repeats} repeats; "
-            "per-check times are the process's CPU time, phase shares explore.json's own (wall) timings.\n")
+            f"per-check times are the process's CPU time{note}.\n")
 
 
 def check_table(results: list[dict]) -> str:

@@ -68,8 +68,8 @@ def main() -> None:
            "load_average_1min": {"before": load_before, "after": explore_cost.load_average()}}
     write_csv(args.out / "ur5_cost.csv", rows)
     write_json(args.out / "ur5_cost.json", {"budget": args.budget, "repeats": args.repeats, **run, "results": rows})
-    table = (explore_cost.check_table(checks) + "\n" + _runs_table(runs) + "\n"
-             + explore_cost.run_line(run, args.budget, args.repeats))
+    footnote = explore_cost.run_line(run, args.budget, args.repeats, ", phase shares explore.json's own (wall) timings")
+    table = explore_cost.check_table(checks) + "\n" + _runs_table(runs) + "\n" + footnote
     write_text(args.out / "ur5_cost.md", table)
     explore_cost.check_plot(checks, args.out / "ur5_cost.png")
     print(table)

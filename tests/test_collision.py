@@ -186,6 +186,22 @@ def test_the_label_connector_goes_round_a_zone_its_label_does_not_have(sim):
     assert np.min(np.linalg.norm(sim.end_effectors(points) - spot, axis=1)) > 0.5 * sim.zone_radius(1)
 
 
+def test_a_label_connector_query_ends_at_its_checks_or_at_the_deadline(sim):
+    """OMPL's termination condition of a query: its validity checks spent, or explore's deadline passed
+    (none given: the checks alone)."""
+    import time
+
+    from cpmp_cli.motion.rrt import LabelConnector
+
+    for deadline, passed in ((None, False), (time.time() + 3600, False), (time.time() - 1, True)):
+        connector = LabelConnector(sim, 0.02, 100, deadline)
+        done = connector._done(connector.checker)
+        connector.checker.checks = 99
+        assert done() is passed, deadline
+        connector.checker.checks = 100
+        assert done() is True, deadline
+
+
 def test_the_path_simplifier_never_shortcuts_through_a_zone_its_region_lacks(sim):
     """A walk round the spot zone (wrist folded): the straight shortcut would sweep through the zone, so it is refused."""
     from cpmp_cli.motion.segments import interpolate

@@ -178,10 +178,11 @@ def installed_up_engines() -> list[str]:
 
 
 def validate(d: Path, p: Path, steps: list) -> tuple[bool, str]:
+    # imported outside the try: a moved function must fail the bench, not quietly hand every cell to cpmp
+    from cpmp_cli.planning.up_run import load_task, plan_failure
+
     steps = [" ".join(s) if isinstance(s, list) else s for s in steps]
     try:
-        from cpmp_cli.planning.plan import load_task, plan_failure
-
         task = load_task(d, p)
     except Exception:  # noqa: BLE001 - UP cannot read it: cpmp's simulator
         from cpmp_cli.pddl.task import simulate

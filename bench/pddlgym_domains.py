@@ -171,7 +171,7 @@ def _pyperplan_replay(domain: Path, problem: Path, steps: list[str]) -> bool:
 
 
 def _up_valid(domain: Path, problem: Path, steps: list[str]) -> bool:
-    from cpmp_cli.planning.plan import load_task, plan_failure
+    from cpmp_cli.planning.up_run import load_task, plan_failure
 
     return plan_failure(load_task(domain, problem), tuple(steps)) is None
 
@@ -192,6 +192,9 @@ def validate(domain: Path, problem: Path, steps: list[str]) -> tuple[bool | None
     import contextlib
     import io
     import logging
+
+    import pyperplan.grounding  # noqa: F401 - missing tools fail the bench here, not as 'cannot read the files'
+    import cpmp_cli.planning.up_run  # noqa: F401
 
     logging.disable(logging.CRITICAL)  # pyperplan logs every phase
     for name, check in (("pyperplan", _pyperplan_replay), ("unified-planning", _up_valid),

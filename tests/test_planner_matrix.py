@@ -159,3 +159,18 @@ def test_planner_solves_the_flavour_and_the_plan_validates(planner, flavour, emi
     for validator in ("cpmp", "fd"):
         assert _validator(domain, problem, validator)(steps) is None, validator
     assert _validator(domain, problem, "cpmp")(steps[:-1]) is not None  # the validators do check
+
+
+def test_the_benches_validate_a_strips_plan_with_unified_planning_not_a_fallback(emitted, tmp_path):
+    """bench/flavour_matrix and bench/pddlgym_domains fall back to other validators only where
+    unified-planning cannot read the files: a STRIPS task it reads must be validated by it (a moved
+    import once sent every cell to the fallback without a word)."""
+    from bench import flavour_matrix, pddlgym_domains
+    from cpmp_cli.artifacts.plan_file import read_plan
+
+    domain, problem = emitted["strips"]
+    run_plan(domain, problem, tmp_path)
+    steps = list(read_plan(tmp_path / "plan.txt"))
+    assert flavour_matrix.validate(domain, problem, steps) == (True, "unified-planning")
+    assert pddlgym_domains._up_valid(domain, problem, steps) is True
+    assert pddlgym_domains._up_valid(domain, problem, steps[:-1]) is False

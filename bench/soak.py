@@ -1,33 +1,57 @@
-"""Soak test: stages interrupted at random moments, then rerun; what is left behind, counted.
+"""Soak test: stages interrupted while they run, then rerun; what is left behind, counted.
 
-Each trial copies a finished phone run (every stage's files, so each stage has
+Each trial copies a finished run (every stage's files, so each stage has
 previous outputs to lose), starts one stage on it through the ``cpmp``
-console script (explore with 1 or 2 workers, extract, merge, partition,
-decode), sends one signal at a random moment (SIGINT to the process group as
-Ctrl-C does, SIGTERM or SIGKILL to the stage's pid as ``kill`` or
-``subprocess.run(timeout=...)`` does), waits for it, then reruns the same
-stage to completion. It counts, per trial:
+console script (explore of the phone with 1 worker, explore of the cupboard,
+whose door and movable objects make several modes, with 2; extract, merge with
+a random task, plan with Fast Downward, partition, decode of the phone),
+sends one signal (SIGINT to the process group as Ctrl-C does, SIGTERM or
+SIGKILL to the stage's pid as ``kill`` or ``subprocess.run(timeout=...)``
+does), waits for it, then reruns the same stage to completion.
+
+*When* the signal comes: cpmp catches SIGTERM exactly while a stage runs
+(``cli._signals_end_the_stage``; the default action before it, during
+Python's start-up and the imports, and after it), so the kernel's record of
+the caught signals (``SigCgt`` in ``/proc/PID/status``) tells from outside
+whether the stage is running. Most trials (``AIMED_SHARE``) wait until it is,
+then send the signal a random fraction (``AIMED_FRACTION``) into the stage's
+working time as measured in this run: by the first run, then by every rerun
+(the shortest of the last three, so the moment stays inside it when the
+machine's load changes). The others send it at a moment drawn over the whole
+command (start-up and exit included). The phase the signal found is read
+from ``SigCgt`` just before it is sent: *start-up*, *stage* (an **effective**
+trial: the stage was running), *after* (the stage had returned) or *exited*.
+The soak runs until ``--effective`` effective trials or ``--minutes``.
+
+It counts, per trial:
 
 - leftover processes: processes carrying the trial's marker in their
   environment (every child inherits it) still alive 5 s after the stage exited;
-- leftover temporary files (``.*.tmp``) in the stage's folder after the rerun;
+- leftover temporary files: ``.*.tmp`` in the stage's folder after the rerun,
+  and anything left in the trial's own ``TMPDIR`` (where plan's working folder
+  and every other ``tempfile`` goes) after the interruption and the rerun;
 - mixed or corrupt sets, right after the interruption (as the next reader sees
   the folder: cpmp readers finish a cut commit first) and after the rerun:
   every artifact of the stage must read (``read_json``/``read_npz``) and its
   files must belong together (checked from their contents, not the manifest:
   explore.json's counts against tree.npz's arrays, kb_m.json's tree hash and
   kb_m.pddl's header, merge.json's output hashes against the PDDL files,
-  partition.json's domain hash, path.json's steps against replay.json's);
-- bad exit codes: an interrupted stage must exit 130 (SIGINT) or 143 (SIGTERM), be
-  killed (SIGKILL) or have finished (0); the rerun must exit 0; stderr of an
-  interrupted stage must be at most one line without a traceback.
+  plan.txt's provenance line against the PDDL files, partition.json's domain
+  hash, path.json's steps against replay.json's);
+- false claims: a stage that says "nothing written" must have left its
+  previous files byte for byte;
+- bad exit codes: a stage interrupted while it ran must exit 130 (SIGINT) or 143
+  (SIGTERM) or be killed (SIGKILL); outside the stage the signal's default action or
+  0 (``ALLOWED_EXITS``); the rerun must exit 0; stderr of an interrupted stage must be
+  at most one line without a traceback.
 
 The goal is 0 in every count. ``--code DIR`` runs the same schedule on another
 checkout's ``cpmp_cli`` (the baseline: the code before issue 15).
 
-    nice -n 10 .venv/bin/python -m bench.soak                 # 200 trials
-    nice -n 10 .venv/bin/python -m bench.soak --quick         # 24 trials
-    nice -n 10 .venv/bin/python -m bench.soak --trials 40 --code /path/to/old/checkout --name soak_baseline
+    nice -n 10 .venv/bin/python -m bench.soak                        # until 200 effective trials
+    nice -n 10 .venv/bin/python -m bench.soak --quick                # until 24
+    nice -n 10 .venv/bin/python -m bench.soak --minutes 60           # or 60 minutes, whichever first
+    nice -n 10 .venv/bin/python -m bench.soak --effective 40 --code /path/to/old/checkout --name soak_baseline
 
 Writes bench/results/<name>.{csv,json,md,png}. Nothing here asserts.
 """
@@ -45,58 +69,162 @@ import subprocess
 import tempfile
 import time
 import uuid
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 
-from bench.common import (
-    PHONE_KB, PHONE_SCENE, RESULTS, ROOT, cpmp_command, pyplot, save_figure, write_csv, write_json,
-    write_text
-)
+from bench.common import PHONE_KB, PHONE_SCENE, RESULTS, ROOT, cpmp_command, pyplot, save_figure, write_csv, write_json, write_text
 
 DEFAULT_OUT = RESULTS
 SCENE = PHONE_SCENE
 KB = PHONE_KB
+MODES_SCENE = ROOT / "scenes" / "cupboard"  # a door and two movable objects: several modes for 2 workers
+MODES_BUDGET = 600
 TASKS = ("call_all", "call_b", "unlock_only")
-STAGES = ("explore1", "explore2", "extract", "merge", "partition", "decode")
+STAGES = ("explore1", "explore2", "extract", "merge", "plan", "partition", "decode")
 SIGNALS = (("SIGINT", "group"), ("SIGTERM", "pid"), ("SIGKILL", "pid"))
-# What an interrupted stage may exit with: 0 (done before the signal), 130 (cpmp's own line), or killed by
-# the signal itself: SIGKILL always; SIGTERM when it comes before cpmp set its handler (Python's start-up,
-# the imports) or, like SIGINT, after the stage returned (the interpreter's exit restores the default
-# handlers): nothing of the stage runs then. A SIGINT during the imports is Python's own traceback: noisy.
-ALLOWED_EXITS = {"SIGINT": (0, 130, -2), "SIGTERM": (0, 143, -15), "SIGKILL": (0, -9)}
-COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", "mixed_after_rerun", "bad_exit")
+PHASES = ("start-up", "stage", "after", "exited")
+AIMED_SHARE = 0.85  # trials that wait for the stage and signal inside it; the rest anywhere in the command
+AIMED_FRACTION = (0.05, 0.95)  # where inside the stage's shortest recent working time (the commit is its end)
+# What an interrupted stage may exit with, by the phase the signal found. While the stage runs: cpmp's own
+# line, 130 or 143, or killed by SIGKILL. Before it (Python's start-up, the imports) and after it (the
+# interpreter's exit restores the default handlers) the signal's default action: killed by it, silently.
+# A stage that exited before the signal: 0.
+ALLOWED_EXITS = {
+    "stage": {"SIGINT": (130,), "SIGTERM": (143,), "SIGKILL": (-9,)},
+    "start-up": {"SIGINT": (-2,), "SIGTERM": (-15,), "SIGKILL": (-9,)},
+    "after": {"SIGINT": (0, -2), "SIGTERM": (0, -15), "SIGKILL": (0, -9)},
+    "exited": {"SIGINT": (0,), "SIGTERM": (0,), "SIGKILL": (0,)},
+}
+COUNTS = ("leftover_processes", "leftover_temp_files", "mixed_after_interrupt", "mixed_after_rerun",
+          "false_claims", "bad_exit")
+OUTPUTS = {  # each stage's files, relative to the run folder (explore2's in the cupboard's)
+    "explore": ("tree.npz", "explore.json"),
+    "extract": ("kb_m.json", "kb_m.pddl"),
+    "merge": ("call_all/domain.pddl", "call_all/problem.pddl", "call_all/merge.json"),
+    "plan": ("call_all/plan.txt",),
+    "partition": ("call_all/partition.json", "call_all/partition.dot"),
+    "decode": ("call_all/path.json", "call_all/replay.json"),
+}
+SIGTERM_CAUGHT = 1 << (signal.SIGTERM - 1)  # its bit in /proc/PID/status's SigCgt
 
 
-# --------------------------------------------------------------------------- running cpmp
+def kind_of(stage: str) -> str:
+    """explore1 and explore2 are both explore's files and readers."""
+    return "explore" if stage.startswith("explore") else stage
 
 
-def cpmp(env: dict, *args, check: bool = True, **popen) -> subprocess.CompletedProcess:
-    done = subprocess.run([*cpmp_command(), *map(str, args)], env=env, capture_output=True, text=True, cwd=ROOT, **popen)
-    if check and done.returncode != 0:
+# --------------------------------------------------------------------------- running cpmp, watched from outside
+
+
+def cpmp(env: dict, *args) -> None:
+    done = subprocess.run([*cpmp_command(), *map(str, args)], env=env, capture_output=True, text=True, cwd=ROOT)
+    if done.returncode != 0:
         raise SystemExit(f"cpmp {' '.join(map(str, args))} exited {done.returncode}: {done.stderr}")
-    return done
 
 
-def base_run(folder: Path, env: dict, budget: int) -> dict[str, float]:
-    """One finished phone run in ``folder``; the seconds each stage took (to pick moments within)."""
-    seconds = {}
+def stage_is_running(pid: int) -> bool | None:
+    """Whether cpmp's SIGTERM handler is set in ``pid`` (a stage runs), None once the process is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as handle:
+            for line in handle:
+                if line.startswith("SigCgt:"):
+                    return bool(int(line.split()[1], 16) & SIGTERM_CAUGHT)
+    except OSError:
+        return None
+    return None
+
+
+class Watched:
+    """A cpmp command started in a session of its own, its phases seen from outside (``phase``)."""
+
+    def __init__(self, args: list, env: dict, stderr):
+        # a new session: the signal to the group reaches the stage and its children only, with the default handlers
+        self.process = subprocess.Popen([*cpmp_command(), *map(str, args)], env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                        stderr=stderr, start_new_session=True)
+        self.launched = time.perf_counter()
+        self.stage_began: float | None = None
+        self.stage_ended: float | None = None
+
+    def phase(self) -> str:
+        """start-up, stage, after (the stage returned, the process still exits) or exited; notes the stage's times."""
+        now = time.perf_counter()
+        running = None if self.process.poll() is not None else stage_is_running(self.process.pid)
+        if running:
+            self.stage_began = self.stage_began or now
+            return "stage"
+        if self.stage_began is not None and self.stage_ended is None:
+            self.stage_ended = now
+        if running is None:
+            return "exited"
+        return "start-up" if self.stage_began is None else "after"
+
+    def finish(self, timeout: float = 300.0) -> int:
+        """Wait for the exit, still noting the phases (a rerun's times measure the stage); the exit code."""
+        deadline = time.monotonic() + timeout
+        while self.phase() != "exited":
+            if time.monotonic() > deadline:
+                self.process.kill()
+                break
+            time.sleep(0.005)
+        return self.process.wait()
+
+    def times(self) -> tuple[float, float] | None:
+        """(start-up, working) seconds of the stage, when it was seen running."""
+        if self.stage_began is None or self.stage_ended is None:
+            return None
+        return self.stage_began - self.launched, self.stage_ended - self.stage_began
+
+
+class Durations:
+    """Per stage, the start-up and working seconds of its last three complete runs in this soak."""
+
+    def __init__(self):
+        self.startup: dict[str, deque] = {}
+        self.work: dict[str, deque] = {}
+
+    def note(self, stage: str, times: tuple[float, float] | None) -> None:
+        if times is not None:
+            self.startup.setdefault(stage, deque(maxlen=3)).append(times[0])
+            self.work.setdefault(stage, deque(maxlen=3)).append(times[1])
+
+    def shortest_work(self, stage: str) -> float:
+        return min(self.work[stage])
+
+    def longest_command(self, stage: str) -> float:
+        return max(self.startup[stage]) + max(self.work[stage])
+
+    def summary(self) -> dict:
+        return {stage: {"startup_s": round(min(self.startup[stage]), 3), "work_s": round(min(self.work[stage]), 3)}
+                for stage in sorted(self.work)}
+
+
+def run_measured(args: list, env: dict, stderr_path: Path) -> tuple[int, tuple[float, float] | None]:
+    with open(stderr_path, "w") as err:
+        watched = Watched(args, env, err)
+        code = watched.finish()
+    return code, watched.times()
+
+
+def base_run(folder: Path, env: dict, budget: int, durations: Durations) -> None:
+    """A finished phone run in ``folder`` (and a cupboard exploration in ``folder/modes``), every stage timed."""
     for stage, args in stage_commands(folder, budget, seed=1, task="call_all").items():
-        started = time.perf_counter()
-        cpmp(env, *args)
-        seconds[stage] = time.perf_counter() - started
-        if stage == "merge":
-            cpmp(env, "plan", folder / "call_all" / "domain.pddl")
-    return seconds
+        code, times = run_measured(args, env, folder.parent / "stderr")
+        if code != 0:
+            raise SystemExit(f"cpmp {' '.join(map(str, args))} exited {code}: {(folder.parent / 'stderr').read_text()}")
+        durations.note(stage, times)
 
 
 def stage_commands(folder: Path, budget: int, seed: int, task: str) -> dict[str, list]:
+    """Each stage's command line on ``folder``, in pipeline order. Explore's growth runs to the budget (``--window``)."""
     task_dir = folder / "call_all"
-    explore = ["explore", SCENE, "--out", folder, "--budget", budget, "--seed", seed]
     return {
-        "explore1": [*explore, "--workers", 1],
-        "explore2": [*explore, "--workers", 2],
+        "explore1": ["explore", SCENE, "--out", folder, "--budget", budget, "--window", budget, "--seed", seed,
+                     "--workers", 1],
+        "explore2": ["explore", MODES_SCENE, "--out", folder / "modes", "--budget", MODES_BUDGET, "--seed", seed,
+                     "--workers", 2],
         "extract": ["extract", folder / "tree.npz"],
         "merge": ["merge", folder / "kb_m.json", "--kb", KB, "--task", task, "--out", task_dir],
+        "plan": ["plan", task_dir / "domain.pddl"],
         "partition": ["partition", task_dir / "domain.pddl"],
         "decode": ["decode", task_dir / "plan.txt", "--scene", SCENE, "--kb-m", folder / "kb_m.json"],
     }
@@ -126,13 +254,18 @@ def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def set_problems(stage: str, folder: Path) -> list[str]:
-    """What is wrong with the stage's files in ``folder`` (empty: a whole, readable set), read as cpmp reads."""
-    from cpmp_cli.artifacts import files
-    from cpmp_cli.errors import CpmpError
-    from cpmp_cli.artifacts.graph import read_tree
+def stage_folder(stage: str, run: Path) -> Path:
+    return run / "modes" if stage == "explore2" else run
 
-    task = folder / "call_all"
+
+def set_problems(stage: str, run: Path) -> list[str]:
+    """What is wrong with the stage's files in ``run`` (empty: a whole, readable set), read as cpmp reads."""
+    from cpmp_cli.artifacts import files
+    from cpmp_cli.artifacts.graph import read_tree
+    from cpmp_cli.artifacts.plan_file import read_plan, read_provenance
+    from cpmp_cli.errors import CpmpError
+
+    folder, task = stage_folder(stage, run), run / "call_all"
     try:
         if stage.startswith("explore"):
             tree, _ = read_tree(folder / "tree.npz")
@@ -151,6 +284,10 @@ def set_problems(stage: str, folder: Path) -> list[str]:
             for name in ("domain.pddl", "problem.pddl"):
                 if merge["outputs"][name] != sha256(task / name):
                     return [f"{name} is of another merge than merge.json"]
+        elif stage == "plan":
+            read_plan(task / "plan.txt")
+            if read_provenance(task / "plan.txt") != {n: sha256(task / n) for n in ("domain.pddl", "problem.pddl")}:
+                return ["plan.txt was planned for other PDDL files"]
         elif stage == "partition":
             record = files.read_json(task / "partition.json", "partition")
             if record["inputs"]["domain.pddl"] != sha256(task / "domain.pddl"):
@@ -167,6 +304,19 @@ def set_problems(stage: str, folder: Path) -> list[str]:
     return []
 
 
+def output_hashes(stage: str, run: Path) -> dict[str, str | None]:
+    folder = stage_folder(stage, run)
+    return {name: sha256(folder / name) if (folder / name).is_file() else None for name in OUTPUTS[kind_of(stage)]}
+
+
+def claim_problems(stage: str, run: Path, before: dict, stderr: str) -> list[str]:
+    """A stage that says it wrote nothing must have left its previous files as they were."""
+    if "nothing written" not in stderr:
+        return []
+    changed = [name for name, digest in output_hashes(stage, run).items() if digest != before[name]]
+    return [f"said 'nothing written' but changed {', '.join(changed)}"] if changed else []
+
+
 def temp_files(folder: Path) -> list[str]:
     return sorted(str(p.relative_to(folder)) for p in folder.rglob(".*.tmp"))
 
@@ -174,68 +324,105 @@ def temp_files(folder: Path) -> list[str]:
 # --------------------------------------------------------------------------- one trial
 
 
-def trial(number: int, base: Path, work: Path, env: dict, seconds: dict, budget: int, rng: random.Random) -> dict:
+def draw(rng: random.Random) -> dict:
+    """One trial's schedule, every number drawn whatever the branch (the same seed, the same schedule)."""
     stage = rng.choice(STAGES)
     signal_name, target = rng.choice(SIGNALS)
-    moment = rng.uniform(0.0, seconds[stage.rstrip("12") if stage.startswith("explore") else stage])
-    seed, task = rng.randint(2, 10**6), rng.choice(TASKS)
+    return {"stage": stage, "signal": signal_name, "to": target, "aimed": rng.random() < AIMED_SHARE,
+            "fraction": rng.uniform(*AIMED_FRACTION), "anywhere": rng.uniform(0.0, 1.2),
+            "seed": rng.randint(2, 10**6), "task": rng.choice(TASKS)}
+
+
+def signal_when_due(watched: Watched, plan: dict, durations: Durations) -> tuple[str, float]:
+    """Wait for the trial's moment and send its signal; the phase it found and its moment (s after the launch)."""
+    stage = plan["stage"]
+    due = None if plan["aimed"] else watched.launched + plan["anywhere"] * durations.longest_command(stage)
+    give_up = time.monotonic() + 300.0
+    while True:
+        phase = watched.phase()
+        if phase == "exited" or (plan["aimed"] and phase == "after") or time.monotonic() > give_up:
+            break  # too late for an aimed moment: sent anyway, counted by its phase
+        if due is None and phase == "stage":
+            due = watched.stage_began + plan["fraction"] * durations.shortest_work(stage)
+        if due is not None and time.perf_counter() >= due:
+            break
+        time.sleep(0.002)
+    phase = watched.phase()  # read again just before the signal: what it finds
+    moment = time.perf_counter() - watched.launched
+    number = getattr(signal, plan["signal"])
+    try:
+        os.killpg(watched.process.pid, number) if plan["to"] == "group" else watched.process.send_signal(number)
+    except ProcessLookupError:
+        pass
+    return phase, moment
+
+
+def trial(number: int, base: Path, work: Path, env: dict, durations: Durations, budget: int, rng: random.Random) -> dict:
+    plan = draw(rng)
+    stage = plan["stage"]
+    run, tmpdir = work / "run", work / "tmp"
     shutil.rmtree(work, ignore_errors=True)
-    shutil.copytree(base, work)
+    shutil.copytree(base, run)
+    tmpdir.mkdir()
+    before = output_hashes(stage, run)
     marker = uuid.uuid4().hex
-    trial_env = {**env, "CPMP_SOAK_MARKER": marker}
-    args = stage_commands(work, budget, seed, task)[stage]
-    err_path = work.parent / "stderr"
+    trial_env = {**env, "CPMP_SOAK_MARKER": marker, "TMPDIR": str(tmpdir)}
+    args = stage_commands(run, budget, plan["seed"], plan["task"])[stage]
+    err_path = work / "stderr"
     with open(err_path, "w") as err:
-        # a new session: the signal to the group reaches the stage and its children only, with the default handlers
-        process = subprocess.Popen([*cpmp_command(), *map(str, args)], env=trial_env, cwd=ROOT, stdout=subprocess.DEVNULL,
-                                   stderr=err, start_new_session=True)
-        time.sleep(moment)
-        number_ = getattr(signal, signal_name)
-        try:
-            os.killpg(process.pid, number_) if target == "group" else process.send_signal(number_)
-        except ProcessLookupError:
-            pass
-        try:
-            code = process.wait(timeout=300)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            code = process.wait()
+        watched = Watched(args, trial_env, err)
+        phase, moment = signal_when_due(watched, plan, durations)
+        code = watched.finish()
+    leftovers = wait_for_leftovers(marker)
+    stderr = err_path.read_text()
+    mixed_now = set_problems(stage, run)
+    false_claim = claim_problems(stage, run, before, stderr)
+    left_in_tmp = sorted(p.name for p in tmpdir.iterdir())
+    lines = [line for line in stderr.splitlines()
+             if line.strip() and not line.startswith((f"{kind_of(stage)}:", "cpmp: waiting"))]
+    noisy = "Traceback" in stderr or "leaked" in stderr or (code != 0 and len(lines) > 1)
+    rerun_code, rerun_times = run_measured(args, trial_env, work / "rerun-stderr")
+    if rerun_code == 0:  # the moments of later trials follow the machine's load, not the start's
+        durations.note(stage, rerun_times)
+    left_in_tmp += sorted(p.name for p in tmpdir.iterdir() if p.name not in left_in_tmp)
+    temps = temp_files(stage_folder(stage, run)) + [f"$TMPDIR/{name}" for name in left_in_tmp]
+    rerun_err = (work / "rerun-stderr").read_text() if rerun_code != 0 else ""
+    return {
+        "trial": number, "stage": stage, "signal": plan["signal"], "to": plan["to"],
+        "aimed": int(plan["aimed"]), "phase": phase, "effective": int(phase == "stage"), "moment_s": round(moment, 3),
+        "exit_code": code, "rerun_exit_code": rerun_code,
+        "leftover_processes": len(leftovers),
+        "leftover_temp_files": len(temps),
+        "mixed_after_interrupt": int(bool(mixed_now)),
+        "mixed_after_rerun": int(bool(set_problems(stage, run))),
+        "false_claims": int(bool(false_claim)),
+        "noisy": int(noisy),
+        "bad_exit": 0,
+        "detail": "; ".join(mixed_now + false_claim + temps[:5]
+                            + ([stderr.strip()[-300:]] if noisy or code not in (0, 130, 143) else [])
+                            + ([f"rerun: {rerun_err.strip()[-300:]}"] if rerun_err else [])),
+    }
+
+
+def wait_for_leftovers(marker: str) -> list[int]:
+    """The trial's processes still alive 5 s after the stage exited; killed, so no orphan spoils the next trial."""
     deadline = time.monotonic() + 5.0
     while marked_pids(marker) and time.monotonic() < deadline:
         time.sleep(0.1)
     leftovers = marked_pids(marker)
-    for pid in leftovers:  # so that one trial's orphan does not spoil the next
+    for pid in leftovers:
         try:
             os.kill(pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
-    stderr = err_path.read_text()
-    folder = work / "call_all" if stage in ("merge", "partition", "decode") else work
-    mixed_now = set_problems(stage, work)
-    lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith(("explore:", "cpmp: waiting"))]
-    noisy = "Traceback" in stderr or "leaked" in stderr or (code != 0 and len(lines) > 1)
-    rerun_started = time.perf_counter()
-    rerun = cpmp(trial_env, *args, check=False)
-    if rerun.returncode == 0:  # the moments of later trials follow the machine's load, not the start's
-        seconds["explore" if stage.startswith("explore") else stage] = time.perf_counter() - rerun_started
-    return {
-        "trial": number, "stage": stage, "signal": signal_name, "to": target, "moment_s": round(moment, 3),
-        "exit_code": code, "rerun_exit_code": rerun.returncode,
-        "leftover_processes": len(leftovers),
-        "leftover_temp_files": len(temp_files(folder)),
-        "mixed_after_interrupt": int(bool(mixed_now)),
-        "mixed_after_rerun": int(bool(set_problems(stage, work))),
-        "noisy": int(noisy),
-        "bad_exit": 0,
-        "detail": "; ".join(mixed_now + ([stderr.strip()[-300:]] if noisy or code not in (0, 130, 143) else [])),
-    }
+    return leftovers
 
 
 def judge(row: dict) -> dict:
-    """``bad_exit``: the stage exited otherwise than allowed (``ALLOWED_EXITS``), was noisy, or its rerun failed."""
-    noisy = row.get("noisy", int("Traceback" in row["detail"] or "leaked" in row["detail"]))
-    bad = row["exit_code"] not in ALLOWED_EXITS[row["signal"]] or row["rerun_exit_code"] != 0 or noisy
-    return {**row, "noisy": int(noisy), "bad_exit": int(bad)}
+    """``bad_exit``: the stage exited otherwise than its phase allows (``ALLOWED_EXITS``), was noisy, or its rerun failed."""
+    allowed = ALLOWED_EXITS[row["phase"]][row["signal"]]
+    bad = row["exit_code"] not in allowed or row["rerun_exit_code"] != 0 or row["noisy"]
+    return {**row, "bad_exit": int(bool(bad))}
 
 
 # --------------------------------------------------------------------------- outputs
@@ -245,23 +432,37 @@ def write_outputs(rows: list[dict], summary: dict, out: Path, name: str) -> None
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / f"{name}.csv", rows)
     write_json(out / f"{name}.json", {"summary": summary, "trials": rows})
+    phases = Counter(r["phase"] for r in rows)
     lines = [
-        f"# Soak: {summary['trials']} interrupted stages, each rerun ({summary['code']})", "",
-        f"Budget {summary['budget']} states (phone scene), {summary['seconds']:.0f} s in all, schedule seed "
-        f"{summary['seed']}; {summary['trials']} of {summary['trials_planned']} planned trials ran.", "",
+        f"# Soak: {summary['effective']} stages interrupted while running, {summary['trials']} trials, each rerun"
+        f" ({summary['code']})", "",
+        f"Phone scene (explore budget {summary['budget']}, growth to the budget), cupboard for explore with 2 workers "
+        f"(budget {MODES_BUDGET}); {summary['seconds']:.0f} s in all, schedule seed {summary['seed']}; stopped: "
+        f"{summary['stopped_by']}. Phase the signal found: "
+        + ", ".join(f"{p} {phases[p]}" for p in PHASES) + ".", "",
+        "Stage working seconds (shortest of the last three runs, at the end): "
+        + ", ".join(f"{s} {d['work_s']}" for s, d in summary["stage_seconds"].items()) + ".", "",
         "| count | total | goal |", "|---|---|---|",
         *[f"| {key.replace('_', ' ')} | {summary['totals'][key]} | 0 |" for key in COUNTS], "",
-        "| stage | signal | trials | exit codes of the interrupted stage |", "|---|---|---|---|",
+        "| stage | signal | trials | effective | start-up | after / exited | exit codes, effective | exit codes, others |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for (stage, sig), group in sorted(_groups(rows).items()):
-        codes = Counter(r["exit_code"] for r in group)
-        lines.append(f"| {stage} | {sig} | {len(group)} | " + ", ".join(f"{c}: {n}" for c, n in sorted(codes.items())) + " |")
+        hit = [r for r in group if r["effective"]]
+        early = sum(r["phase"] == "start-up" for r in group)
+        lines.append(f"| {stage} | {sig} | {len(group)} | {len(hit)} | {early} | {len(group) - len(hit) - early} | "
+                     f"{_codes(hit)} | {_codes([r for r in group if not r['effective']])} |")
     failures = [r for r in rows if any(r[k] for k in COUNTS)]
     if failures:
         lines += ["", "Trials with a non-zero count:", ""]
-        lines += [f"- {r['trial']}: {r['stage']} {r['signal']} at {r['moment_s']} s: {r['detail'][:300]}" for r in failures[:40]]
+        lines += [f"- {r['trial']}: {r['stage']} {r['signal']} ({r['phase']}) at {r['moment_s']} s, exit {r['exit_code']}: "
+                  f"{r['detail'][:300]}" for r in failures[:40]]
     write_text(out / f"{name}.md", "\n".join(lines) + "\n")
     _plot(rows, out / f"{name}.png", summary)
+
+
+def _codes(rows: list[dict]) -> str:
+    return ", ".join(f"{c}: {n}" for c, n in sorted(Counter(r["exit_code"] for r in rows).items())) or "-"
 
 
 def _groups(rows: list[dict]) -> dict:
@@ -273,7 +474,7 @@ def _groups(rows: list[dict]) -> dict:
 
 def _plot(rows: list[dict], target: Path, summary: dict) -> None:
     plt = pyplot()
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.5))
     left.bar([k.replace("_", "\n") for k in COUNTS], [summary["totals"][k] for k in COUNTS], color="tab:red")
     left.set_title(f"left behind in {summary['trials']} trials (goal: 0)")
     left.set_ylabel("trials / files / processes")
@@ -281,14 +482,14 @@ def _plot(rows: list[dict], target: Path, summary: dict) -> None:
     for stage_index, stage in enumerate(STAGES):
         for signal_index, (sig, _) in enumerate(SIGNALS):
             picked = [r for r in rows if r["stage"] == stage and r["signal"] == sig]
-            outcome = Counter("finished" if r["exit_code"] == 0 else "stopped" for r in picked)
+            hit = sum(r["effective"] for r in picked)
             x = stage_index + 0.27 * (signal_index - 1)
-            right.bar(x, outcome["stopped"], width=0.25, color=f"C{signal_index}", label=sig if stage_index == 0 else None)
-            right.bar(x, outcome["finished"], width=0.25, bottom=outcome["stopped"], color=f"C{signal_index}", alpha=0.35)
+            right.bar(x, hit, width=0.25, color=f"C{signal_index}", label=sig if stage_index == 0 else None)
+            right.bar(x, len(picked) - hit, width=0.25, bottom=hit, color=f"C{signal_index}", alpha=0.3)
     right.set_xticks(range(len(STAGES)), STAGES)
-    right.set_title("trials per stage and signal (pale: finished before the signal)")
+    right.set_title("trials per stage and signal (solid: the stage was running; pale: before or after it)")
     right.legend()
-    fig.suptitle(f"cpmp soak ({summary['code']})")
+    fig.suptitle(f"cpmp soak ({summary['code']}): {summary['effective']} effective trials")
     fig.tight_layout()
     save_figure(fig, target, dpi=110)
 
@@ -298,9 +499,10 @@ def _plot(rows: list[dict], target: Path, summary: dict) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--trials", type=int, default=200)
-    parser.add_argument("--quick", action="store_true", help="24 trials (a few minutes)")
-    parser.add_argument("--budget", type=int, default=3000, help="explore's --budget (states per mode)")
+    parser.add_argument("--effective", type=int, default=200, help="stop after this many trials that hit a running stage")
+    parser.add_argument("--quick", action="store_true", help="--effective 24 (a few minutes)")
+    parser.add_argument("--max-trials", type=int, default=1000, help="stop after this many trials in all")
+    parser.add_argument("--budget", type=int, default=5000, help="explore's --budget on the phone (states, grown to the end)")
     parser.add_argument("--seed", type=int, default=15, help="seed of the schedule (stage, signal, moment)")
     parser.add_argument("--code", type=Path, default=ROOT, help="checkout whose cpmp_cli runs (default: this one)")
     parser.add_argument("--minutes", type=float, default=None,
@@ -317,29 +519,33 @@ def main() -> None:
         write_outputs(rows, summary, args.out, args.name)
         print(json.dumps(summary["totals"]))
         return
-    trials = 24 if args.quick else args.trials
+    wanted = 24 if args.quick else args.effective
     env = {**os.environ, "PYTHONPATH": str(args.code.resolve())}  # the checks read with this checkout's readers
     rng = random.Random(args.seed)
     started = time.perf_counter()
-    rows = []
+    rows, stopped_by, durations = [], "effective trials", Durations()
     with tempfile.TemporaryDirectory(prefix="cpmp-soak-") as tmp:
         base = Path(tmp) / "base"
-        seconds = base_run(base, env, args.budget)
-        seconds["explore"] = seconds.pop("explore1")
-        seconds.pop("explore2")
-        for number in range(trials):
-            if args.minutes is not None and time.perf_counter() - started > 60 * args.minutes:
-                print(f"--minutes {args.minutes:g} reached after {number} of {trials} trials", flush=True)
+        base_run(base, env, args.budget, durations)
+        print("stage seconds:", json.dumps(durations.summary()), flush=True)
+        while sum(r["effective"] for r in rows) < wanted:
+            if len(rows) >= args.max_trials:
+                stopped_by = f"--max-trials {args.max_trials}"
                 break
-            row = judge(trial(number, base, Path(tmp) / "work" / "run", env, seconds, args.budget, rng))
+            if args.minutes is not None and time.perf_counter() - started > 60 * args.minutes:
+                stopped_by = f"--minutes {args.minutes:g}"
+                break
+            row = judge(trial(len(rows), base, Path(tmp) / "work", env, durations, args.budget, rng))
             rows.append(row)
             flags = [k for k in COUNTS if row[k]]
-            print(f"{number:4d} {row['stage']:9s} {row['signal']:7s} {row['moment_s']:6.2f}s exit {row['exit_code']:4d}"
-                  + (f"  {' '.join(flags)}: {row['detail'][:160]}" if flags else ""), flush=True)
+            print(f"{row['trial']:4d} {row['stage']:9s} {row['signal']:7s} {row['phase']:8s} {row['moment_s']:6.2f}s "
+                  f"exit {row['exit_code']:4d}" + (f"  {' '.join(flags)}: {row['detail'][:200]}" if flags else ""),
+                  flush=True)
     summary = {
-        "trials": len(rows), "trials_planned": trials, "budget": args.budget, "seed": args.seed,
+        "trials": len(rows), "effective": sum(r["effective"] for r in rows), "effective_wanted": wanted,
+        "stopped_by": stopped_by, "budget": args.budget, "seed": args.seed,
         "code": "this checkout" if args.code.resolve() == ROOT else f"code of {args.code}",
-        "seconds": time.perf_counter() - started, "stage_seconds": {k: round(v, 2) for k, v in seconds.items()},
+        "seconds": time.perf_counter() - started, "stage_seconds": durations.summary(),
         "totals": {key: sum(r[key] for r in rows) for key in COUNTS},
     }
     write_outputs(rows, summary, args.out, args.name)

@@ -103,7 +103,7 @@ MUTATION_TESTS_replay.smooth = test_survivors.py,test_decode.py
 MUTATION_TESTS_planning.factored = test_factored.py,test_survivors.py
 MUTATION_TESTS_planning.plan = test_plan.py,test_factored.py,test_survivors.py
 MUTATION_TESTS_replay.decode = test_decode.py,test_survivors.py
-MUTATION_TESTS_motion.mode_graph = test_extract.py,test_survivors.py
+MUTATION_TESTS_motion.mode_graph = test_mode_graph.py,test_extract.py,test_survivors.py
 # MUTATION_SAMPLE=N checks only each module's fixed sample of N mutants (tests/mutation_scores.py), those
 # not checked yet: what two shared cores manage in an hour (docs/mutation.md); empty: every mutant, again.
 MUTATION_SAMPLE ?=

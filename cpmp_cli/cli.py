@@ -155,6 +155,21 @@ def _interruption_code(interruption: KeyboardInterrupt) -> ExitCode:
     return ExitCode.TERMINATED if name == "SIGTERM" else ExitCode.INTERRUPTED
 
 
+_RENDERING_STAGES = {"render"}
+
+
+@contextmanager
+def _no_rendering(headless: bool):
+    """``processes.without_rendering`` for a stage that never renders; nothing for one that does."""
+    if not headless:
+        yield
+        return
+    from cpmp_cli.processes import without_rendering
+
+    with without_rendering():
+        yield
+
+
 def _stage(command: Callable) -> Callable:
     """Run a stage command, turning cpmp's exceptions into one line and an exit code.
 
@@ -166,11 +181,15 @@ def _stage(command: Callable) -> Callable:
     (``ctx``): its ``obj`` says whether ``--debug`` asked for tracebacks.
     """
 
+    # Only render draws with MuJoCo's OpenGL, on the back-end it chooses (gl.choose_backend); the other
+    # stages import MuJoCo with rendering off, so that no glfw version probe outlives a killed stage.
+    headless = command.__name__ not in _RENDERING_STAGES
+
     @functools.wraps(command)
     def guarded(ctx: typer.Context, **kwargs):
         stage, debug = _stage_name(ctx), isinstance(ctx.obj, Session) and ctx.obj.debug
         try:
-            with _signals_end_the_stage():
+            with _signals_end_the_stage(), _no_rendering(headless):
                 return command(ctx, **kwargs)
         except KeyboardInterrupt as interruption:
             if debug:

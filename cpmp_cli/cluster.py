@@ -70,7 +70,7 @@ def connect(address: str | None, project: Path | None = None, excludes: tuple[st
     every node (``pip install 'cpmp-cli[ray]'``), not the same checkout. ``project``:
     ship that whole folder instead (Ray's ``working_dir``, less ``excludes``), the
     workers' current folder: the benchmarks need scenes/ and kb/ beside the code.
-    The workers never render: ``MUJOCO_GL=disable`` (processes._without_rendering).
+    The workers never render: ``MUJOCO_GL=disable`` (processes.without_rendering).
     """
     preflight(address)
     import ray

@@ -116,9 +116,9 @@ def _spawning():
     (``signals_held``); the child inherits the block, so one sent to it during its start-up
     waits until it has set up (``_die_with_parent``). Once the child is started a noted signal
     is handled as it would have been (the caller then ends the child like any other time).
-    The child also starts with MuJoCo's rendering off (``_without_rendering``).
+    The child also starts with MuJoCo's rendering off (``without_rendering``).
     """
-    with _without_rendering():
+    with without_rendering():
         # multiprocessing starts its resource tracker with the first spawned child and then
         # *unblocks* SIGINT and SIGTERM on its way out, in the middle of our block: the child
         # would start with Ctrl-C deliverable and die in its interpreter's start-up with a
@@ -173,13 +173,15 @@ def _signals_deferred():
 
 
 @contextmanager
-def _without_rendering():
-    """``MUJOCO_GL=disable`` in the environment a child is started with, unless the user chose one.
+def without_rendering():
+    """``MUJOCO_GL=disable`` in this process's environment inside, unless the user chose one.
 
-    Spawned children explore and simplify; they never render. Importing MuJoCo with
-    ``MUJOCO_GL`` unset imports glfw, whose import runs a Python subprocess to read the
-    library's version: a grandchild no parent-death signal reaches, which, when its parent is
-    killed (a time limit, Ctrl-C), writes a BrokenPipeError traceback on the user's terminal.
+    For work that never renders: spawned children (they explore and simplify) and every
+    stage but ``render`` (``cli._stage``), which import MuJoCo only to check, explore and
+    replay. Importing MuJoCo with ``MUJOCO_GL`` unset imports glfw, whose import runs a
+    Python subprocess to read the library's version: a grandchild no parent-death signal
+    reaches, which, when the process importing MuJoCo is killed meanwhile (SIGKILL, a time
+    limit, Ctrl-C), writes a BrokenPipeError traceback on the user's terminal.
     """
     if "MUJOCO_GL" in os.environ:
         yield

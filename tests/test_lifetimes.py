@@ -447,6 +447,18 @@ def test_a_write_removes_only_temporary_files_whose_writer_is_dead(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["kb_m.json", live.name, young.name])
 
 
+def test_checking_a_folder_removes_the_probes_of_dead_stages_only(tmp_path):
+    """Found by bench/soak.py: extract killed by SIGKILL while it probed its output folder left
+    .cpmp-probe.PID.*.tmp there for good (no write of a file of that name ever removed it)."""
+    dead = tmp_path / f".cpmp-probe.{_dead_pid()}.0a1b2c3d.tmp"
+    live = tmp_path / f".cpmp-probe.{os.getppid()}.4e5f6a7b.tmp"  # another stage probing at this moment
+    other = tmp_path / f".kb_m.json.{_dead_pid()}.8c9d0e1f.tmp"  # left to the next write of kb_m.json
+    for path in (dead, live, other):
+        path.write_bytes(b"\0" * 4096)
+    files.check_output_folder(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other.name])
+
+
 def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, monkeypatch):
     """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
     from cpmp_cli import processes
@@ -487,6 +499,37 @@ def test_spawned_children_start_with_rendering_off_unless_the_user_chose(monkeyp
     assert "MUJOCO_GL" not in os.environ  # this process is left as it was
     monkeypatch.setenv("MUJOCO_GL", "egl")
     assert processes.run_in_fresh_process("the probe", ROOT, _rendering_choice)[0] == "egl"
+
+
+# Runs a stage through the console script's entry point, noting every subprocess.Popen it starts (glfw's
+# version probe is one): prints the exit code, whether glfw was imported, and how many probes ran.
+_GLFW_PROBE = """
+import subprocess, sys
+started = []
+popen_init = subprocess.Popen.__init__
+def noted(self, args, *rest, **options):
+    started.append(" ".join(map(str, args)))
+    popen_init(self, args, *rest, **options)
+subprocess.Popen.__init__ = noted
+from cpmp_cli.__main__ import main
+sys.argv = ["cpmp", *sys.argv[1:]]
+try:
+    main()
+except SystemExit as end:
+    code = end.code
+print(code, "glfw" in sys.modules, sum("glfwGetVersion" in command for command in started))
+"""
+
+
+def test_a_stage_s_own_process_imports_mujoco_with_rendering_off(marked, tmp_path):
+    """Found by bench/soak.py: explore killed by SIGKILL while MuJoCo's import ran glfw's version probe
+    (a ``python -c`` grandchild no parent-death signal reaches) left that probe writing a BrokenPipeError
+    traceback on the terminal. Stages that never render import MuJoCo with MUJOCO_GL=disable: no glfw."""
+    env = {k: v for k, v in marked.env.items() if k != "MUJOCO_GL"}
+    args = ["explore", PHONE_SCENE, "--out", tmp_path / "run", "--budget", 200]
+    done = subprocess.run([sys.executable, "-c", _GLFW_PROBE, *map(str, args)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["0", "False", "0"], done.stdout + done.stderr
 
 
 _MASK_PROBE = """

@@ -72,6 +72,7 @@ _OUTPUT_ERRNOS = {
 # A temporary file's name: .<target>.<pid of the process the write is for>.<random token>.tmp
 _TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>[0-9]+)\.(?P<token>[0-9a-f]+)\.tmp$")
 _OLD_TEMP_SECONDS = 3600  # a temporary file without a pid (older cpmp) is stale after an hour
+_PROBE_NAME = "cpmp-probe"  # check_output_folder's probe: a temporary file of this name
 
 
 @contextmanager
@@ -89,8 +90,9 @@ def check_output_folder(folder: Path) -> None:
     """Refuse, before any work, an output folder that cannot be written (exit 3, one line).
 
     An existing folder is probed by writing a small file into it (removed at
-    once); a folder still to be made is not created here (a stage that fails
-    on its inputs leaves nothing), its nearest existing parent is checked instead.
+    once; the probes of stages killed meanwhile, whose pid is dead, go too);
+    a folder still to be made is not created here (a stage that fails on its
+    inputs leaves nothing), its nearest existing parent is checked instead.
     """
     folder = Path(folder)
     existing = folder
@@ -99,7 +101,7 @@ def check_output_folder(folder: Path) -> None:
     if not existing.is_dir():
         raise OutputError(existing, "is a file; expected an output folder")
     if existing == folder:
-        probe = folder / f".cpmp-probe.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+        probe = _temp_path(folder / _PROBE_NAME, os.getpid(), secrets.token_hex(4))
         with output_errors(folder):
             try:
                 with open(probe, "wb") as handle:
@@ -108,6 +110,7 @@ def check_output_folder(folder: Path) -> None:
                     os.fsync(handle.fileno())
             finally:
                 probe.unlink(missing_ok=True)
+            remove_stale_temps(folder, _PROBE_NAME)  # a SIGKILL between the probe's write and its removal
         return
     usage = os.statvfs(existing)
     if usage.f_flag & os.ST_RDONLY:

@@ -226,6 +226,24 @@ def test_pieces_of_a_label_near_each_other_are_joined_by_a_straight_motion(phone
     assert added.dtype == np.int64
 
 
+@pytest.mark.parametrize("apart, straight", [(0.55, True), (0.75, False)])
+def test_straight_joins_are_tried_up_to_two_ranges_only(phone, apart, straight):
+    """Two lone free vertices: within two RRT ranges (0.6 rad) a straight motion joins them; farther apart,
+    even where the straight motion is free, the way is OMPL's RRTConnect's (which adds vertices on the way)."""
+    from cpmp_cli.motion.rrt import reseed
+
+    sim, spec = phone
+    home = _home(spec)
+    vertices = np.array([home, home + np.array([apart, 0.0, 0.0, 0.0, 0.0])])
+    assert _keeps_label(sim, vertices[0], vertices[1], 0) and apart < 3 * SETTINGS.range
+    reseed(1)
+    points, added = mode_graph._close_regions(sim, vertices, np.zeros((0, 2), np.int64), sim.label_masks(vertices), SETTINGS)
+    if straight:
+        assert len(points) == 0 and added.tolist() == [[0, 1]]
+    else:
+        assert len(points) >= 1 and [0, 1] not in added.tolist() and _joined(added.tolist(), 0, 1)
+
+
 def test_only_the_labels_asked_for_are_closed(phone, key1):
     sim, spec = phone
     inside, home = key1[0], _home(spec)

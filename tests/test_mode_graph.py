@@ -311,6 +311,25 @@ def test_two_far_postures_in_a_zone_are_joined_inside_it_or_not_at_all(phone):
         assert not any(sim.collides(p) for p in interpolate(everything[a], everything[b], SETTINGS.step))
 
 
+def test_a_connector_chain_may_come_near_the_zones_its_ends_are_near_and_nowhere_else(phone, key1):
+    """RRTConnect's waypoints home -> mid -> end, where end is within the clearance of key1's zone but
+    does not touch it: the chain keeps label 0 with key1's nearness allowed (its end is near key1), and
+    comes back as its inner waypoint and the links (lower id, higher id). A chain through the zone does not."""
+    sim, spec = phone
+    home, inside = _home(spec), key1[0]
+    points = interpolate(home, inside, 0.001)
+    near = sim.near_masks_of_points(sim.end_effectors(points))
+    at = int(np.flatnonzero((sim.label_masks(points) == 0) & (near & key1[1] != 0))[0])
+    end, mid = points[at], points[at // 2]
+    assert sim.near_any(np.array([home, mid])) == 0 and sim.near_any(np.array([home, end])) == key1[1]
+    chain = mode_graph._certified_chain(sim, np.array([home, mid, end]), 0, SETTINGS.step, 0, 1, 2)
+    assert chain is not None
+    inner, links = chain
+    assert len(inner) == 1 and np.array_equal(inner[0], mid) and links == [(0, 2), (1, 2)]
+    through = np.array([home, inside, home + 0.05])
+    assert mode_graph._certified_chain(sim, through, 0, SETTINGS.step, 0, 1, 2) is None
+
+
 # ------------------------------------------------------------------ the whole contract
 
 
@@ -390,6 +409,7 @@ def test_a_graft_appends_the_path_s_sample_points_as_one_chain_from_its_start(ph
     assert grafted.grafted == ("key1",)
     assert grafted.first_touch == graph.first_touch == {}, "a graft is not growth: first_touch stays"
     assert set(grafted.growth[n:].tolist()) == {graph.tree_states}
+    assert (grafted.edges.dtype, grafted.edge_kind.dtype, grafted.growth.dtype) == (np.int64, np.uint8, np.int64)
     assert np.array_equal(grafted.vertices[:n], graph.vertices) and len(graph.vertices) == n, "the old graph is unchanged"
 
 
@@ -425,6 +445,7 @@ def test_attach_adds_a_new_vertex_joined_to_its_target_by_a_closure_chain(phone)
     ids = [*range(3, 3 + len(chain)), 2]
     assert links == [[min(x, y), max(x, y)] for x, y in zip(ids, ids[1:])]
     assert attached.grafted == (), "an attach is no graft"
+    assert (attached.edges.dtype, attached.edge_kind.dtype) == (np.int64, np.uint8), "tree.npz's dtypes"
     assert _joined(attached.edges.tolist(), 3, 0)
 
 

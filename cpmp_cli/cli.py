@@ -659,13 +659,32 @@ def _signals_end_the_stage():
         yield
         return
     previous = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    _set_handlers(signal.default_int_handler, _on_sigterm)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous[0])
-        signal.signal(signal.SIGTERM, previous[1])
+        _set_handlers(*previous)
+
+
+_STAGE_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _set_handlers(on_sigint, on_sigterm) -> None:
+    """Swap SIGINT's and SIGTERM's handlers with both blocked: one arriving meanwhile meets the new handler.
+
+    Unblocked, CPython's ``signal.signal`` has a window (its own check for pending signals done,
+    its C handler still in place) in which a signal that arrives is handled later by the handler
+    set by then: the default one at the stage's end, which CPython does not apply but drops with
+    "Signal 15 ignored due to race condition" (found by bench/soak.py: a SIGTERM to a finishing
+    partition, exit 0). Blocked, the signal waits: the stage's handler raises as ever, the default
+    one ends the process as any signal before or after a stage does.
+    """
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STAGE_SIGNALS)
+    try:
+        signal.signal(signal.SIGINT, on_sigint)
+        signal.signal(signal.SIGTERM, on_sigterm)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _time_limit(value: Optional[float], name: str = "--time-limit") -> Optional[float]:

@@ -479,6 +479,33 @@ def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, mon
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
 
 
+def test_a_stage_s_signal_handlers_are_swapped_with_its_signals_blocked(monkeypatch):
+    """Found by bench/soak.py: a SIGTERM arriving while a finishing stage put the default handler back
+    fell into CPython's window inside signal.signal and was dropped ("Signal 15 ignored due to race
+    condition", exit 0). Each swap, at the start and at the end, happens with SIGINT and SIGTERM blocked."""
+    import signal as signals
+
+    from cpmp_cli import cli
+
+    masks = []
+    real_signal = signals.signal
+
+    def noting(number, handler):
+        if number in (signals.SIGINT, signals.SIGTERM):
+            masks.append(signals.pthread_sigmask(signals.SIG_BLOCK, []))
+        return real_signal(number, handler)
+
+    before = signals.getsignal(signals.SIGINT), signals.getsignal(signals.SIGTERM)
+    monkeypatch.setattr(cli.signal, "signal", noting)
+    with cli._signals_end_the_stage():
+        assert signals.getsignal(signals.SIGTERM) is cli._on_sigterm
+        inside = signals.pthread_sigmask(signals.SIG_BLOCK, [])
+    assert len(masks) == 4 and all({signals.SIGINT, signals.SIGTERM} <= mask for mask in masks)
+    assert not {signals.SIGINT, signals.SIGTERM} & inside, "blocked only while swapping"
+    assert not {signals.SIGINT, signals.SIGTERM} & signals.pthread_sigmask(signals.SIG_BLOCK, [])
+    assert (signals.getsignal(signals.SIGINT), signals.getsignal(signals.SIGTERM)) == before
+
+
 # --------------------------------------------------------------------------- children's environment
 
 

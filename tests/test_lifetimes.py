@@ -459,6 +459,28 @@ def test_checking_a_folder_removes_the_probes_of_dead_stages_only(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other.name])
 
 
+def test_a_work_folder_is_named_by_its_stage_and_removes_those_of_dead_stages(tmp_path, monkeypatch):
+    """Found by bench/soak.py: plan killed by SIGKILL before its leash took its temporary folder over
+    left cpmp-plan-* in $TMPDIR for good, and once the probe file of Python's tempfile. Work folders
+    carry the stage's pid, the next one removes those of dead stages, and $TMPDIR is not probed."""
+    import tempfile
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    monkeypatch.setattr(tempfile, "_get_default_tempdir", lambda: pytest.fail("tempfile probed $TMPDIR"))
+    dead = tmp_path / f"cpmp-plan-{_dead_pid()}-abc123"
+    live = tmp_path / f"cpmp-plan-{os.getppid()}-def456"  # another plan, running
+    other_kind = tmp_path / f"cpmp-whynot-{_dead_pid()}-0a1b2c"
+    not_ours = tmp_path / "cpmp-plan-notes"
+    for folder in (dead, live, other_kind, not_ours):
+        folder.mkdir()
+        (folder / "output.sas").write_text("begin_version\n")
+    with files.work_folder("plan") as work:
+        assert work.parent == tmp_path and work.name.startswith(f"cpmp-plan-{os.getpid()}-")
+        assert sorted(p.name for p in tmp_path.iterdir()) == sorted([work.name, live.name, other_kind.name, not_ours.name])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other_kind.name, not_ours.name])
+
+
 def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, monkeypatch):
     """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
     from cpmp_cli import processes

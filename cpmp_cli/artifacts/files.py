@@ -170,6 +170,44 @@ def remove_stale_temps(folder: Path, name: str) -> None:
             leftover.unlink(missing_ok=True)
 
 
+# A helper's working folder in the temporary folder: cpmp-<kind>-<pid of the stage>-<random>
+_WORK_FOLDER = re.compile(r"^cpmp-(?P<kind>[a-z]+)-(?P<pid>[0-9]+)-[a-z0-9_]+$")
+
+
+def _temporary_root() -> Path:
+    """The temporary folder Python's tempfile takes from the environment ($TMPDIR, $TEMP, $TMP, else /tmp).
+
+    Found here rather than by ``tempfile.gettempdir``, whose first call probes the folder with a
+    file of its own (random name, "blat" inside): a stage killed at that moment left it there.
+    """
+    for variable in ("TMPDIR", "TEMP", "TMP"):
+        value = os.environ.get(variable)
+        if value and os.path.isdir(value):
+            return Path(value)
+    return Path("/tmp")
+
+
+@contextmanager
+def work_folder(kind: str) -> Iterator[Path]:
+    """A temporary folder for a stage's helpers (a planner's files), removed on the way out.
+
+    Named with the stage's pid: a stage killed by SIGKILL before its planner's leash took the
+    folder over (the leash removes it when cpmp dies) or after the leash ended leaves it behind,
+    and the next stage of the same ``kind`` removes such folders of dead stages first (found by
+    bench/soak.py: ``cpmp-plan-*`` folders left in $TMPDIR by a SIGKILLed plan).
+    """
+    import shutil
+    import tempfile
+
+    root = _temporary_root()
+    for leftover in root.glob(f"cpmp-{glob.escape(kind)}-*-*"):
+        match = _WORK_FOLDER.match(leftover.name)
+        if match and match["kind"] == kind and not _pid_alive(int(match["pid"])) and leftover.is_dir():
+            shutil.rmtree(leftover, ignore_errors=True)
+    with tempfile.TemporaryDirectory(prefix=f"cpmp-{kind}-{os.getpid()}-", dir=root) as folder:
+        yield Path(folder)
+
+
 def _write_file(path: Path, write: Callable[[BinaryIO], Any], fresh: bool = True) -> None:
     """Create ``path`` (a new file, unless not ``fresh``) and let ``write`` fill it; on the disk before returning."""
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | (os.O_EXCL if fresh else os.O_TRUNC), 0o666)

@@ -39,7 +39,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from contextlib import contextmanager
@@ -47,7 +46,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Iterator
 
-from cpmp_cli.artifacts.files import write_text_atomic
+from cpmp_cli.artifacts.files import work_folder, write_text_atomic
 from cpmp_cli.artifacts.plan_file import PLAN_FILE_NAME, format_plan, parse_plan_text, provenance_line
 from cpmp_cli.errors import CpmpError, InputError, LimitReachedError, ToolFailedError, UnsolvableError
 from cpmp_cli.planning import DEFAULT_DEPTH, VALIDATORS
@@ -253,7 +252,7 @@ def _fd_validator(domain: Path, problem: Path, clock: Clock) -> FailureOf:
     from cpmp_cli.pddl.sas import TRANSLATE_OPTIONS, read_sas, replay_failure
 
     label = "Fast Downward's translator (validation)"
-    with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+    with work_folder("plan") as tmp:
         sas = Path(tmp) / "output.sas"
         argv = [sys.executable, str(_fd_driver()), "--sas-file", str(sas), "--translate",
                 str(domain), str(problem), "--translate-options", *TRANSLATE_OPTIONS]
@@ -292,7 +291,7 @@ _TRANSLATOR_CHATTER = ("INFO", "->", "Parsing", "translate exit code", "Driver a
 def _up_failure(domain: Path, problem: Path, clock: Clock, steps: tuple[str, ...]) -> str | None:
     """unified-planning's sequential plan validator, in a leashed child process within the clock."""
     label = "unified-planning's validator"
-    with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+    with work_folder("plan") as tmp:
         plan, status = Path(tmp) / "plan.txt", Path(tmp) / "status.json"
         plan.write_text(format_plan(steps), encoding="utf-8")
         argv = [sys.executable, "-m", "cpmp_cli.planning.up_run", "validate", str(domain), str(problem), str(plan), str(status)]
@@ -806,7 +805,7 @@ def run_plan(
         planner, f"unified-planning engine {engine!r}")
     try:
         try:
-            with tempfile.TemporaryDirectory(prefix="cpmp-plan-") as tmp:
+            with work_folder("plan") as tmp:
                 start = time.perf_counter()
                 found = runner(replace(job, workdir=Path(tmp), time_limit=clock.remaining(label)))
                 seconds = time.perf_counter() - start

@@ -19,12 +19,12 @@ undecided within the limits (the time ran out, or Fast Downward stopped).
 
 from __future__ import annotations
 
-import tempfile
 import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
+from cpmp_cli.artifacts.files import work_folder
 from cpmp_cli.errors import CpmpError, LimitReachedError, UnsolvableError
 from cpmp_cli.pddl.task import StripsTask, domain_text, problem_text, reachable_atoms
 
@@ -108,7 +108,7 @@ def fast_downward(task: StripsTask, time_limit: float) -> Verdict:
 
     if time_limit < 1:
         return Verdict(None, "limit")
-    with tempfile.TemporaryDirectory(prefix="cpmp-whynot-") as tmp:
+    with work_folder("whynot") as tmp:
         folder = Path(tmp)
         (folder / "domain.pddl").write_text(domain_text(task), encoding="utf-8")
         (folder / "problem.pddl").write_text(problem_text(task), encoding="utf-8")

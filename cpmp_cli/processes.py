@@ -207,9 +207,19 @@ def _died_message(what: str, exitcode: int | None) -> BaseException:
     return CpmpError(f"{what} process died (exit code {exitcode}); rerun with --debug")
 
 
-def _child_main(parent_pid: int, function, args, sender) -> None:
+def _child_main(parent_pid: int, work, sender) -> None:
+    """A fresh child: tied to its parent first, then the work (function and arguments) read from ``work``.
+
+    The arguments come over a pipe of their own, not in the start-up data multiprocessing hands
+    a spawned child: a big one (decode's walks) fills the pipe, so the parent writes while the
+    child reads, and a parent killed by SIGKILL meanwhile left the child's interpreter printing
+    "pickle data was truncated" with its traceback on the user's terminal (found by bench/soak.py).
+    Read after the parent-death signal is set, a cut-off read ends with the child killed, silently.
+    """
     _die_with_parent(parent_pid)
     try:
+        function, args = work.recv()
+        work.close()
         sender.send(_outcome(function, args))
     finally:
         sender.close()
@@ -239,12 +249,20 @@ def run_in_fresh_process(what: str, origin: Path, function, *args, deadline: flo
     """
     context = multiprocessing.get_context("spawn")
     receiver, sender = context.Pipe(duplex=False)
+    work_receiver, work_sender = context.Pipe(duplex=False)
     # Not a daemon: a daemonic process may not start the workers of a TaskPool.
-    child = context.Process(target=_child_main, args=(os.getpid(), function, args, sender))
+    child = context.Process(target=_child_main, args=(os.getpid(), work_receiver, sender))
     try:
         with _spawning():
             child.start()
         sender.close()
+        work_receiver.close()
+        try:
+            work_sender.send((function, args))  # the child reads it once it dies with this process (_child_main)
+        except (BrokenPipeError, ConnectionResetError):
+            pass  # the child died first: its end of the result pipe says so below
+        finally:
+            work_sender.close()
         _wait_for_message(receiver, what, deadline, abort)
         try:
             message = receiver.recv()

@@ -581,6 +581,29 @@ def test_a_stage_s_own_process_imports_mujoco_with_rendering_off(marked, tmp_pat
     assert done.stdout.split() == ["0", "False", "0"], done.stdout + done.stderr
 
 
+# A parent handing a fresh child a big argument (as decode hands its walks to the path simplifier).
+_BIG_ARGUMENT = """
+from pathlib import Path
+from cpmp_cli import processes
+processes.run_in_fresh_process("the reader", Path("."), len, b"x" * (32 << 20))
+"""
+
+
+def test_a_parent_killed_while_handing_its_child_a_big_argument_leaves_no_traceback(marked, tmp_path):
+    """Found by bench/soak.py: decode SIGKILLed while its path simplifier started; the child, reading
+    its start-up data, printed "pickle data was truncated" with a traceback. The arguments now come
+    after the child is tied to its parent: it dies with it, silently."""
+    err = tmp_path / "stderr"
+    with open(err, "w") as handle:
+        parent = subprocess.Popen([sys.executable, "-c", _BIG_ARGUMENT], cwd=ROOT, env=marked.env,
+                                  stdout=subprocess.DEVNULL, stderr=handle)
+        marked.wait_for(3)  # the parent, multiprocessing's resource tracker, the child starting
+        parent.kill()
+        parent.wait(timeout=30)
+    assert marked.survivors() == []
+    assert err.read_text() == ""
+
+
 _MASK_PROBE = """
 import multiprocessing, signal
 from cpmp_cli import processes

@@ -23,7 +23,7 @@ import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, NoReturn, Optional
 
 import typer
 
@@ -170,6 +170,34 @@ def _no_rendering(headless: bool):
         yield
 
 
+def _end_by_signal(stage: str, signalled: BaseException, debug: bool) -> NoReturn:
+    """The one line and exit code of a stage ended by Ctrl-C or SIGTERM (130, 143) or by its --time-limit (5)."""
+    if isinstance(signalled, TimeLimitReached):
+        _say(f"cpmp {stage}: error: {signalled}; nothing written")
+        raise typer.Exit(int(signalled.exit_code)) from None
+    if debug:
+        traceback.print_exc()
+    _say(_interrupted_line(stage, signalled))
+    raise typer.Exit(int(_interruption_code(signalled))) from None
+
+
+def _signal_behind(error: BaseException) -> BaseException | None:
+    """The interruption or time limit an error was raised from or while handling, if any.
+
+    Python wraps some exceptions in others: in 3.11 one raised in a descriptor's ``__set_name__``,
+    as a signal's handler can be while an import creates a class, becomes a RuntimeError whose
+    cause it is (found by bench/soak.py: SIGTERM while partition imported networkx, exit 70).
+    """
+    seen = set()
+    cause = error.__cause__ or error.__context__
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, (KeyboardInterrupt, TimeLimitReached)):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
+
+
 def _stage(command: Callable) -> Callable:
     """Run a stage command, turning cpmp's exceptions into one line and an exit code.
 
@@ -191,14 +219,8 @@ def _stage(command: Callable) -> Callable:
         try:
             with _signals_end_the_stage(), _no_rendering(headless):
                 return command(ctx, **kwargs)
-        except KeyboardInterrupt as interruption:
-            if debug:
-                traceback.print_exc()
-            _say(_interrupted_line(stage, interruption))
-            raise typer.Exit(int(_interruption_code(interruption))) from None
-        except TimeLimitReached as limit:
-            _say(f"cpmp {stage}: error: {limit}; nothing written")
-            raise typer.Exit(int(limit.exit_code)) from None
+        except (KeyboardInterrupt, TimeLimitReached) as signalled:
+            _end_by_signal(stage, signalled, debug)
         except CpmpError as error:
             if debug:
                 traceback.print_exc()
@@ -207,6 +229,9 @@ def _stage(command: Callable) -> Callable:
         except (typer.Exit, typer.Abort, typer.TyperException):
             raise
         except Exception as error:  # noqa: BLE001 - the one place a bug becomes a line
+            signalled = _signal_behind(error)
+            if signalled is not None:
+                _end_by_signal(stage, signalled, debug)
             if debug:
                 traceback.print_exc()
             _say(

@@ -528,6 +528,33 @@ def test_a_stage_s_signal_handlers_are_swapped_with_its_signals_blocked(monkeypa
     assert (signals.getsignal(signals.SIGINT), signals.getsignal(signals.SIGTERM)) == before
 
 
+class _InterruptingDescriptor:
+    def __set_name__(self, owner, name):
+        from cpmp_cli.errors import StageInterrupted
+
+        raise StageInterrupted("SIGTERM")  # as cpmp's SIGTERM handler raises, wherever the stage is
+
+
+def test_a_signal_during_a_class_s_creation_is_an_interruption_not_an_internal_error(monkeypatch, tmp_path):
+    """Found by bench/soak.py: SIGTERM while partition imported networkx was raised in a descriptor's
+    __set_name__, which Python 3.11 wraps in a RuntimeError: exit 70 "internal error". An error raised
+    from an interruption is the interruption: one line, exit 143."""
+    from typer.testing import CliRunner
+
+    from cpmp_cli import cli
+    from cpmp_cli.planning import partition
+
+    def importing_a_graph_library(*args, **kwargs):
+        type("DiGraph", (), {"succ": _InterruptingDescriptor()})
+
+    monkeypatch.setattr(partition, "run_partition", importing_a_graph_library)
+    domain = tmp_path / "domain.pddl"
+    domain.write_text("(define (domain d))\n")
+    done = CliRunner().invoke(cli.app, ["partition", str(domain)])
+    assert done.exit_code == 143, done.output
+    assert done.output.strip().splitlines() == ["cpmp partition: interrupted by SIGTERM; nothing written (the previous files are intact)"]
+
+
 # --------------------------------------------------------------------------- children's environment
 
 

@@ -548,6 +548,7 @@ def test_a_signal_during_a_class_s_creation_is_an_interruption_not_an_internal_e
         type("DiGraph", (), {"succ": _InterruptingDescriptor()})
 
     monkeypatch.setattr(partition, "run_partition", importing_a_graph_library)
+    monkeypatch.setattr(files, "COMMITTED", [])  # the sets earlier in-process stages of this session wrote
     domain = tmp_path / "domain.pddl"
     domain.write_text("(define (domain d))\n")
     done = CliRunner().invoke(cli.app, ["partition", str(domain)])

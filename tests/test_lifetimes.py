@@ -481,6 +481,28 @@ def test_a_work_folder_is_named_by_its_stage_and_removes_those_of_dead_stages(tm
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other_kind.name, not_ours.name])
 
 
+def test_ctrl_c_during_a_commit_comes_after_it_and_the_line_says_the_files_were_written(tmp_path, monkeypatch):
+    """Found by bench/soak.py: a SIGINT held while merge committed was raised before the set was counted
+    as committed, so the one line said "nothing written (the previous files are intact)" of new files."""
+    from cpmp_cli import cli
+
+    real_apply = files._apply
+
+    def apply_then_ctrl_c(folder, manifest):
+        real_apply(folder, manifest)
+        os.kill(os.getpid(), signal.SIGINT)  # held until the commit ends
+
+    monkeypatch.setattr(files, "_apply", apply_then_ctrl_c)
+    monkeypatch.setattr(files, "COMMITTED", [])
+    with pytest.raises(KeyboardInterrupt) as raised:
+        with files.OutputSet(tmp_path, "extract") as outputs:
+            files.write_text_atomic(tmp_path / "kb_m.json", "{}\n")
+            files.write_text_atomic(tmp_path / "kb_m.pddl", "; kb_m\n")
+    assert files.COMMITTED == [outputs] and (tmp_path / "kb_m.json").read_text() == "{}\n"
+    assert cli._interrupted_line("extract", raised.value) == (
+        f"cpmp extract: interrupted by SIGINT; after writing extract's files in {tmp_path}")
+
+
 def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, monkeypatch):
     """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
     from cpmp_cli import processes

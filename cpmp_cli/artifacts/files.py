@@ -453,14 +453,16 @@ class OutputSet:
                 write_text_atomic(_manifest_path(self.folder, self.stage), dumps_canonical(manifest))
                 recorded = True  # from here on the set is committed: a rename that fails is redone by ``settle``
                 _apply(self.folder, manifest)
+                # Counted as written before the signals held meanwhile are raised on the way out: the stage's
+                # interrupted line must say so (it said "nothing written" of a merge it had committed: bench/soak.py).
+                self.committed = True
+                COMMITTED.append(self)
                 for name in self.names:
                     remove_stale_temps(self.folder, name)
         except BaseException:
             if not recorded:
                 self.discard()  # a commit that failed before its manifest: the old set stays
             raise
-        self.committed = True
-        COMMITTED.append(self)
 
 
 COMMITTED: list[OutputSet] = []  # the sets this process committed (the CLI names them when interrupted)

@@ -700,9 +700,8 @@ def _set_handlers(on_sigint, on_sigterm) -> None:
     Unblocked, CPython's ``signal.signal`` has a window (its own check for pending signals done,
     its C handler still in place) in which a signal that arrives is handled later by the handler
     set by then: the default one at the stage's end, which CPython does not apply but drops with
-    "Signal 15 ignored due to race condition" (found by bench/soak.py: a SIGTERM to a finishing
-    partition, exit 0). Blocked, the signal waits: the stage's handler raises as ever, the default
-    one ends the process as any signal before or after a stage does.
+    "Signal 15 ignored due to race condition". Blocked, the signal waits: the stage's handler
+    raises as ever, the default one ends the process as any signal before or after a stage does.
     """
     held = signal.pthread_sigmask(signal.SIG_BLOCK, _STAGE_SIGNALS)
     try:

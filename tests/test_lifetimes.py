@@ -524,9 +524,9 @@ def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, mon
 
 
 def test_a_stage_s_signal_handlers_are_swapped_with_its_signals_blocked(monkeypatch):
-    """Found by bench/soak.py: a SIGTERM arriving while a finishing stage put the default handler back
-    fell into CPython's window inside signal.signal and was dropped ("Signal 15 ignored due to race
-    condition", exit 0). Each swap, at the start and at the end, happens with SIGINT and SIGTERM blocked."""
+    """A SIGTERM arriving while a finishing stage puts the default handler back can fall into CPython's
+    window inside signal.signal and be dropped ("Signal 15 ignored due to race condition", exit 0).
+    Each swap, at the start and at the end, happens with SIGINT and SIGTERM blocked."""
     import signal as signals
 
     from cpmp_cli import cli

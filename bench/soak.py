@@ -399,7 +399,8 @@ def trial(number: int, base: Path, work: Path, env: dict, durations: Durations, 
         "noisy": int(noisy),
         "bad_exit": 0,
         "detail": "; ".join(mixed_now + false_claim + temps[:5]
-                            + ([stderr.strip()[-300:]] if noisy or code not in (0, 130, 143) else [])
+                            + ([stderr.strip()[-300:] or "(nothing on stderr)"] if noisy or code not in (0, 130, 143)
+                               or (phase == "stage" and code not in ALLOWED_EXITS["stage"][plan["signal"]]) else [])
                             + ([f"rerun: {rerun_err.strip()[-300:]}"] if rerun_err else [])),
     }
 

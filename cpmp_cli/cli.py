@@ -23,7 +23,7 @@ import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, NoReturn, Optional
 
 import typer
 
@@ -155,6 +155,49 @@ def _interruption_code(interruption: KeyboardInterrupt) -> ExitCode:
     return ExitCode.TERMINATED if name == "SIGTERM" else ExitCode.INTERRUPTED
 
 
+_RENDERING_STAGES = {"render"}
+
+
+@contextmanager
+def _no_rendering(headless: bool):
+    """``processes.without_rendering`` for a stage that never renders; nothing for one that does."""
+    if not headless:
+        yield
+        return
+    from cpmp_cli.processes import without_rendering
+
+    with without_rendering():
+        yield
+
+
+def _end_by_signal(stage: str, signalled: BaseException, debug: bool) -> NoReturn:
+    """The one line and exit code of a stage ended by Ctrl-C or SIGTERM (130, 143) or by its --time-limit (5)."""
+    if isinstance(signalled, TimeLimitReached):
+        _say(f"cpmp {stage}: error: {signalled}; nothing written")
+        raise typer.Exit(int(signalled.exit_code)) from None
+    if debug:
+        traceback.print_exc()
+    _say(_interrupted_line(stage, signalled))
+    raise typer.Exit(int(_interruption_code(signalled))) from None
+
+
+def _signal_behind(error: BaseException) -> BaseException | None:
+    """The interruption or time limit an error was raised from or while handling, if any.
+
+    Python wraps some exceptions in others: in 3.11 one raised in a descriptor's ``__set_name__``,
+    as a signal's handler can be while an import creates a class, becomes a RuntimeError whose
+    cause it is (found by bench/soak.py: SIGTERM while partition imported networkx, exit 70).
+    """
+    seen = set()
+    cause = error.__cause__ or error.__context__
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, (KeyboardInterrupt, TimeLimitReached)):
+            return cause
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return None
+
+
 def _stage(command: Callable) -> Callable:
     """Run a stage command, turning cpmp's exceptions into one line and an exit code.
 
@@ -166,20 +209,18 @@ def _stage(command: Callable) -> Callable:
     (``ctx``): its ``obj`` says whether ``--debug`` asked for tracebacks.
     """
 
+    # Only render draws with MuJoCo's OpenGL, on the back-end it chooses (gl.choose_backend); the other
+    # stages import MuJoCo with rendering off, so that no glfw version probe outlives a killed stage.
+    headless = command.__name__ not in _RENDERING_STAGES
+
     @functools.wraps(command)
     def guarded(ctx: typer.Context, **kwargs):
         stage, debug = _stage_name(ctx), isinstance(ctx.obj, Session) and ctx.obj.debug
         try:
-            with _signals_end_the_stage():
+            with _signals_end_the_stage(), _no_rendering(headless):
                 return command(ctx, **kwargs)
-        except KeyboardInterrupt as interruption:
-            if debug:
-                traceback.print_exc()
-            _say(_interrupted_line(stage, interruption))
-            raise typer.Exit(int(_interruption_code(interruption))) from None
-        except TimeLimitReached as limit:
-            _say(f"cpmp {stage}: error: {limit}; nothing written")
-            raise typer.Exit(int(limit.exit_code)) from None
+        except (KeyboardInterrupt, TimeLimitReached) as signalled:
+            _end_by_signal(stage, signalled, debug)
         except CpmpError as error:
             if debug:
                 traceback.print_exc()
@@ -188,6 +229,9 @@ def _stage(command: Callable) -> Callable:
         except (typer.Exit, typer.Abort, typer.TyperException):
             raise
         except Exception as error:  # noqa: BLE001 - the one place a bug becomes a line
+            signalled = _signal_behind(error)
+            if signalled is not None:
+                _end_by_signal(stage, signalled, debug)
             if debug:
                 traceback.print_exc()
             _say(
@@ -642,13 +686,31 @@ def _signals_end_the_stage():
         yield
         return
     previous = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    _set_handlers(signal.default_int_handler, _on_sigterm)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous[0])
-        signal.signal(signal.SIGTERM, previous[1])
+        _set_handlers(*previous)
+
+
+_STAGE_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _set_handlers(on_sigint, on_sigterm) -> None:
+    """Swap SIGINT's and SIGTERM's handlers with both blocked: one arriving meanwhile meets the new handler.
+
+    Unblocked, CPython's ``signal.signal`` has a window (its own check for pending signals done,
+    its C handler still in place) in which a signal that arrives is handled later by the handler
+    set by then: the default one at the stage's end, which CPython does not apply but drops with
+    "Signal 15 ignored due to race condition". Blocked, the signal waits: the stage's handler
+    raises as ever, the default one ends the process as any signal before or after a stage does.
+    """
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, _STAGE_SIGNALS)
+    try:
+        signal.signal(signal.SIGINT, on_sigint)
+        signal.signal(signal.SIGTERM, on_sigterm)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 def _time_limit(value: Optional[float], name: str = "--time-limit") -> Optional[float]:

@@ -116,9 +116,9 @@ def _spawning():
     (``signals_held``); the child inherits the block, so one sent to it during its start-up
     waits until it has set up (``_die_with_parent``). Once the child is started a noted signal
     is handled as it would have been (the caller then ends the child like any other time).
-    The child also starts with MuJoCo's rendering off (``_without_rendering``).
+    The child also starts with MuJoCo's rendering off (``without_rendering``).
     """
-    with _without_rendering():
+    with without_rendering():
         # multiprocessing starts its resource tracker with the first spawned child and then
         # *unblocks* SIGINT and SIGTERM on its way out, in the middle of our block: the child
         # would start with Ctrl-C deliverable and die in its interpreter's start-up with a
@@ -173,13 +173,15 @@ def _signals_deferred():
 
 
 @contextmanager
-def _without_rendering():
-    """``MUJOCO_GL=disable`` in the environment a child is started with, unless the user chose one.
+def without_rendering():
+    """``MUJOCO_GL=disable`` in this process's environment inside, unless the user chose one.
 
-    Spawned children explore and simplify; they never render. Importing MuJoCo with
-    ``MUJOCO_GL`` unset imports glfw, whose import runs a Python subprocess to read the
-    library's version: a grandchild no parent-death signal reaches, which, when its parent is
-    killed (a time limit, Ctrl-C), writes a BrokenPipeError traceback on the user's terminal.
+    For work that never renders: spawned children (they explore and simplify) and every
+    stage but ``render`` (``cli._stage``), which import MuJoCo only to check, explore and
+    replay. Importing MuJoCo with ``MUJOCO_GL`` unset imports glfw, whose import runs a
+    Python subprocess to read the library's version: a grandchild no parent-death signal
+    reaches, which, when the process importing MuJoCo is killed meanwhile (SIGKILL, a time
+    limit, Ctrl-C), writes a BrokenPipeError traceback on the user's terminal.
     """
     if "MUJOCO_GL" in os.environ:
         yield
@@ -205,9 +207,19 @@ def _died_message(what: str, exitcode: int | None) -> BaseException:
     return CpmpError(f"{what} process died (exit code {exitcode}); rerun with --debug")
 
 
-def _child_main(parent_pid: int, function, args, sender) -> None:
+def _child_main(parent_pid: int, work, sender) -> None:
+    """A fresh child: tied to its parent first, then the work (function and arguments) read from ``work``.
+
+    The arguments come over a pipe of their own, not in the start-up data multiprocessing hands
+    a spawned child: a big one (decode's walks) fills the pipe, so the parent writes while the
+    child reads, and a parent killed by SIGKILL meanwhile left the child's interpreter printing
+    "pickle data was truncated" with its traceback on the user's terminal (found by bench/soak.py).
+    Read after the parent-death signal is set, a cut-off read ends with the child killed, silently.
+    """
     _die_with_parent(parent_pid)
     try:
+        function, args = work.recv()
+        work.close()
         sender.send(_outcome(function, args))
     finally:
         sender.close()
@@ -237,12 +249,20 @@ def run_in_fresh_process(what: str, origin: Path, function, *args, deadline: flo
     """
     context = multiprocessing.get_context("spawn")
     receiver, sender = context.Pipe(duplex=False)
+    work_receiver, work_sender = context.Pipe(duplex=False)
     # Not a daemon: a daemonic process may not start the workers of a TaskPool.
-    child = context.Process(target=_child_main, args=(os.getpid(), function, args, sender))
+    child = context.Process(target=_child_main, args=(os.getpid(), work_receiver, sender))
     try:
         with _spawning():
             child.start()
         sender.close()
+        work_receiver.close()
+        try:
+            work_sender.send((function, args))  # the child reads it once it dies with this process (_child_main)
+        except (BrokenPipeError, ConnectionResetError):
+            pass  # the child died first: its end of the result pipe says so below
+        finally:
+            work_sender.close()
         _wait_for_message(receiver, what, deadline, abort)
         try:
             message = receiver.recv()

@@ -447,6 +447,62 @@ def test_a_write_removes_only_temporary_files_whose_writer_is_dead(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["kb_m.json", live.name, young.name])
 
 
+def test_checking_a_folder_removes_the_probes_of_dead_stages_only(tmp_path):
+    """Found by bench/soak.py: extract killed by SIGKILL while it probed its output folder left
+    .cpmp-probe.PID.*.tmp there for good (no write of a file of that name ever removed it)."""
+    dead = tmp_path / f".cpmp-probe.{_dead_pid()}.0a1b2c3d.tmp"
+    live = tmp_path / f".cpmp-probe.{os.getppid()}.4e5f6a7b.tmp"  # another stage probing at this moment
+    other = tmp_path / f".kb_m.json.{_dead_pid()}.8c9d0e1f.tmp"  # left to the next write of kb_m.json
+    for path in (dead, live, other):
+        path.write_bytes(b"\0" * 4096)
+    files.check_output_folder(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other.name])
+
+
+def test_a_work_folder_is_named_by_its_stage_and_removes_those_of_dead_stages(tmp_path, monkeypatch):
+    """Found by bench/soak.py: plan killed by SIGKILL before its leash took its temporary folder over
+    left cpmp-plan-* in $TMPDIR for good, and once the probe file of Python's tempfile. Work folders
+    carry the stage's pid, the next one removes those of dead stages, and $TMPDIR is not probed."""
+    import tempfile
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    monkeypatch.setattr(tempfile, "_get_default_tempdir", lambda: pytest.fail("tempfile probed $TMPDIR"))
+    dead = tmp_path / f"cpmp-plan-{_dead_pid()}-abc123"
+    live = tmp_path / f"cpmp-plan-{os.getppid()}-def456"  # another plan, running
+    other_kind = tmp_path / f"cpmp-whynot-{_dead_pid()}-0a1b2c"
+    not_ours = tmp_path / "cpmp-plan-notes"
+    for folder in (dead, live, other_kind, not_ours):
+        folder.mkdir()
+        (folder / "output.sas").write_text("begin_version\n")
+    with files.work_folder("plan") as work:
+        assert work.parent == tmp_path and work.name.startswith(f"cpmp-plan-{os.getpid()}-")
+        assert sorted(p.name for p in tmp_path.iterdir()) == sorted([work.name, live.name, other_kind.name, not_ours.name])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([live.name, other_kind.name, not_ours.name])
+
+
+def test_ctrl_c_during_a_commit_comes_after_it_and_the_line_says_the_files_were_written(tmp_path, monkeypatch):
+    """Found by bench/soak.py: a SIGINT held while merge committed was raised before the set was counted
+    as committed, so the one line said "nothing written (the previous files are intact)" of new files."""
+    from cpmp_cli import cli
+
+    real_apply = files._apply
+
+    def apply_then_ctrl_c(folder, manifest):
+        real_apply(folder, manifest)
+        os.kill(os.getpid(), signal.SIGINT)  # held until the commit ends
+
+    monkeypatch.setattr(files, "_apply", apply_then_ctrl_c)
+    monkeypatch.setattr(files, "COMMITTED", [])
+    with pytest.raises(KeyboardInterrupt) as raised:
+        with files.OutputSet(tmp_path, "extract") as outputs:
+            files.write_text_atomic(tmp_path / "kb_m.json", "{}\n")
+            files.write_text_atomic(tmp_path / "kb_m.pddl", "; kb_m\n")
+    assert files.COMMITTED == [outputs] and (tmp_path / "kb_m.json").read_text() == "{}\n"
+    assert cli._interrupted_line("extract", raised.value) == (
+        f"cpmp extract: interrupted by SIGINT; after writing extract's files in {tmp_path}")
+
+
 def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, monkeypatch):
     """Writing the outputs is not cut by the limit: the work was done in time, the set is written whole."""
     from cpmp_cli import processes
@@ -465,6 +521,61 @@ def test_a_time_limit_running_out_during_the_commit_lets_it_finish(tmp_path, mon
         time.sleep(0.5)  # a pending alarm would be raised here
     assert (tmp_path / "kb_m.json").read_text() == "{}\n" and (tmp_path / "kb_m.pddl").read_text() == "; kb_m\n"
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_a_stage_s_signal_handlers_are_swapped_with_its_signals_blocked(monkeypatch):
+    """A SIGTERM arriving while a finishing stage puts the default handler back can fall into CPython's
+    window inside signal.signal and be dropped ("Signal 15 ignored due to race condition", exit 0).
+    Each swap, at the start and at the end, happens with SIGINT and SIGTERM blocked."""
+    import signal as signals
+
+    from cpmp_cli import cli
+
+    masks = []
+    real_signal = signals.signal
+
+    def noting(number, handler):
+        if number in (signals.SIGINT, signals.SIGTERM):
+            masks.append(signals.pthread_sigmask(signals.SIG_BLOCK, []))
+        return real_signal(number, handler)
+
+    before = signals.getsignal(signals.SIGINT), signals.getsignal(signals.SIGTERM)
+    monkeypatch.setattr(cli.signal, "signal", noting)
+    with cli._signals_end_the_stage():
+        assert signals.getsignal(signals.SIGTERM) is cli._on_sigterm
+        inside = signals.pthread_sigmask(signals.SIG_BLOCK, [])
+    assert len(masks) == 4 and all({signals.SIGINT, signals.SIGTERM} <= mask for mask in masks)
+    assert not {signals.SIGINT, signals.SIGTERM} & inside, "blocked only while swapping"
+    assert not {signals.SIGINT, signals.SIGTERM} & signals.pthread_sigmask(signals.SIG_BLOCK, [])
+    assert (signals.getsignal(signals.SIGINT), signals.getsignal(signals.SIGTERM)) == before
+
+
+class _InterruptingDescriptor:
+    def __set_name__(self, owner, name):
+        from cpmp_cli.errors import StageInterrupted
+
+        raise StageInterrupted("SIGTERM")  # as cpmp's SIGTERM handler raises, wherever the stage is
+
+
+def test_a_signal_during_a_class_s_creation_is_an_interruption_not_an_internal_error(monkeypatch, tmp_path):
+    """Found by bench/soak.py: SIGTERM while partition imported networkx was raised in a descriptor's
+    __set_name__, which Python 3.11 wraps in a RuntimeError: exit 70 "internal error". An error raised
+    from an interruption is the interruption: one line, exit 143."""
+    from typer.testing import CliRunner
+
+    from cpmp_cli import cli
+    from cpmp_cli.planning import partition
+
+    def importing_a_graph_library(*args, **kwargs):
+        type("DiGraph", (), {"succ": _InterruptingDescriptor()})
+
+    monkeypatch.setattr(partition, "run_partition", importing_a_graph_library)
+    monkeypatch.setattr(files, "COMMITTED", [])  # the sets earlier in-process stages of this session wrote
+    domain = tmp_path / "domain.pddl"
+    domain.write_text("(define (domain d))\n")
+    done = CliRunner().invoke(cli.app, ["partition", str(domain)])
+    assert done.exit_code == 143, done.output
+    assert done.output.strip().splitlines() == ["cpmp partition: interrupted by SIGTERM; nothing written (the previous files are intact)"]
 
 
 # --------------------------------------------------------------------------- children's environment
@@ -487,6 +598,60 @@ def test_spawned_children_start_with_rendering_off_unless_the_user_chose(monkeyp
     assert "MUJOCO_GL" not in os.environ  # this process is left as it was
     monkeypatch.setenv("MUJOCO_GL", "egl")
     assert processes.run_in_fresh_process("the probe", ROOT, _rendering_choice)[0] == "egl"
+
+
+# Runs a stage through the console script's entry point, noting every subprocess.Popen it starts (glfw's
+# version probe is one): prints the exit code, whether glfw was imported, and how many probes ran.
+_GLFW_PROBE = """
+import subprocess, sys
+started = []
+popen_init = subprocess.Popen.__init__
+def noted(self, args, *rest, **options):
+    started.append(" ".join(map(str, args)))
+    popen_init(self, args, *rest, **options)
+subprocess.Popen.__init__ = noted
+from cpmp_cli.__main__ import main
+sys.argv = ["cpmp", *sys.argv[1:]]
+try:
+    main()
+except SystemExit as end:
+    code = end.code
+print(code, "glfw" in sys.modules, sum("glfwGetVersion" in command for command in started))
+"""
+
+
+def test_a_stage_s_own_process_imports_mujoco_with_rendering_off(marked, tmp_path):
+    """Found by bench/soak.py: explore killed by SIGKILL while MuJoCo's import ran glfw's version probe
+    (a ``python -c`` grandchild no parent-death signal reaches) left that probe writing a BrokenPipeError
+    traceback on the terminal. Stages that never render import MuJoCo with MUJOCO_GL=disable: no glfw."""
+    env = {k: v for k, v in marked.env.items() if k != "MUJOCO_GL"}
+    args = ["explore", PHONE_SCENE, "--out", tmp_path / "run", "--budget", 200]
+    done = subprocess.run([sys.executable, "-c", _GLFW_PROBE, *map(str, args)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["0", "False", "0"], done.stdout + done.stderr
+
+
+# A parent handing a fresh child a big argument (as decode hands its walks to the path simplifier).
+_BIG_ARGUMENT = """
+from pathlib import Path
+from cpmp_cli import processes
+processes.run_in_fresh_process("the reader", Path("."), len, b"x" * (32 << 20))
+"""
+
+
+def test_a_parent_killed_while_handing_its_child_a_big_argument_leaves_no_traceback(marked, tmp_path):
+    """Found by bench/soak.py: decode SIGKILLed while its path simplifier started; the child, reading
+    its start-up data, printed "pickle data was truncated" with a traceback. The arguments now come
+    after the child is tied to its parent: it dies with it, silently."""
+    err = tmp_path / "stderr"
+    with open(err, "w") as handle:
+        parent = subprocess.Popen([sys.executable, "-c", _BIG_ARGUMENT], cwd=ROOT, env=marked.env,
+                                  stdout=subprocess.DEVNULL, stderr=handle)
+        marked.wait_for(3)  # the parent, multiprocessing's resource tracker, the child starting
+        parent.kill()
+        parent.wait(timeout=30)
+    assert marked.survivors() == []
+    assert err.read_text() == ""
 
 
 _MASK_PROBE = """

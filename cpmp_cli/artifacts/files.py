@@ -72,6 +72,7 @@ _OUTPUT_ERRNOS = {
 # A temporary file's name: .<target>.<pid of the process the write is for>.<random token>.tmp
 _TEMP = re.compile(r"^\.(?P<name>.+)\.(?P<pid>[0-9]+)\.(?P<token>[0-9a-f]+)\.tmp$")
 _OLD_TEMP_SECONDS = 3600  # a temporary file without a pid (older cpmp) is stale after an hour
+_PROBE_NAME = "cpmp-probe"  # check_output_folder's probe: a temporary file of this name
 
 
 @contextmanager
@@ -89,8 +90,9 @@ def check_output_folder(folder: Path) -> None:
     """Refuse, before any work, an output folder that cannot be written (exit 3, one line).
 
     An existing folder is probed by writing a small file into it (removed at
-    once); a folder still to be made is not created here (a stage that fails
-    on its inputs leaves nothing), its nearest existing parent is checked instead.
+    once; the probes of stages killed meanwhile, whose pid is dead, go too);
+    a folder still to be made is not created here (a stage that fails on its
+    inputs leaves nothing), its nearest existing parent is checked instead.
     """
     folder = Path(folder)
     existing = folder
@@ -99,7 +101,7 @@ def check_output_folder(folder: Path) -> None:
     if not existing.is_dir():
         raise OutputError(existing, "is a file; expected an output folder")
     if existing == folder:
-        probe = folder / f".cpmp-probe.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+        probe = _temp_path(folder / _PROBE_NAME, os.getpid(), secrets.token_hex(4))
         with output_errors(folder):
             try:
                 with open(probe, "wb") as handle:
@@ -108,6 +110,7 @@ def check_output_folder(folder: Path) -> None:
                     os.fsync(handle.fileno())
             finally:
                 probe.unlink(missing_ok=True)
+            remove_stale_temps(folder, _PROBE_NAME)  # a SIGKILL between the probe's write and its removal
         return
     usage = os.statvfs(existing)
     if usage.f_flag & os.ST_RDONLY:
@@ -165,6 +168,44 @@ def remove_stale_temps(folder: Path, name: str) -> None:
             stale = not _pid_alive(int(match["pid"]))
         if stale:
             leftover.unlink(missing_ok=True)
+
+
+# A helper's working folder in the temporary folder: cpmp-<kind>-<pid of the stage>-<random>
+_WORK_FOLDER = re.compile(r"^cpmp-(?P<kind>[a-z]+)-(?P<pid>[0-9]+)-[a-z0-9_]+$")
+
+
+def _temporary_root() -> Path:
+    """The temporary folder Python's tempfile takes from the environment ($TMPDIR, $TEMP, $TMP, else /tmp).
+
+    Found here rather than by ``tempfile.gettempdir``, whose first call probes the folder with a
+    file of its own (random name, "blat" inside): a stage killed at that moment left it there.
+    """
+    for variable in ("TMPDIR", "TEMP", "TMP"):
+        value = os.environ.get(variable)
+        if value and os.path.isdir(value):
+            return Path(value)
+    return Path("/tmp")
+
+
+@contextmanager
+def work_folder(kind: str) -> Iterator[Path]:
+    """A temporary folder for a stage's helpers (a planner's files), removed on the way out.
+
+    Named with the stage's pid: a stage killed by SIGKILL before its planner's leash took the
+    folder over (the leash removes it when cpmp dies) or after the leash ended leaves it behind,
+    and the next stage of the same ``kind`` removes such folders of dead stages first (found by
+    bench/soak.py: ``cpmp-plan-*`` folders left in $TMPDIR by a SIGKILLed plan).
+    """
+    import shutil
+    import tempfile
+
+    root = _temporary_root()
+    for leftover in root.glob(f"cpmp-{glob.escape(kind)}-*-*"):
+        match = _WORK_FOLDER.match(leftover.name)
+        if match and match["kind"] == kind and not _pid_alive(int(match["pid"])) and leftover.is_dir():
+            shutil.rmtree(leftover, ignore_errors=True)
+    with tempfile.TemporaryDirectory(prefix=f"cpmp-{kind}-{os.getpid()}-", dir=root) as folder:
+        yield Path(folder)
 
 
 def _write_file(path: Path, write: Callable[[BinaryIO], Any], fresh: bool = True) -> None:
@@ -412,14 +453,16 @@ class OutputSet:
                 write_text_atomic(_manifest_path(self.folder, self.stage), dumps_canonical(manifest))
                 recorded = True  # from here on the set is committed: a rename that fails is redone by ``settle``
                 _apply(self.folder, manifest)
+                # Counted as written before the signals held meanwhile are raised on the way out: the stage's
+                # interrupted line must say so (it said "nothing written" of a merge it had committed: bench/soak.py).
+                self.committed = True
+                COMMITTED.append(self)
                 for name in self.names:
                     remove_stale_temps(self.folder, name)
         except BaseException:
             if not recorded:
                 self.discard()  # a commit that failed before its manifest: the old set stays
             raise
-        self.committed = True
-        COMMITTED.append(self)
 
 
 COMMITTED: list[OutputSet] = []  # the sets this process committed (the CLI names them when interrupted)

@@ -670,8 +670,22 @@ def show(
         typer.echo(plain_text(report), nl=False)
 
 
+# The interruptions a running stage's handlers raised. Python drops an exception raised where it
+# ignores errors (a weakref callback such as importlib's module-lock one, a __del__: "Exception
+# ignored in ..."), and some libraries catch KeyboardInterrupt; a stage that then ran to its end is
+# still ended as interrupted, its line saying that its files were written (bench/soak.py: 3 of
+# 500 late signals to extract were lost so, the stage exiting 0).
+_RAISED: list[KeyboardInterrupt] = []
+
+
+def _on_sigint(signum, frame) -> None:
+    _RAISED.append(KeyboardInterrupt())
+    raise _RAISED[-1]
+
+
 def _on_sigterm(signum, frame) -> None:
-    raise StageInterrupted("SIGTERM")
+    _RAISED.append(StageInterrupted("SIGTERM"))
+    raise _RAISED[-1]
 
 
 @contextmanager
@@ -686,11 +700,14 @@ def _signals_end_the_stage():
         yield
         return
     previous = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-    _set_handlers(signal.default_int_handler, _on_sigterm)
+    _RAISED.clear()
+    _set_handlers(_on_sigint, _on_sigterm)
     try:
         yield
     finally:
         _set_handlers(*previous)
+    if _RAISED:  # raised, then swallowed on the way: the stage was interrupted all the same
+        raise _RAISED[0]
 
 
 _STAGE_SIGNALS = (signal.SIGINT, signal.SIGTERM)

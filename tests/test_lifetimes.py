@@ -737,3 +737,60 @@ def test_a_fresh_process_s_answers_come_back_as_themselves_and_its_bugs_as_inter
     with pytest.raises(CpmpError) as bug:
         processes.run_in_fresh_process("the planner", ROOT, _fail_like_a_bug)
     assert type(bug.value) is CpmpError and "ZeroDivisionError" in str(bug.value)
+
+
+def _threads_while_the_stage_runs(argv: list[str], env: dict) -> int:
+    """The most threads the cpmp process had while its stage's SIGTERM handler was in place."""
+    proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    threads = None
+    try:
+        while proc.poll() is None:
+            try:
+                status = dict(line.split(":", 1) for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines())
+            except (OSError, ValueError):
+                break
+            if int(status["SigCgt"], 16) >> (signal.SIGTERM - 1) & 1:
+                threads = max(threads or 0, int(status["Threads"]))
+            time.sleep(0.001)
+    finally:
+        _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert threads is not None, "the stage ended before it was seen running"
+    return threads
+
+
+def test_a_stage_runs_numpy_on_one_thread_so_a_signal_cannot_land_elsewhere(phone_run, tmp_path):
+    """While the main thread holds SIGINT/SIGTERM blocked (a commit, a handler swap) the kernel gives a
+    signal to any thread that does not block it; on an OpenBLAS thread CPython notes it but cannot wake
+    the main thread, which finished the stage and exited 0 (bench/soak.py: 2 lost signals in 200)."""
+    argv = [*cpmp_executable(), "extract", str(phone_run / "tree.npz"), "--out", str(tmp_path / "out")]
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    assert _threads_while_the_stage_runs(argv, env) == 1
+    # the user's own choice stands (numpy's and scipy's OpenBLAS: the count above would have seen them)
+    assert _threads_while_the_stage_runs(argv, {**env, "OPENBLAS_NUM_THREADS": "2"}) > 1
+
+
+def test_an_interruption_python_swallowed_on_its_way_still_ends_the_stage_as_interrupted(monkeypatch):
+    """bench/soak.py: a late SIGTERM whose handler ran inside importlib's module-lock weakref callback
+    ("Exception ignored in ...") was lost and the stage exited 0. The handler's interruption is kept:
+    the stage that ran on to its end is ended as interrupted (one line, 143) once its work is done."""
+    from cpmp_cli import cli
+    from cpmp_cli.errors import StageInterrupted
+
+    class SignalledWhenCollected:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):  # bytecode after the signal: its handler raises here, inside __del__
+                pass
+
+    dropped = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda unraisable: dropped.append(unraisable.exc_value))
+    finished = []
+    with pytest.raises(StageInterrupted, match="SIGTERM"):
+        with cli._signals_end_the_stage():
+            SignalledWhenCollected()  # collected at once: the exception is printed and dropped by Python
+            finished.append(True)
+    assert finished == [True]
+    assert len(dropped) == 1 and isinstance(dropped[0], StageInterrupted)  # Python did drop it
+    with cli._signals_end_the_stage():  # the next stage starts with nothing recorded
+        pass

@@ -477,7 +477,7 @@ def _ee_body(model: mujoco.MjModel, ee_link: str | None, where: Path) -> str:
 def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path | None = None, seed: int = 1,
              samples: int = DEFAULT_SAMPLES) -> InitResult:
     """Write ``out/scene.xml``, ``out/scene.yaml`` and ``out/meshes/`` for the robot (nothing on an error)."""
-    from cpmp_cli.motion.scene import SceneSpec, Simulator, degrees_hint, load_scene
+    from cpmp_cli.motion.scene import SceneSpec, Simulator, degrees_hint, load_scene, reads_degrees
 
     started = time.perf_counter()
     robot_file = Path(robot_file)
@@ -487,8 +487,9 @@ def run_init(robot_file: Path, out: Path, ee_link: str | None = None, srdf: Path
     joints = _chain_joints(model, model.body(ee_body).id)
     if not joints:
         raise InputError(robot_file, f"no hinge or slide joint between the root and link '{ee_body}'")
-    is_mjcf = _read_xml(robot_file)[1].tag == "mujoco"  # a URDF's angles are radians, always
-    warnings = [f"{robot_file}: {hint}" for j in joints if is_mjcf and (hint := degrees_hint(robot_file, model, j))]
+    # a URDF's angles are radians, always; an MJCF's are degrees unless it says otherwise
+    in_degrees = _read_xml(robot_file)[1].tag == "mujoco" and reads_degrees(robot_file)
+    warnings = [f"{robot_file}: {hint}" for j in joints if in_degrees and (hint := degrees_hint(model, j))]
     _fix_other_joints(spec, set(joints))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

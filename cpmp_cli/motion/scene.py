@@ -659,32 +659,40 @@ def _parse_ignored_pairs(pairs, model: mujoco.MjModel, where: Path) -> tuple[tup
 RADIAN_LOOKING_BOUND = 2 * math.pi + 1e-6
 
 
-def degrees_hint(mjcf_path: Path, model: mujoco.MjModel, joint: str) -> str:
-    """A hint for a limited hinge whose range reads like radians taken as degrees; "" otherwise."""
+def degrees_hint(model: mujoco.MjModel, joint: str) -> str:
+    """For a model compiled from an MJCF that reads degrees (``reads_degrees``): a hint when the joint is a
+    limited hinge whose range reads like radians taken as degrees; "" otherwise."""
     jid = model.joint(joint).id
     if int(model.jnt_type[jid]) != mujoco.mjtJoint.mjJNT_HINGE or not model.jnt_limited[jid]:
         return ""
     written = np.degrees(model.jnt_range[jid])
-    if not _reads_degrees(Path(mjcf_path)) or np.max(np.abs(written)) > RADIAN_LOOKING_BOUND:
+    if np.max(np.abs(written)) > RADIAN_LOOKING_BOUND:
         return ""
     return (f"MuJoCo read the range [{written[0]:g}, {written[1]:g}] of joint '{joint}' in degrees (MJCF's "
             f"default): [{model.jnt_range[jid][0]:.4g}, {model.jnt_range[jid][1]:.4g}] rad; add "
             "<compiler angle=\"radian\"/> to the MJCF if you meant radians")
 
 
-def _reads_degrees(mjcf_path: Path) -> bool:
+def reads_degrees(mjcf_path: Path) -> bool:
+    """Whether MuJoCo reads this MJCF's angles in degrees (no ``<compiler angle="radian"/>``)."""
     try:
         return bool(mujoco.MjSpec.from_file(str(mjcf_path)).compiler.degree)
     except ValueError:  # compiled already, so not expected: no hint rather than a second error
         return False
 
 
+def _degrees_suffix(mjcf_path: Path, model: mujoco.MjModel, joint: str) -> str:
+    """``degrees_hint`` for an out-of-range error's end ("; MuJoCo read ..."), or "" (radians, or no hint)."""
+    hint = degrees_hint(model, joint) if reads_degrees(mjcf_path) else ""
+    return f"; {hint}" if hint else ""
+
+
 def degree_range_warnings(spec: "SceneSpec") -> list[str]:
     """One line per robot joint whose range looks like radians read as degrees (see degrees_hint)."""
-    model = load_model(spec.mjcf_path) if _reads_degrees(spec.mjcf_path) else None
-    if model is None:
+    if not reads_degrees(spec.mjcf_path):
         return []
-    return [f"{spec.mjcf_path}: {hint}" for j in spec.joints if (hint := degrees_hint(spec.mjcf_path, model, j))]
+    model = load_model(spec.mjcf_path)  # compiled again only for an MJCF in degrees
+    return [f"{spec.mjcf_path}: {hint}" for j in spec.joints if (hint := degrees_hint(model, j))]
 
 
 def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: str, where: Path, mjcf_path: Path) -> None:
@@ -696,9 +704,8 @@ def _check_state_values(item: str, states: dict, model: mujoco.MjModel, joint: s
         if not math.isfinite(value):
             raise InputError(where, f"{item}.states.{state} is {value}; expected a finite joint value")
         if model.jnt_limited[jid] and not lo <= value <= hi:
-            hint = degrees_hint(mjcf_path, model, joint)
             raise InputError(where, f"{item}.states.{state} is {value}, outside the range of joint '{joint}' "
-                             f"[{lo:g}, {hi:g}] in the MJCF{'; ' + hint if hint else ''}")
+                             f"[{lo:g}, {hi:g}] in the MJCF{_degrees_suffix(mjcf_path, model, joint)}")
         if float(value) in seen:
             raise InputError(where, f"{item}.states.{state} has the value {value} of state '{seen[float(value)]}'; "
                              "expected a different joint value per state")
@@ -763,9 +770,8 @@ def _check_home(spec: SceneSpec, sim: "Simulator") -> None:
     home = np.array(spec.home)
     outside = [j for j, v, lo, hi in zip(spec.joints, home, sim.lower, sim.upper) if not lo <= v <= hi]
     if outside:
-        hint = degrees_hint(spec.mjcf_path, sim.model, outside[0])
         raise InputError(spec.yaml_path, f"robot.home: joint '{outside[0]}' is outside its range"
-                         f"{'; ' + hint if hint else ''}")
+                         f"{_degrees_suffix(spec.mjcf_path, sim.model, outside[0])}")
     touching = sim.contact_pairs(home)
     if touching:
         pairs = ", ".join(f"{a}-{b}" for a, b in touching)
